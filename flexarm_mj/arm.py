@@ -1,0 +1,243 @@
+"""The analytic assumed-modes model of the planar two-link flexible arm (Eq. 1).
+
+Generalised coordinates (DESIGN.md conventions), n = ``params.n_modes`` modes per link:
+
+    q = [θ1, θ2, η1,1..η1,n, η2,1..η2,n]           (rad, rad, m·(1/m) ... dimensionless)
+
+θ2 is measured from the tangent at link 1's tip, so link 1's tip slope α1 = φ1'(l1)·η1
+rotates link 2 (De Luca & Siciliano, IEEE TSMC 1991). Deflections are small: a point at
+x on link i sits at (x, w_i(x)) in the link's root frame, w_i = Σ_j φ_ij(x) η_ij.
+
+Equation of motion (horizontal plane, no gravity):
+
+    M(q) q̈ + C(q, q̇) + D q̇ + K q = B u,     u = [u1, u2] joint torques (N m).
+
+Kinetic energy is assembled per link from its *local* generalised velocity
+ν = [v_x, v_y, ω, η̇] (root velocity in the link frame, frame angular rate, modal rates):
+T_i = ½ νᵀ M_loc(η) ν with closed-form modal integrals, and ν = J(q) q̇. Hence
+M(q) = Σ_i J_iᵀ M_loc,i J_i, depending on q only through θ2 + α1 and the η's.
+C(q, q̇) = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, with ∂M/∂q_k by complex-step differentiation, which
+is exact to rounding (M is analytic in q) and needs no finite-difference step choice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .beam import ModalData, modal_data
+from .params import ArmParams
+
+__all__ = ["AssumedModesArm"]
+
+_H = 1e-30  # complex step; any tiny value gives the derivative exactly to rounding
+
+
+def _rot(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+class AssumedModesArm:
+    """Planar two-link arm, both links flexible, ``params.n_modes`` assumed modes per link.
+
+    Shapes: nq = 2 + 2n coordinates; q, q̇ are (nq,); u is (2,).
+    """
+
+    def __init__(self, params: ArmParams):
+        self.params = params
+        n = params.n_modes
+        self.n = n
+        self.nq = 2 + 2 * n
+        self.modes: tuple[ModalData, ModalData] = (
+            modal_data(params.link1, n),
+            modal_data(params.link2, n),
+        )
+        m1, m2 = self.modes
+        nq = self.nq
+        self.i_eta1 = slice(2, 2 + n)
+        self.i_eta2 = slice(2 + n, 2 + 2 * n)
+
+        # Stiffness and modal damping (ζ on each clamped-free mode: d = 2 ζ ω ρ l).
+        K = np.zeros((nq, nq))
+        K[self.i_eta1, self.i_eta1] = m1.stiffness
+        K[self.i_eta2, self.i_eta2] = m2.stiffness
+        self.K = K
+        D = np.zeros((nq, nq))
+        z = params.damping_ratio
+        D[self.i_eta1, self.i_eta1] = np.diag(2 * z * m1.omega * m1.rho * m1.length)
+        D[self.i_eta2, self.i_eta2] = np.diag(2 * z * m2.omega * m2.rho * m2.length)
+        self.D = D
+        # Joint torques do work on θ1 and θ2 only (the elbow stator sits on link 1's tip).
+        B = np.zeros((nq, 2))
+        B[0, 0] = B[1, 1] = 1.0
+        self.B = B
+
+        self._loc1 = self._local_constant(m1, params.hub1_inertia, params.elbow_mass,
+                                          params.elbow_inertia)
+        self._loc2 = self._local_constant(m2, params.hub2_inertia, params.payload_mass,
+                                          params.payload_inertia)
+        # Link 1's local velocity is a fixed selection of q̇: ν1 = [0, 0, θ̇1, η̇1].
+        J1 = np.zeros((3 + n, nq))
+        J1[2, 0] = 1.0
+        J1[3:, self.i_eta1] = np.eye(n)
+        self._M1 = J1.T @ self._loc1 @ J1  # link 1's share of M; it has no q-dependence
+        # except through ∫w1² (added in _mass) and the elbow mass's -w1(l) ω term (ditto).
+
+    # ------------------------------------------------------------------ kinetic energy
+    def _local_constant(self, md: ModalData, j_root, m_tip, j_tip):
+        """The η-independent part of M_loc for one link (beam + lumped bodies), (3+n, 3+n)."""
+        n, rho, l = self.n, md.rho, md.length
+        c, d, a, b = md.int_phi, md.int_x_phi, md.tip, md.tip_slope
+        M = np.zeros((3 + n, 3 + n))
+        M[0, 0] = M[1, 1] = rho * l + m_tip
+        M[1, 2] = M[2, 1] = rho * l * l / 2 + m_tip * l
+        M[2, 2] = rho * l**3 / 3 + m_tip * l * l + j_root + j_tip
+        M[1, 3:] = M[3:, 1] = rho * c + m_tip * a
+        M[2, 3:] = M[3:, 2] = rho * d + m_tip * l * a + j_tip * b
+        M[3:, 3:] = rho * md.int_phi_phi + m_tip * np.outer(a, a) + j_tip * np.outer(b, b)
+        return M
+
+    def _mass(self, q):
+        """M at a batch of (possibly complex) configurations q, shape (B, nq) -> (B, nq, nq)."""
+        p = self.params
+        m1, m2 = self.modes
+        n, nq = self.n, self.nq
+        q = np.atleast_2d(q)
+        nb = q.shape[0]
+        eta1, eta2 = q[:, self.i_eta1], q[:, self.i_eta2]
+        w1l = eta1 @ m1.tip
+        beta = q[:, 1] + eta1 @ m1.tip_slope
+        w2l = eta2 @ m2.tip
+
+        M = np.broadcast_to(self._M1, (nb, nq, nq)).astype(q.dtype)
+        # Link 1: ∫ρ w1² ω² and the elbow mass's tangential -w1(l) ω term: a rotation about
+        # the root with w1(l) off the axis adds m_e w1(l)² ω² (u_x = -ω w1(l)).
+        M[:, 0, 0] += m1.rho * m1.length * np.einsum("bi,bi->b", eta1, eta1) + p.elbow_mass * w1l**2
+
+        # Link 2: local velocity ν2 = J2 q̇ with J2 depending on β = θ2 + α1 and w1(l).
+        cb, sb = np.cos(beta), np.sin(beta)
+        ux = np.zeros((nb, nq), dtype=q.dtype)
+        ux[:, 0] = -w1l
+        uy = np.zeros((nb, nq), dtype=q.dtype)
+        uy[:, 0] = m1.length
+        uy[:, self.i_eta1] = m1.tip
+        J2 = np.zeros((nb, 3 + n, nq), dtype=q.dtype)
+        J2[:, 0] = cb[:, None] * ux + sb[:, None] * uy
+        J2[:, 1] = -sb[:, None] * ux + cb[:, None] * uy
+        J2[:, 2, 0] = J2[:, 2, 1] = 1.0
+        J2[:, 2, self.i_eta1] = m1.tip_slope
+        J2[:, 3:, self.i_eta2] = np.eye(n)
+
+        L2 = np.broadcast_to(self._loc2, (nb, 3 + n, 3 + n)).astype(q.dtype)
+        mp = p.payload_mass
+        # η2-dependent entries of M_loc,2: beam -ρ(c·η2) v_x ω and ρ l |η2|² ω²; payload
+        # at (l2, w2(l2)): -m_p w2(l2) v_x ω and m_p w2(l2)² ω².
+        off = -(m2.rho * (eta2 @ m2.int_phi) + mp * w2l)
+        L2[:, 0, 2] += off
+        L2[:, 2, 0] += off
+        L2[:, 2, 2] += m2.rho * m2.length * np.einsum("bi,bi->b", eta2, eta2) + mp * w2l**2
+        M += np.einsum("bki,bkl,blj->bij", J2, L2, J2)
+        return M
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q), kg m² / kg m / kg in the matching blocks, shape (nq, nq), symmetric PD."""
+        return self._mass(np.asarray(q, dtype=float)[None])[0]
+
+    def mass_matrix_derivatives(self, q):
+        """(M, dM) with dM[k] = ∂M/∂q_k, shapes (nq, nq) and (nq, nq, nq); dM[0] = 0."""
+        q = np.asarray(q, dtype=float)
+        nq = self.nq
+        qs = np.repeat(q[None].astype(complex), nq - 1, axis=0)
+        qs[np.arange(nq - 1), np.arange(1, nq)] += 1j * _H
+        Mc = self._mass(qs)
+        dM = np.zeros((nq, nq, nq))
+        dM[1:] = Mc.imag / _H
+        return Mc[0].real, dM
+
+    def velocity_terms(self, q, qd) -> np.ndarray:
+        """C(q, q̇) of Eq. 1 (Coriolis and centrifugal generalised forces), shape (nq,)."""
+        return self._mass_and_velocity_terms(q, qd)[1]
+
+    def _mass_and_velocity_terms(self, q, qd):
+        M, dM = self.mass_matrix_derivatives(q)
+        qd = np.asarray(qd, dtype=float)
+        dMqd = dM @ qd  # (k, i): ∂M/∂q_k q̇
+        C = qd @ dMqd - 0.5 * dMqd @ qd
+        return M, C
+
+    def forward_dynamics(self, q, qd, u) -> np.ndarray:
+        """q̈ = M⁻¹(B u − C − D q̇ − K q), shape (nq,)."""
+        M, C = self._mass_and_velocity_terms(q, qd)
+        rhs = self.B @ np.asarray(u, dtype=float) - C - self.D @ qd - self.K @ q
+        return np.linalg.solve(M, rhs)
+
+    # --------------------------------------------------------------- energy and output
+    def energy(self, q, qd) -> float:
+        """Total energy ½ q̇ᵀ M q̇ + ½ qᵀ K q, J."""
+        qd = np.asarray(qd, dtype=float)
+        q = np.asarray(q, dtype=float)
+        return 0.5 * qd @ self.mass_matrix(q) @ qd + 0.5 * q @ self.K @ q
+
+    def tip_position(self, q) -> np.ndarray:
+        """Tip of link 2 in the base frame, [X_p, Y_p], m, shape (2,)."""
+        q = np.asarray(q, dtype=float)
+        m1, m2 = self.modes
+        eta1, eta2 = q[self.i_eta1], q[self.i_eta2]
+        r1 = _rot(q[0]) @ np.array([m1.length, eta1 @ m1.tip])
+        psi = q[0] + q[1] + eta1 @ m1.tip_slope
+        return r1 + _rot(psi) @ np.array([m2.length, eta2 @ m2.tip])
+
+    def tip_jacobian(self, q) -> np.ndarray:
+        """∂y/∂q of the tip position, shape (2, nq)."""
+        q = np.asarray(q, dtype=float)
+        m1, m2 = self.modes
+        eta1, eta2 = q[self.i_eta1], q[self.i_eta2]
+        S = np.array([[0.0, -1.0], [1.0, 0.0]])
+        R1 = _rot(q[0])
+        psi = q[0] + q[1] + eta1 @ m1.tip_slope
+        R2 = _rot(psi)
+        r2 = R2 @ np.array([m2.length, eta2 @ m2.tip])
+        y = R1 @ np.array([m1.length, eta1 @ m1.tip]) + r2
+        Jy = np.zeros((2, self.nq))
+        Jy[:, 0] = S @ y
+        Jy[:, 1] = S @ r2
+        Jy[:, self.i_eta1] = np.outer(R1[:, 1], m1.tip) + np.outer(S @ r2, m1.tip_slope)
+        Jy[:, self.i_eta2] = np.outer(R2[:, 1], m2.tip)
+        return Jy
+
+    def joint_positions(self, q) -> np.ndarray:
+        """Base, elbow and tip positions, shape (3, 2), m."""
+        q = np.asarray(q, dtype=float)
+        m1 = self.modes[0]
+        elbow = _rot(q[0]) @ np.array([m1.length, q[self.i_eta1] @ m1.tip])
+        return np.array([[0.0, 0.0], elbow, self.tip_position(q)])
+
+    def link_shape(self, q, link: int, x) -> np.ndarray:
+        """Base-frame positions of points x (m, shape (k,)) along link 1 or 2, shape (k, 2)."""
+        from .beam import mode_shape
+
+        q = np.asarray(q, dtype=float)
+        x = np.asarray(x, dtype=float)
+        m1, m2 = self.modes
+        md = self.modes[link - 1]
+        eta = q[self.i_eta1] if link == 1 else q[self.i_eta2]
+        w = sum(eta[j] * mode_shape(j + 1, x, md.length) for j in range(self.n))
+        local = np.stack([x, w * np.ones_like(x)], axis=1)
+        if link == 1:
+            return local @ _rot(q[0]).T
+        base = self.joint_positions(q)[1]
+        psi = q[0] + q[1] + q[self.i_eta1] @ m1.tip_slope
+        return base + local @ _rot(psi).T
+
+    # ------------------------------------------------------------ linear analysis at rest
+    def natural_frequencies(self, theta2: float, theta1: float = 0.0) -> np.ndarray:
+        """Undamped flexible natural frequencies at rest at (θ1, θ2), rad/s, shape (2n,).
+
+        The joints are free (zero torque): two rigid-body modes at 0 are dropped.
+        """
+        q = np.zeros(self.nq)
+        q[0], q[1] = theta1, theta2
+        M = self.mass_matrix(q)
+        w2 = np.linalg.eigvals(np.linalg.solve(M, self.K)).real
+        w2 = np.sort(w2)[2:]
+        return np.sqrt(np.clip(w2, 0.0, None))

@@ -1,0 +1,145 @@
+"""Arm parameters: the one place numbers enter.
+
+All quantities are SI (m, kg, N m², kg/m, kg m², rad/s). Angles are radians
+inside the package; degrees appear only at the edges (CLI, plots).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+__all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES"]
+
+#: Largest number of assumed modes per link the model supports.
+MAX_MODES = 4
+
+
+def _check_finite(obj, name: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise ValueError(f"{type(obj).__name__}.{name} must be a finite number, got {value!r}")
+
+
+def _check_positive(obj, name: str) -> None:
+    value = getattr(obj, name)
+    _check_finite(obj, name, value)
+    if value <= 0:
+        raise ValueError(f"{type(obj).__name__}.{name} must be > 0 (allowed range (0, inf)), got {value!r}")
+
+
+def _check_nonnegative(obj, name: str) -> None:
+    value = getattr(obj, name)
+    _check_finite(obj, name, value)
+    if value < 0:
+        raise ValueError(f"{type(obj).__name__}.{name} must be >= 0 (allowed range [0, inf)), got {value!r}")
+
+
+@dataclass(frozen=True)
+class LinkParams:
+    """One uniform Euler–Bernoulli link.
+
+    Attributes:
+        length: l, m.
+        EI: bending stiffness, N m².
+        rho: mass per unit length ρ, kg/m.
+        area: cross-section area, m² (informational; ρ already carries the mass).
+    """
+
+    length: float = 1.0
+    EI: float = 1.4
+    rho: float = 0.15
+    area: float = 6e-5
+
+    def __post_init__(self) -> None:
+        for name in ("length", "EI", "rho", "area"):
+            _check_positive(self, name)
+
+    @property
+    def mass(self) -> float:
+        """Link mass ρ l, kg."""
+        return self.rho * self.length
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """The planar two-link flexible arm (horizontal plane, no gravity).
+
+    Lumped bodies (all default to the choices of :func:`seed_params`, see README):
+
+    Attributes:
+        link1, link2: the two beams.
+        hub1_inertia: J_h1, rotor + hub inertia at joint 1, rotating with θ1, kg m².
+        elbow_mass: m_e, elbow motor mass carried at link 1's tip (before the elbow
+            hinge), kg.
+        elbow_inertia: J_e, elbow motor stator inertia at link 1's tip, rotating with
+            link 1's tip frame (θ1 + α1), kg m².
+        hub2_inertia: J_h2, elbow rotor + hub clamping link 2, rotating with link 2's
+            root frame (θ1 + α1 + θ2), kg m².
+        payload_mass: m_p at link 2's tip, kg.
+        payload_inertia: J_p at link 2's tip, rotating with link 2's tip frame, kg m².
+        damping_ratio: ζ, modal damping ratio of every flexible coordinate, dimensionless,
+            in [0, 1).
+        n_modes: assumed clamped-free modes per link, 1..MAX_MODES.
+    """
+
+    link1: LinkParams = field(default_factory=LinkParams)
+    link2: LinkParams = field(default_factory=LinkParams)
+    hub1_inertia: float = 1.0
+    elbow_mass: float = 0.5
+    elbow_inertia: float = 0.0
+    hub2_inertia: float = 0.1
+    payload_mass: float = 0.1
+    payload_inertia: float = 0.0
+    damping_ratio: float = 0.02
+    n_modes: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("link1", "link2"):
+            if not isinstance(getattr(self, name), LinkParams):
+                raise ValueError(f"ArmParams.{name} must be a LinkParams, got {getattr(self, name)!r}")
+        for name in ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia",
+                     "payload_mass", "payload_inertia", "damping_ratio"):
+            _check_nonnegative(self, name)
+        if self.damping_ratio >= 1.0:
+            raise ValueError(f"ArmParams.damping_ratio must be in [0, 1), got {self.damping_ratio!r}")
+        n = self.n_modes
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_MODES:
+            raise ValueError(f"ArmParams.n_modes must be an integer in 1..{MAX_MODES}, got {n!r}")
+
+    @property
+    def links(self) -> tuple[LinkParams, LinkParams]:
+        return (self.link1, self.link2)
+
+    def with_(self, **changes) -> "ArmParams":
+        """A copy with some fields replaced (validated again)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = {g.name: getattr(v, g.name) for g in fields(v)} if isinstance(v, LinkParams) else v
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ArmParams":
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown ArmParams field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+        kwargs = dict(data)
+        for name in ("link1", "link2"):
+            if name in kwargs and isinstance(kwargs[name], dict):
+                kwargs[name] = LinkParams(**kwargs[name])
+        return cls(**kwargs)
+
+
+def seed_params(n_modes: int = 1, **changes) -> ArmParams:
+    """The seed paper's arm (Sec. VII) plus this project's documented choices.
+
+    Given by the paper: l = 1 m, A = 6e-5 m², EI = 1.4 N m², ρ = 0.15 kg/m for both links.
+    Chosen here (the paper is silent; see the README's parameter table): the hub,
+    elbow-motor and payload values and ζ of :class:`ArmParams`'s defaults, calibrated so
+    that the open-loop crossover from u1 to the tip sits near 1 rad/s (the paper's Fig. 2a).
+    """
+    return ArmParams(n_modes=n_modes).with_(**changes) if changes else ArmParams(n_modes=n_modes)

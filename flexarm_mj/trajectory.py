@@ -1,0 +1,222 @@
+"""The reference motion: a straight tip line with a Gaussian speed profile, its inverse
+kinematics (elbow down, θ2 < 0), and the rigid arm's feed-forward torque u_n(t).
+
+Speed profile (truncated Gaussian, so that the tip starts and ends exactly at rest):
+
+    ṡ(t) = (g(t) − g(0)) / Z,   g(t) = exp(−(t − T/2)² / (2σ²)),   s(0) = 0, s(T) = 1,
+
+with σ = width·T and Z = σ√(2π) erf(T / (2√2 σ)) − T g(0). Position, velocity and
+acceleration are closed form (erf); before t = 0 and after T the tip holds still.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from scipy.special import erf
+
+from .params import ArmParams
+from .rigid import RigidArm
+
+__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S"]
+
+#: Default move duration, s. The paper does not give it; 4 s keeps the Gaussian profile's
+#: peak tip speed (0.55 m/s) well below what excites the ~3 rad/s first mode.
+DEFAULT_DURATION_S = 4.0
+#: Default σ/T of the Gaussian speed profile: ±3σ spans the move.
+DEFAULT_WIDTH = 1.0 / 6.0
+
+
+def _finite_point(name, p):
+    p = np.asarray(p, dtype=float)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"TipLine.{name} must be a finite (x, y) point in m, got {p!r}")
+    return p
+
+
+@dataclass(frozen=True)
+class TipLine:
+    """A straight tip line with a Gaussian speed profile.
+
+    Attributes:
+        start, end: (x, y) in the base frame, m.
+        duration: T, s, > 0.
+        width: σ/T of the speed profile, in (0.05, 1].
+    """
+
+    start: tuple = (1.0, -1.0)
+    end: tuple = (1.9, 0.0)
+    duration: float = DEFAULT_DURATION_S
+    width: float = DEFAULT_WIDTH
+
+    def __post_init__(self):
+        _finite_point("start", self.start)
+        _finite_point("end", self.end)
+        if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
+                and self.duration > 0):
+            raise ValueError(f"TipLine.duration must be > 0 s, got {self.duration!r}")
+        if not (isinstance(self.width, (int, float)) and 0.05 <= self.width <= 1.0):
+            raise ValueError(f"TipLine.width (σ/T) must be in [0.05, 1], got {self.width!r}")
+
+    @property
+    def p0(self):
+        return np.asarray(self.start, dtype=float)
+
+    @property
+    def delta(self):
+        return np.asarray(self.end, dtype=float) - self.p0
+
+    def profile(self, t):
+        """(s, ṡ, s̈) at times t (s), each shaped like t; s ∈ [0, 1]."""
+        T, sig = self.duration, self.width * self.duration
+        t = np.asarray(t, dtype=float)
+        tc = np.clip(t, 0.0, T)
+        g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
+        Z = sig * math.sqrt(2 * math.pi) * math.erf(T / (2 * math.sqrt(2) * sig)) - T * g0
+        g = np.exp(-((tc - T / 2) ** 2) / (2 * sig**2))
+        s = (sig * math.sqrt(math.pi / 2) * (erf((tc - T / 2) / (math.sqrt(2) * sig))
+             + math.erf(T / (2 * math.sqrt(2) * sig))) - g0 * tc) / Z
+        inside = (t > 0) & (t < T)
+        sd = np.where(inside, (g - g0) / Z, 0.0)
+        sdd = np.where(inside, -(tc - T / 2) / sig**2 * g / Z, 0.0)
+        return s, sd, sdd
+
+    def tip(self, t):
+        """(p, ṗ, p̈) of the reference tip at times t: each shape t.shape + (2,), m, m/s, m/s²."""
+        s, sd, sdd = self.profile(t)
+        d = self.delta
+        return (self.p0 + np.multiply.outer(s, d), np.multiply.outer(sd, d),
+                np.multiply.outer(sdd, d))
+
+
+def inverse_kinematics(p, l1: float, l2: float) -> np.ndarray:
+    """Elbow-down (θ2 < 0) joint angles reaching tip position p = (x, y), rad, shape (2,).
+
+    Raises ValueError when p is outside the annulus |l1 − l2| < r < l1 + l2 or on its
+    boundary (the singular stretched or folded arm), naming the point.
+    """
+    x, y = float(p[0]), float(p[1])
+    r2 = x * x + y * y
+    c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    if not -1.0 < c2 < 1.0:
+        raise ValueError(
+            f"tip point ({x:.6g}, {y:.6g}) m is at distance {math.sqrt(r2):.6g} m from the base; "
+            f"reachable without a singularity is |l1 - l2| < r < l1 + l2 = {l1 + l2:.6g} m")
+    t2 = -math.acos(c2)
+    t1 = math.atan2(y, x) - math.atan2(l2 * math.sin(t2), l1 + l2 * math.cos(t2))
+    return np.array([t1, t2])
+
+
+@dataclass(frozen=True)
+class ReferenceMotion:
+    """The nominal joint motion along a tip line and its rigid feed-forward torque.
+
+    Attributes:
+        params: the arm (lengths and mass distribution of the rigid counterpart).
+        line: the tip line.
+    """
+
+    params: ArmParams
+    line: TipLine = field(default_factory=TipLine)
+
+    def __post_init__(self):
+        l1, l2 = self.params.link1.length, self.params.link2.length
+        p0, d = self.line.p0, self.line.delta
+        # The distance to the base along the line is convex in s: check its extremes.
+        s_star = float(np.clip(-(p0 @ d) / (d @ d), 0.0, 1.0)) if d @ d > 0 else 0.0
+        for s in (0.0, s_star, 1.0):
+            pt = p0 + s * d
+            try:
+                inverse_kinematics(pt, l1, l2)
+            except ValueError as exc:
+                which = {0.0: "start", 1.0: "end"}.get(s, f"s = {s:.4f} of the line")
+                raise ValueError(f"the tip line does not stay in the workspace at its {which}: {exc}") from None
+            r = float(np.hypot(*pt))
+            if r >= l1 + l2 - 1e-9 or r <= abs(l1 - l2) + 1e-9:
+                raise ValueError(f"the tip line passes through the singular configuration at {pt}")
+
+    @cached_property
+    def rigid(self) -> RigidArm:
+        return RigidArm(self.params)
+
+    def joints(self, t):
+        """(θ, θ̇, θ̈) of the elbow-down rigid arm at scalar time t, each (2,)."""
+        l1, l2 = self.rigid.l1, self.rigid.l2
+        p, pd, pdd = self.line.tip(float(t))
+        th = inverse_kinematics(p, l1, l2)
+        s1, c1 = math.sin(th[0]), math.cos(th[0])
+        s12, c12 = math.sin(th[0] + th[1]), math.cos(th[0] + th[1])
+        J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+        thd = np.linalg.solve(J, pd)
+        w12 = thd[0] + thd[1]
+        Jdot_thd = np.array([-l1 * c1 * thd[0] ** 2 - l2 * c12 * w12**2,
+                             -l1 * s1 * thd[0] ** 2 - l2 * s12 * w12**2])
+        thdd = np.linalg.solve(J, pdd - Jdot_thd)
+        return th, thd, thdd
+
+    def feedforward(self, t) -> np.ndarray:
+        """u_n(t): the rigid arm's inverse-dynamics torque along the reference, N m, (2,)."""
+        th, thd, thdd = self.joints(t)
+        return self.rigid.inverse_dynamics(th, thd, thdd)
+
+    def sample(self, t):
+        """Arrays over times t (shape (T,)): dict of tip (T,2), theta/theta_d/theta_dd (T,2), u (T,2)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = {k: np.zeros((t.size, 2)) for k in ("tip", "theta", "theta_d", "theta_dd", "u")}
+        out["tip"] = self.line.tip(t)[0]
+        for i, ti in enumerate(t):
+            th, thd, thdd = self.joints(ti)
+            out["theta"][i], out["theta_d"][i], out["theta_dd"][i] = th, thd, thdd
+            out["u"][i] = self.rigid.inverse_dynamics(th, thd, thdd)
+        return out
+
+    # ------------------------------------------------------------ the θ2 parameterisation
+    @cached_property
+    def _branch(self):
+        p0, d = self.line.p0, self.line.delta
+        s_star = float(np.clip(-(p0 @ d) / (d @ d), 0.0, 1.0))
+        return p0, d, s_star
+
+    @cached_property
+    def theta2_range(self) -> tuple[float, float]:
+        """(lo, hi) θ2 range of the frozen family, rad: from θ2 at the start to θ2 at the
+        end, restricted to the monotone part of θ2 along the line (the part that ends at
+        the line's end). For the default line: (−90°, −36.4°); θ2 dips to −90.16° first."""
+        l1, l2 = self.rigid.l1, self.rigid.l2
+        p0, d, s_star = self._branch
+        a = inverse_kinematics(p0, l1, l2)[1]
+        b = inverse_kinematics(p0 + s_star * d, l1, l2)[1]
+        e = inverse_kinematics(p0 + d, l1, l2)[1]
+        lo_b, hi_b = min(b, e), max(b, e)
+        lo, hi = min(a, e), max(a, e)
+        return (max(lo, lo_b), min(hi, hi_b))
+
+    def clamp_theta2(self, theta2: float) -> float:
+        lo, hi = self.theta2_range
+        return float(min(max(theta2, lo), hi))
+
+    def configuration_at_theta2(self, theta2: float) -> np.ndarray:
+        """(θ1, θ2) of the path configuration with this θ2 on the monotone part, rad.
+
+        Raises ValueError outside :attr:`theta2_range`, giving the range in degrees.
+        """
+        lo, hi = self.theta2_range
+        tol = 1e-12
+        if not (lo - tol <= theta2 <= hi + tol):
+            raise ValueError(
+                f"theta2 = {math.degrees(theta2):.4f} deg is outside the path's range "
+                f"[{math.degrees(lo):.4f}, {math.degrees(hi):.4f}] deg")
+        l1, l2 = self.rigid.l1, self.rigid.l2
+        p0, d, s_star = self._branch
+        # |p0 + s d|² = r² with r² from θ2; take the root on [s*, 1].
+        r2 = l1 * l1 + l2 * l2 + 2 * l1 * l2 * math.cos(theta2)
+        A, Bq, Cq = d @ d, 2 * p0 @ d, p0 @ p0 - r2
+        disc = max(Bq * Bq - 4 * A * Cq, 0.0)
+        roots = [(-Bq + sgn * math.sqrt(disc)) / (2 * A) for sgn in (1.0, -1.0)]
+        s = min(roots, key=lambda r: 0.0 if s_star - 1e-12 <= r <= 1 + 1e-12 else abs(r - 0.5) + 10)
+        s = min(max(s, s_star), 1.0)
+        th = inverse_kinematics(p0 + s * d, l1, l2)
+        return np.array([th[0], theta2])
