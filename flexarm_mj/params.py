@@ -84,10 +84,10 @@ class ArmParams:
 
     link1: LinkParams = field(default_factory=LinkParams)
     link2: LinkParams = field(default_factory=LinkParams)
-    hub1_inertia: float = 1.0
-    elbow_mass: float = 0.5
+    hub1_inertia: float = 0.3
+    elbow_mass: float = 0.3
     elbow_inertia: float = 0.0
-    hub2_inertia: float = 0.1
+    hub2_inertia: float = 0.05
     payload_mass: float = 0.1
     payload_inertia: float = 0.0
     damping_ratio: float = 0.02

@@ -1,0 +1,238 @@
+"""Normalized coprime factors and the Glover–McFarlane central controller (Eqs. 12-17).
+
+References: McFarlane & Glover, *Robust Controller Design Using Normalized Coprime Factor
+Plant Descriptions* (1990); Skogestad & Postlethwaite, *Multivariable Feedback Control*,
+2nd ed., Sec. 9.4 (Eqs. 9.61-9.87); Zhou, Doyle & Glover, *Robust and Optimal Control*,
+Ch. 13 and 18.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["RiccatiError", "left_ncf", "right_ncf", "normalized_coprime_factors",
+           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati"]
+
+
+class RiccatiError(ArithmeticError):
+    """A Riccati equation of the NCF problem has no stabilizing solution."""
+
+
+def _static(D):
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    return control.ss(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D)
+
+
+def _as_ss(G):
+    """StateSpace from a StateSpace, TransferFunction, or constant matrix/scalar."""
+    if isinstance(G, (control.StateSpace, control.TransferFunction)):
+        return control.ss(G)
+    return _static(G)
+
+
+def _abcd(G):
+    G = _as_ss(G)
+    if G.isdtime(strict=True):
+        raise ValueError("only continuous-time systems are supported")
+    return (np.asarray(G.A, float), np.asarray(G.B, float), np.asarray(G.C, float),
+            np.asarray(G.D, float))
+
+
+def _pbh_fail(A, B, which: str, tol: float = 1e-9):
+    """Eigenvalues λ with Re λ ≥ 0 at which [A − λI, B] (or its dual) loses rank."""
+    bad = []
+    n = A.shape[0]
+    scale = max(1.0, np.linalg.norm(A, 2))
+    for lam in np.linalg.eigvals(A):
+        if lam.real < -1e-9 * scale:
+            continue
+        Mat = np.hstack([A - lam * np.eye(n), B]) if which == "ctrb" else np.vstack([A - lam * np.eye(n), B])
+        s = np.linalg.svd(Mat, compute_uv=False)
+        if s[-1] < tol * scale:  # rank n fails: λ is uncontrollable / unobservable
+            bad.append(lam)
+    return bad
+
+
+def _sqrtm_spd(R):
+    w, V = np.linalg.eigh(0.5 * (R + R.T))
+    return (V * np.sqrt(w)) @ V.T, (V / np.sqrt(w)) @ V.T
+
+
+def _care(a, b, q, r, s=None, name=""):
+    """Stabilizing solution of aᵀX + Xa − (Xb + s) r⁻¹ (bᵀX + sᵀ) + q = 0, checked."""
+    try:
+        X = sla.solve_continuous_are(a, b, q, r, s=s)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise RiccatiError(f"the {name} Riccati equation has no stabilizing solution: {exc}") from None
+    X = 0.5 * (X + X.T)
+    s_ = np.zeros_like(b) if s is None else s
+    K = np.linalg.solve(r, b.T @ X + s_.T)
+    res = a.T @ X + X @ a - (X @ b + s_) @ K + q
+    cl = np.linalg.eigvals(a - b @ K)
+    scale = max(1.0, np.linalg.norm(q), np.linalg.norm(X) * np.linalg.norm(a))
+    if not np.all(np.isfinite(X)) or np.max(cl.real) >= 0 or np.linalg.norm(res) > 1e-6 * scale:
+        raise RiccatiError(
+            f"the {name} Riccati equation has no stabilizing solution "
+            f"(closed-loop spectral abscissa {np.max(cl.real):.3g}, residual {np.linalg.norm(res):.3g})")
+    return X
+
+
+def ncf_riccati(G):
+    """(X, Z) of Eq. 16 generalised to D ≠ 0 (Skogestad Eqs. 9.66-9.67).
+
+    With S = I + DᵀD, R = I + DDᵀ, A_r = A − B S⁻¹ Dᵀ C:
+        control:  A_rᵀ X + X A_r − X B S⁻¹ Bᵀ X + Cᵀ R⁻¹ C = 0
+        filter:   A_r Z + Z A_rᵀ − Z Cᵀ R⁻¹ C Z + B S⁻¹ Bᵀ = 0
+    Raises:
+        RiccatiError naming the equation, and why (not stabilizable / not detectable).
+    """
+    A, B, C, D = _abcd(G)
+    if A.shape[0] == 0:
+        return np.zeros((0, 0)), np.zeros((0, 0))
+    S = np.eye(D.shape[1]) + D.T @ D
+    R = np.eye(D.shape[0]) + D @ D.T
+    Ar = A - B @ np.linalg.solve(S, D.T @ C)
+    bad = _pbh_fail(A, B, "ctrb")
+    if bad:
+        raise RiccatiError(f"control Riccati equation (Eq. 16): (A, B) is not stabilizable, "
+                           f"uncontrollable modes at {np.round(bad, 6).tolist()}")
+    bad = _pbh_fail(A, C, "obsv")
+    if bad:
+        raise RiccatiError(f"filter Riccati equation (Eq. 16): (C, A) is not detectable, "
+                           f"unobservable modes at {np.round(bad, 6).tolist()}")
+    Rinv = np.linalg.inv(R)
+    Sinv = np.linalg.inv(S)
+    X = _care(Ar, B, C.T @ Rinv @ C, S, name="control (Eq. 16)")
+    Z = _care(Ar.T, C.T, B @ Sinv @ B.T, R, name="filter (Eq. 16)")
+    return X, Z
+
+
+def left_ncf(G):
+    """Normalized left coprime factors G = M⁻¹N with M M* + N N* = I (Eqs. 5-6).
+
+    Returns (M, N) as StateSpace: H = −(B Dᵀ + Z Cᵀ) R⁻¹,
+    N = R^{-1/2}[A + HC, B + HD; C, D], M = R^{-1/2}[A + HC, H; C, I].
+    """
+    A, B, C, D = _abcd(G)
+    _, Z = ncf_riccati(G)
+    R = np.eye(D.shape[0]) + D @ D.T
+    _, Rmh = _sqrtm_spd(R)
+    H = -(B @ D.T + Z @ C.T) @ np.linalg.inv(R)
+    Ah = A + H @ C
+    N = control.ss(Ah, B + H @ D, Rmh @ C, Rmh @ D)
+    M = control.ss(Ah, H, Rmh @ C, Rmh)
+    return M, N
+
+
+normalized_coprime_factors = left_ncf
+
+
+def right_ncf(G):
+    """Normalized right coprime factors G = N M⁻¹ with M*M + N*N = I.
+
+    Returns (M, N): F = −S⁻¹(DᵀC + BᵀX), M = [A + BF, B S^{-1/2}; F, S^{-1/2}],
+    N = [A + BF, B S^{-1/2}; C + DF, D S^{-1/2}].
+    """
+    A, B, C, D = _abcd(G)
+    X, _ = ncf_riccati(G)
+    S = np.eye(D.shape[1]) + D.T @ D
+    _, Smh = _sqrtm_spd(S)
+    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
+    Af = A + B @ F
+    M = control.ss(Af, B @ Smh, F, Smh)
+    N = control.ss(Af, B @ Smh, C + D @ F, D @ Smh)
+    return M, N
+
+
+def gamma_min(G) -> float:
+    """γ_min = 1/ε_max = √(1 + ρ(XZ)) (Eqs. 12-13), dimensionless, ≥ 1."""
+    X, Z = ncf_riccati(G)
+    if X.size == 0:
+        return 1.0
+    rho = max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)
+    return float(np.sqrt(1.0 + rho))
+
+
+@dataclass(frozen=True)
+class NCFSynthesis:
+    """Result of :func:`ncf_synthesis` (cf. RobustAndOptimalControl.jl's glover_mcfarlane).
+
+    Sign convention: δu = F x̂,  x̂' = A x̂ + B δu + L(C x̂ − δy)  with A + BF, A + LC
+    Hurwitz (Eq. 17); K∞ and K map δy to δu in *positive* feedback.
+
+    Attributes:
+        A, B, C: the shaped plant's matrices, (n, n), (n, m), (p, n).
+        F: state-feedback gain, (m, n).  L: observer gain, (n, p).
+        X, Z: control and filter Riccati solutions of Eq. 16, (n, n).
+        gamma: the γ used; gamma_min: the optimum; epsilon_max = 1/gamma_min.
+        shaped: Gs = W2 G W1.  K_inf: controller for Gs.  K = W1 K∞ W2: for G.
+        W1, W2: the weights (StateSpace; identity when not given).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    F: np.ndarray
+    L: np.ndarray
+    X: np.ndarray
+    Z: np.ndarray
+    gamma: float
+    gamma_min: float
+    shaped: control.StateSpace
+    K_inf: control.StateSpace
+    K: control.StateSpace
+    W1: control.StateSpace
+    W2: control.StateSpace
+
+    @property
+    def epsilon_max(self) -> float:
+        return 1.0 / self.gamma_min
+
+    @property
+    def epsilon(self) -> float:
+        return 1.0 / self.gamma
+
+
+def ncf_synthesis(G, W1=None, W2=None, gamma: float | None = None, factor: float = 1.1) -> NCFSynthesis:
+    """Glover–McFarlane loop-shaping design with the explicit central controller (Eqs. 14-17).
+
+    Args:
+        G: plant, StateSpace (p outputs, m inputs).
+        W1: precompensator (m × m), W2: postcompensator (p × p); identity when None.
+        gamma: absolute γ (the paper uses 4.6); must exceed γ_min of Gs = W2 G W1.
+        factor: γ = factor · γ_min when gamma is None; must be > 1.
+    Returns:
+        NCFSynthesis; K∞ = [A + BF + LC, −L; F, 0] (positive feedback), K = W1 K∞ W2.
+    Raises:
+        ValueError: γ ≤ γ_min (the message gives γ_min), factor ≤ 1, or Gs not strictly
+            proper (the observer form of Eq. 17 needs D = 0).
+        RiccatiError: a Riccati equation has no stabilizing solution (it says which).
+    """
+    G = control.ss(G)
+    W1 = _static(np.eye(G.ninputs)) if W1 is None else _as_ss(W1)
+    W2 = _static(np.eye(G.noutputs)) if W2 is None else _as_ss(W2)
+    Gs = control.ss(W2 * G * W1)
+    A, B, C, D = _abcd(Gs)
+    if np.any(np.abs(D) > 0):
+        raise ValueError("ncf_synthesis needs a strictly proper shaped plant (D = 0) for the "
+                         "observer form of Eq. 17; got a nonzero D")
+    X, Z = ncf_riccati(Gs)
+    gmin = float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)))
+    if gamma is None:
+        if not factor > 1.0:
+            raise ValueError(f"factor must be > 1 (γ = factor·γ_min), got {factor!r}")
+        gamma = factor * gmin
+    elif not gamma > gmin:
+        raise ValueError(f"gamma = {gamma:.6g} must exceed gamma_min = {gmin:.6g} of the shaped plant")
+    n = A.shape[0]
+    F = -B.T @ X
+    W = (1.0 - gamma**2) * np.eye(n) + X @ Z  # W = I + (XZ − γ²I), Eq. 15
+    L = gamma**2 * np.linalg.solve(W.T, Z @ C.T)
+    K_inf = control.ss(A + B @ F + L @ C, -L, F, np.zeros((F.shape[0], L.shape[1])))
+    K = control.ss(W1 * K_inf * W2)
+    return NCFSynthesis(A=A, B=B, C=C, F=F, L=L, X=X, Z=Z, gamma=float(gamma), gamma_min=gmin,
+                        shaped=Gs, K_inf=K_inf, K=K, W1=W1, W2=W2)
