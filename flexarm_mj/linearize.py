@@ -23,7 +23,7 @@ import numpy as np
 from .arm import AssumedModesArm
 from .trajectory import ReferenceMotion
 
-__all__ = ["OUTPUTS", "Linearization", "linearize", "linearize_along", "nominal_state", "frozen_plant",
+__all__ = ["OUTPUTS", "Linearization", "linearize", "linearize_along", "nominal_state", "frozen_plant", "frozen_matrices",
            "output_matrix", "state_names"]
 
 #: Output sets of the frozen plant: the paper's tip position, the joint encoders, or both.
@@ -135,6 +135,25 @@ def linearize_along(arm: AssumedModesArm, ref: ReferenceMotion, t: float, output
     return linearize(arm, q, qd, u, qdd_nominal=qdd, outputs=outputs)
 
 
+def frozen_matrices(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
+                    ref: ReferenceMotion | None = None):
+    """(A, B, C) of the frozen plant P(θ2) as numpy arrays (see :func:`frozen_plant`)."""
+    _check_outputs(outputs)
+    if ref is None:
+        ref = ReferenceMotion(arm.params)
+    th = ref.configuration_at_theta2(theta2)
+    nq = arm.nq
+    q = np.zeros(nq)
+    q[:2] = th
+    Minv = np.linalg.inv(arm.mass_matrix(q))
+    A = np.zeros((2 * nq, 2 * nq))
+    A[:nq, nq:] = np.eye(nq)
+    A[nq:, :nq] = -Minv @ arm.K
+    A[nq:, nq:] = -Minv @ arm.D
+    B = np.vstack([np.zeros((nq, 2)), Minv @ arm.B])
+    return A, B, output_matrix(arm, q, outputs)
+
+
 def frozen_plant(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
                  ref: ReferenceMotion | None = None) -> control.StateSpace:
     """The frozen plant P(θ2): the linearisation at rest at the path configuration with
@@ -147,22 +166,7 @@ def frozen_plant(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
     Returns:
         StateSpace with 2 nq states, inputs [u1, u2] (N m), named states and outputs.
     """
-    _check_outputs(outputs)
-    if ref is None:
-        ref = ReferenceMotion(arm.params)
-    th = ref.configuration_at_theta2(theta2)
-    nq = arm.nq
-    q = np.zeros(nq)
-    q[:2] = th
-    M = arm.mass_matrix(q)
-    Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((nq, nq)), np.eye(nq)], [-Minv @ arm.K, -Minv @ arm.D]])
-    B = np.vstack([np.zeros((nq, 2)), Minv @ arm.B])
-    C = output_matrix(arm, q, outputs)
-    D = np.zeros((C.shape[0], 2))
-    return control.ss(A, B, C, D, states=state_names(arm), inputs=["u1", "u2"],
-                      outputs=output_names(outputs),
+    A, B, C = frozen_matrices(arm, theta2, outputs, ref)
+    return control.ss(A, B, C, np.zeros((C.shape[0], 2)), states=state_names(arm),
+                      inputs=["u1", "u2"], outputs=output_names(outputs),
                       name=f"P_theta2_{math.degrees(theta2):+.0f}deg")
-
-
-

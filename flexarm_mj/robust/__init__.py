@@ -17,6 +17,7 @@ from .ncf import (
     normalized_coprime_factors,
     ncf_synthesis,
     right_ncf,
+    shape_plant,
 )
 from .norms import (
     closed_loop_four_block,
@@ -31,6 +32,6 @@ from .norms import (
 
 __all__ = [
     "NCFSynthesis", "RiccatiError", "gamma_min", "left_ncf", "right_ncf",
-    "normalized_coprime_factors", "ncf_synthesis", "closed_loop_four_block", "coprime_distance",
+    "normalized_coprime_factors", "ncf_synthesis", "shape_plant", "closed_loop_four_block", "coprime_distance",
     "epsilon_max_hankel", "gap_metric", "hankel_norm", "hinf_norm", "ncf_margin", "nu_gap",
 ]

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.linalg as sla
 
 __all__ = ["RiccatiError", "left_ncf", "right_ncf", "normalized_coprime_factors",
-           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati"]
+           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati", "shape_plant"]
 
 
 class RiccatiError(ArithmeticError):
@@ -79,6 +79,30 @@ def _care(a, b, q, r, s=None, name=""):
             f"the {name} Riccati equation has no stabilizing solution "
             f"(closed-loop spectral abscissa {np.max(cl.real):.3g}, residual {np.linalg.norm(res):.3g})")
     return X
+
+
+def shape_plant(G, W1=None, W2=None) -> control.StateSpace:
+    """Gs = W2 G W1 with a fixed state order [G's states, W1's, W2's] (strictly proper G).
+
+    python-control's series products do not promise a state order; the scheduling law
+    needs one, since it interpolates gains across plants in shared coordinates.
+    """
+    A, B, C, D = _abcd(G)
+    if np.any(D):
+        raise ValueError("shape_plant needs a strictly proper plant G (D = 0)")
+    m, p = B.shape[1], C.shape[0]
+    A1, B1, C1, D1 = _abcd(_static(np.eye(m)) if W1 is None else W1)
+    A2, B2, C2, D2 = _abcd(_static(np.eye(p)) if W2 is None else W2)
+    n, n1, n2 = A.shape[0], A1.shape[0], A2.shape[0]
+    # u -> W1 -> G -> W2: x' = A x + B (C1 x1 + D1 u), x1' = A1 x1 + B1 u, x2' = A2 x2 + B2 C x.
+    As = np.block([
+        [A, B @ C1, np.zeros((n, n2))],
+        [np.zeros((n1, n)), A1, np.zeros((n1, n2))],
+        [B2 @ C, np.zeros((n2, n1)), A2],
+    ])
+    Bs = np.vstack([B @ D1, B1, np.zeros((n2, B1.shape[1]))])
+    Cs = np.hstack([D2 @ C, np.zeros((D2.shape[0], n1)), C2])
+    return control.ss(As, Bs, Cs, np.zeros((Cs.shape[0], Bs.shape[1])))
 
 
 def ncf_riccati(G):
@@ -169,7 +193,7 @@ class NCFSynthesis:
         F: state-feedback gain, (m, n).  L: observer gain, (n, p).
         X, Z: control and filter Riccati solutions of Eq. 16, (n, n).
         gamma: the γ used; gamma_min: the optimum; epsilon_max = 1/gamma_min.
-        shaped: Gs = W2 G W1.  K_inf: controller for Gs.  K = W1 K∞ W2: for G.
+        shaped: Gs = W2 G W1, states [G, W1, W2] (:func:`shape_plant`).  K_inf: controller for Gs.  K = W1 K∞ W2: for G.
         W1, W2: the weights (StateSpace; identity when not given).
     """
 
@@ -215,11 +239,11 @@ def ncf_synthesis(G, W1=None, W2=None, gamma: float | None = None, factor: float
     G = control.ss(G)
     W1 = _static(np.eye(G.ninputs)) if W1 is None else _as_ss(W1)
     W2 = _static(np.eye(G.noutputs)) if W2 is None else _as_ss(W2)
-    Gs = control.ss(W2 * G * W1)
-    A, B, C, D = _abcd(Gs)
-    if np.any(np.abs(D) > 0):
-        raise ValueError("ncf_synthesis needs a strictly proper shaped plant (D = 0) for the "
+    if np.any(np.asarray(G.D)):
+        raise ValueError("ncf_synthesis needs a strictly proper plant (D = 0) for the "
                          "observer form of Eq. 17; got a nonzero D")
+    Gs = shape_plant(G, W1, W2)
+    A, B, C, _ = _abcd(Gs)
     X, Z = ncf_riccati(Gs)
     gmin = float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)))
     if gamma is None:

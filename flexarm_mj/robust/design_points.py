@@ -1,0 +1,89 @@
+"""Design-point selection along the scheduling parameter (Sec. V, Eqs. 20 and 25)."""
+
+from __future__ import annotations
+
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ncf import gamma_min
+from .norms import coprime_distance
+
+__all__ = ["DesignPointSelection", "select_design_points"]
+
+
+@dataclass(frozen=True)
+class DesignPointSelection:
+    """Result of :func:`select_design_points`.
+
+    Attributes:
+        points: the selected values of the parameter (same units as the grid).
+        epsilon_max: ε_k,max at each selected point.
+        grid: the parameter grid marched along, shape (G,).
+        distance: for each grid value, the Eq. 20 distance to the design point that
+            covers it, shape (G,).
+        delta_n: the unmodelled-dynamics bound ‖Δ_N‖∞ used (0 for Eq. 20).
+    """
+
+    points: tuple
+    epsilon_max: tuple
+    grid: np.ndarray
+    distance: np.ndarray
+    delta_n: float
+
+
+def select_design_points(shaped_plant: Callable[[float], object], grid: Sequence[float],
+                         delta_n: float = 0.0, safety: float = 1.0) -> DesignPointSelection:
+    """March along ``grid`` from its first value; place the next design point at the last
+    grid value whose shaped plant stays within ε_k,max − ‖Δ_N‖∞ of the current one.
+
+    Eq. 20: ‖N_k − N_{k+1}, M_k − M_{k+1}‖∞ < ε_k,max; Eq. 25 subtracts ‖Δ_N‖∞ when an
+    unmodelled-dynamics bound is given. ``safety`` ∈ (0, 1] scales the allowed distance.
+
+    Args:
+        shaped_plant: parameter value -> shaped plant Gs (StateSpace).
+        grid: increasing parameter values (e.g. θ2 in rad).
+    Raises:
+        ValueError: when ‖Δ_N‖∞ ≥ ε_k,max at a design point (no neighbourhood is covered).
+    """
+    grid = np.asarray(grid, dtype=float)
+    if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
+        raise ValueError("grid must be a strictly increasing 1-D sequence of at least 2 values")
+    if not delta_n >= 0:
+        raise ValueError(f"delta_n must be >= 0, got {delta_n!r}")
+    if not 0 < safety <= 1:
+        raise ValueError(f"safety must be in (0, 1], got {safety!r}")
+    plants = [shaped_plant(float(g)) for g in grid]
+    points, eps = [float(grid[0])], []
+    dist = np.zeros(grid.size)
+    k = 0
+    while True:
+        e = 1.0 / gamma_min(plants[k])
+        eps.append(e)
+        allowed = safety * (e - delta_n)
+        if allowed <= 0:
+            raise ValueError(
+                f"at the design point {grid[k]:.6g} the unmodelled-dynamics bound ||Delta_N|| = "
+                f"{delta_n:.4g} is not below epsilon_max = {e:.4g}: no neighbourhood is covered")
+        nxt = None
+        for i in range(k + 1, grid.size):
+            d = coprime_distance(plants[k], plants[i])
+            dist[i] = d
+            if d >= allowed:
+                nxt = max(i - 1, k + 1)
+                break
+        if nxt is None:
+            break
+        # Grid points past nxt are re-measured from the new design point.
+        k = nxt
+        points.append(float(grid[k]))
+        dist[k] = 0.0
+        if k == grid.size - 1:
+            break
+    return DesignPointSelection(points=tuple(points), epsilon_max=tuple(eps), grid=grid,
+                                distance=dist, delta_n=float(delta_n))
+
+
+

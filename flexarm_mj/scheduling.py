@@ -1,0 +1,340 @@
+"""Scheduling observer-based compensators between design points (Sec. VI, Theorems 1-2,
+corollary, Eqs. 26-40), the rivals the paper argues against, and frozen-point certificates.
+
+Sign convention (the paper's, Eq. 26): δu = F x̂,  x̂' = A x̂ + B δu + L(C x̂ − δy),
+A + BF and A + LC Hurwitz. Between design points θ_k and θ_{k+1},
+λ = (θ − θ_k)/(θ_{k+1} − θ_k) ∈ [0, 1].
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = [
+    "SchedulingError", "spd_sqrt", "lyapunov_similarity", "theorem1_interpolation",
+    "DesignPoint", "Scheduler", "PaperScheduler", "NaiveScheduler", "SwitchingScheduler",
+    "LTIScheduler", "GainTable", "frozen_closed_loop", "spectral_abscissa",
+]
+
+#: Condition number above which T_F / T_L are treated as singular (the remark after
+#: Theorem 2: the pair is then numerically uncontrollable / unobservable).
+COND_LIMIT = 1e10
+
+
+class SchedulingError(ArithmeticError):
+    """Eq. 32 or 35 has no unique solution, or T_F / T_L is singular or badly conditioned."""
+
+
+def spd_sqrt(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(P^{1/2}, P^{-1/2}) of a symmetric positive definite matrix by eigendecomposition
+    of its symmetric part (rounding can make P slightly non-symmetric)."""
+    w, V = np.linalg.eigh(0.5 * (P + P.T))
+    if w[0] <= 0:
+        raise SchedulingError(f"matrix is not positive definite (smallest eigenvalue {w[0]:.3g})")
+    r = np.sqrt(w)
+    return (V * r) @ V.T, (V / r) @ V.T
+
+
+def _lyap(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """SPD P with Aᵀ P + P A = −Q (Eq. 27); scipy solves a X + X aᴴ = q, hence a = Aᵀ, q = −Q."""
+    P = sla.solve_continuous_lyapunov(A.T, -Q)
+    return 0.5 * (P + P.T)
+
+
+def lyapunov_similarity(A0: np.ndarray, A1: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """T1 = P1^{-1/2} P0^{1/2} of Eq. 28 for Hurwitz A0, A1 and SPD Q."""
+    P0, P1 = _lyap(A0, Q), _lyap(A1, Q)
+    return spd_sqrt(P1)[1] @ spd_sqrt(P0)[0]
+
+
+def theorem1_interpolation(A0, A1, lam: float, Q=None, T1=None) -> np.ndarray:
+    """A_λ = (1 − λ) A0 + λ T1⁻¹ A1 T1 (Eq. 29): Hurwitz for λ ∈ [0, 1]."""
+    Q = np.eye(A0.shape[0]) if Q is None else Q
+    T1 = lyapunov_similarity(A0, A1, Q) if T1 is None else T1
+    return (1 - lam) * A0 + lam * np.linalg.solve(T1, A1 @ T1)
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """One design: the shaped plant (A, B, C) at θ (rad) and its gains F (m, n), L (n, p)."""
+
+    theta: float
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    F: np.ndarray
+    L: np.ndarray
+
+    @classmethod
+    def from_synthesis(cls, theta: float, syn) -> "DesignPoint":
+        return cls(theta=float(theta), A=syn.A, B=syn.B, C=syn.C, F=syn.F, L=syn.L)
+
+
+PlantFamily = Callable[[float], tuple]  # θ -> (A, B, C) of the shaped frozen plant
+
+
+class Scheduler(ABC):
+    """F(θ), L(θ) and the controller matrices of Eq. 38 at any θ in the design range.
+
+    Args:
+        points: design points, θ increasing.
+        family: θ -> (A, B, C) of the shaped frozen plant, in the design points' state
+            coordinates (needed by every scheme whose observer uses the plant at θ).
+    """
+
+    name = "scheduler"
+
+    def __init__(self, points: Sequence[DesignPoint], family: PlantFamily):
+        if len(points) < 1:
+            raise ValueError("at least one design point is needed")
+        th = [p.theta for p in points]
+        if any(b <= a for a, b in zip(th, th[1:])):
+            raise ValueError(f"design points must have increasing theta, got {th}")
+        self.points = tuple(points)
+        self.family = family
+        self.thetas = np.array(th)
+
+    @property
+    def theta_range(self) -> tuple[float, float]:
+        return float(self.thetas[0]), float(self.thetas[-1])
+
+    def locate(self, theta: float) -> tuple[int, float]:
+        """(k, λ): the interval [θ_k, θ_k+1] holding θ (clamped to the range) and λ in it."""
+        lo, hi = self.theta_range
+        theta = min(max(theta, lo), hi)
+        if len(self.points) == 1:
+            return 0, 0.0
+        k = int(np.clip(np.searchsorted(self.thetas, theta, side="right") - 1, 0, len(self.points) - 2))
+        lam = (theta - self.thetas[k]) / (self.thetas[k + 1] - self.thetas[k])
+        return k, float(min(max(lam, 0.0), 1.0))
+
+    @abstractmethod
+    def gains(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """(F, L) at θ, shapes (m, n), (n, p)."""
+
+    def controller(self, theta: float):
+        """(A, B, C, F, L) of the observer-based controller used at θ (Eq. 38)."""
+        A, B, C = self.family(theta)
+        F, L = self.gains(theta)
+        return A, B, C, F, L
+
+
+class LTIScheduler(Scheduler):
+    """One fixed LTI controller: the design at point ``index`` (its own A, B, C, F, L)."""
+
+    def __init__(self, points, family, index: int = 0):
+        super().__init__(points, family)
+        if not -len(points) <= index < len(points):
+            raise ValueError(f"index must be in 0..{len(points) - 1}, got {index}")
+        self.index = index % len(points)
+        self.name = f"lti-{abs(round(math.degrees(points[self.index].theta)))}"
+
+    def gains(self, theta):
+        p = self.points[self.index]
+        return p.F, p.L
+
+    def controller(self, theta):
+        p = self.points[self.index]
+        return p.A, p.B, p.C, p.F, p.L
+
+
+class SwitchingScheduler(Scheduler):
+    """The nearest design point's whole controller (A, B, C, F, L)."""
+
+    name = "switching"
+
+    def _nearest(self, theta):
+        return self.points[int(np.argmin(np.abs(self.thetas - theta)))]
+
+    def gains(self, theta):
+        p = self._nearest(theta)
+        return p.F, p.L
+
+    def controller(self, theta):
+        p = self._nearest(theta)
+        return p.A, p.B, p.C, p.F, p.L
+
+
+class NaiveScheduler(Scheduler):
+    """Linear interpolation of F and L between design points; observer on the plant at θ."""
+
+    name = "naive"
+
+    def gains(self, theta):
+        k, lam = self.locate(theta)
+        if len(self.points) == 1:
+            return self.points[0].F, self.points[0].L
+        p0, p1 = self.points[k], self.points[k + 1]
+        return (1 - lam) * p0.F + lam * p1.F, (1 - lam) * p0.L + lam * p1.L
+
+
+@dataclass(frozen=True)
+class _Interval:
+    TF1: np.ndarray
+    TF1inv_AF1_TF1: np.ndarray
+    F1_TF1: np.ndarray
+    TL1: np.ndarray
+    TL1inv_AL1_TL1: np.ndarray
+    TL1inv_L1: np.ndarray
+
+
+class PaperScheduler(Scheduler):
+    """The paper's law: F_λ of Eq. 39 (Theorem 2) and L_λ of Eq. 40 (corollary).
+
+    F_λ = [(1−λ)F0 + λ F1 T_F1] T_F⁻¹ with A_λ T_F − T_F Ā_F = −B_λ F̄ (Eq. 32);
+    L_λ = T_L[(1−λ)L0 + λ T_L1⁻¹ L1] with Ā_L T_L⁻¹ − T_L⁻¹ A_λ = L̄ C_λ (Eq. 35).
+    Then A_λ + B_λF_λ = T_F Ā_F T_F⁻¹ and A_λ + L_λC_λ = T_L Ā_L T_L⁻¹ are Hurwitz.
+
+    Args:
+        Q: the SPD weight of Eqs. 30 and 33 (default I); scaling Q changes nothing.
+        cond_limit: condition number of T_F, T_L above which a SchedulingError is raised.
+    """
+
+    name = "scheduled"
+
+    def __init__(self, points, family, Q=None, cond_limit: float = COND_LIMIT):
+        super().__init__(points, family)
+        n = points[0].A.shape[0]
+        self.Q = np.eye(n) if Q is None else np.asarray(Q, dtype=float)
+        if self.Q.shape != (n, n) or np.linalg.eigvalsh(0.5 * (self.Q + self.Q.T))[0] <= 0:
+            raise ValueError(f"Q must be a symmetric positive definite ({n}, {n}) matrix")
+        self.cond_limit = cond_limit
+        self._intervals = []
+        for p0, p1 in zip(self.points, self.points[1:]):
+            AF0, AF1 = p0.A + p0.B @ p0.F, p1.A + p1.B @ p1.F
+            AL0, AL1 = p0.A + p0.L @ p0.C, p1.A + p1.L @ p1.C
+            TF1 = lyapunov_similarity(AF0, AF1, self.Q)
+            TL1 = lyapunov_similarity(AL0, AL1, self.Q)
+            self._intervals.append(_Interval(
+                TF1=TF1, TF1inv_AF1_TF1=np.linalg.solve(TF1, AF1 @ TF1), F1_TF1=p1.F @ TF1,
+                TL1=TL1, TL1inv_AL1_TL1=np.linalg.solve(TL1, AL1 @ TL1),
+                TL1inv_L1=np.linalg.solve(TL1, p1.L)))
+        self.last_conditions = (1.0, 1.0)
+
+    def interpolants(self, theta: float):
+        """(k, λ, Ā_F, F̄, Ā_L, L̄) at θ."""
+        k, lam = self.locate(theta)
+        p0 = self.points[k]
+        if len(self.points) == 1:
+            return k, lam, p0.A + p0.B @ p0.F, p0.F, p0.A + p0.L @ p0.C, p0.L
+        iv = self._intervals[k]
+        AFb = (1 - lam) * (p0.A + p0.B @ p0.F) + lam * iv.TF1inv_AF1_TF1
+        Fb = (1 - lam) * p0.F + lam * iv.F1_TF1
+        ALb = (1 - lam) * (p0.A + p0.L @ p0.C) + lam * iv.TL1inv_AL1_TL1
+        Lb = (1 - lam) * p0.L + lam * iv.TL1inv_L1
+        return k, lam, AFb, Fb, ALb, Lb
+
+    def transforms(self, theta: float, A=None, B=None, C=None, strict: bool = True):
+        """(T_F, T_L⁻¹, F_λ, L_λ) at θ from Eqs. 32 and 35.
+
+        strict: also check that the Sylvester equations have unique solutions (eigenvalue
+        separation of A_λ from Ā_F and from Ā_L); the runtime path skips this and relies on
+        the condition numbers of T_F and T_L, which blow up as the separation closes.
+        Raises SchedulingError naming the point and the condition number.
+        """
+        if A is None:
+            A, B, C = self.family(theta)
+        k, lam, AFb, Fb, ALb, Lb = self.interpolants(theta)
+        where = f"theta = {math.degrees(theta):.4f} deg (interval {k}, lambda = {lam:.4f})"
+        if strict:
+            scale = max(1.0, np.linalg.norm(A, 2))
+            for sep, eq, pair in ((_separation(A, AFb), "32", "A_lambda and Abar_F"),
+                                  (_separation(ALb, A), "35", "Abar_L and A_lambda")):
+                if sep < 1e-12 * scale:
+                    raise SchedulingError(f"Eq. {eq} has no unique solution at {where}: {pair} "
+                                          f"share an eigenvalue (separation {sep:.3g})")
+        # Eq. 32: A T − T Ā_F = −B F̄   (scipy: a x + x b = q).
+        TF = sla.solve_sylvester(A, -AFb, -B @ Fb)
+        # Eq. 35 with Y = T_L⁻¹: Ā_L Y − Y A = L̄ C.
+        Y = sla.solve_sylvester(ALb, -A, Lb @ C)
+        cF, cY = np.linalg.cond(TF), np.linalg.cond(Y)
+        self.last_conditions = (cF, cY)
+        for c, name, eq in ((cF, "T_F", "32"), (cY, "T_L", "35")):
+            if not np.isfinite(c) or c > self.cond_limit:
+                raise SchedulingError(f"{name} of Eq. {eq} is singular or badly conditioned at "
+                                      f"{where}: cond({name}) = {c:.3g} > {self.cond_limit:.3g}")
+        F = np.linalg.solve(TF.T, Fb.T).T  # F̄ T_F⁻¹
+        L = np.linalg.solve(Y, Lb)  # T_L L̄ with T_L = Y⁻¹
+        return TF, Y, F, L
+
+    def gains(self, theta, A=None, B=None, C=None):
+        return self.transforms(theta, A, B, C, strict=False)[2:]
+
+    def controller(self, theta):
+        A, B, C = self.family(theta)
+        F, L = self.gains(theta, A, B, C)
+        return A, B, C, F, L
+
+
+def _separation(A1: np.ndarray, A2: np.ndarray) -> float:
+    """min |λ_i(A1) − μ_j(A2)|: Sylvester A1 X − X A2 = R has a unique solution iff > 0."""
+    e1, e2 = np.linalg.eigvals(A1), np.linalg.eigvals(A2)
+    return float(np.min(np.abs(e1[:, None] - e2[None, :])))
+
+
+def frozen_closed_loop(plant: tuple, controller: tuple) -> np.ndarray:
+    """A of the frozen loop: plant (A, B, C) with the observer-based controller
+    (Ac, Bc, Cc, F, L): x' = A x + B F x̂, x̂' = (Ac + Bc F + L Cc) x̂ − L C x. Shape (2n, 2n).
+    With the controller's (Ac, Bc, Cc) equal to the plant's this is Eq. 37 up to the
+    similarity (x, x̂) -> (x, x − x̂)."""
+    A, B, C = plant
+    Ac, Bc, Cc, F, L = controller
+    return np.block([[A, B @ F], [-L @ C, Ac + Bc @ F + L @ Cc]])
+
+
+def spectral_abscissa(A: np.ndarray) -> float:
+    """max Re λ(A), 1/s."""
+    return float(np.max(np.linalg.eigvals(A).real))
+
+
+class GainTable:
+    """Precomputed F(θ), L(θ), A(θ), B(θ), C(θ) on a θ grid, linearly interpolated.
+
+    The online laws solve two Sylvester equations per evaluation; the table costs two
+    array interpolations. ``max_error`` reports the worst relative interpolation error of
+    F and L measured at the grid's midpoints against the exact scheduler.
+    """
+
+    def __init__(self, scheduler: Scheduler, n: int = 401):
+        lo, hi = scheduler.theta_range
+        self.grid = np.linspace(lo, hi, n)
+        mats = [scheduler.controller(float(t)) for t in self.grid]
+        self._stack = [np.array([m[i] for m in mats]) for i in range(5)]
+        self.scheduler = scheduler
+        self.name = scheduler.name
+
+    @property
+    def theta_range(self):
+        return float(self.grid[0]), float(self.grid[-1])
+
+    def _interp(self, theta):
+        g = self.grid
+        theta = min(max(theta, g[0]), g[-1])
+        i = int(min(np.searchsorted(g, theta, side="right") - 1, g.size - 2))
+        w = (theta - g[i]) / (g[i + 1] - g[i])
+        return i, w
+
+    def controller(self, theta: float):
+        i, w = self._interp(theta)
+        return tuple((1 - w) * s[i] + w * s[i + 1] for s in self._stack)
+
+    def gains(self, theta: float):
+        A, B, C, F, L = self.controller(theta)
+        return F, L
+
+    def max_error(self) -> dict:
+        """Worst relative error ‖X_table − X_exact‖/‖X_exact‖ for F and L at grid midpoints."""
+        mids = 0.5 * (self.grid[:-1] + self.grid[1:])
+        eF = eL = 0.0
+        for t in mids:
+            F, L = self.gains(float(t))
+            Fx, Lx = self.scheduler.gains(float(t))
+            eF = max(eF, np.linalg.norm(F - Fx) / np.linalg.norm(Fx))
+            eL = max(eL, np.linalg.norm(L - Lx) / np.linalg.norm(Lx))
+        return {"F": float(eF), "L": float(eL)}
