@@ -24,7 +24,7 @@ from .arm import AssumedModesArm
 from .trajectory import ReferenceMotion
 
 __all__ = ["OUTPUTS", "Linearization", "linearize", "linearize_along", "nominal_state", "frozen_plant", "frozen_matrices",
-           "output_matrix", "state_names"]
+           "output_matrix", "state_names", "crossover_frequency"]
 
 #: Output sets of the frozen plant: the paper's tip position, the joint encoders, or both.
 OUTPUTS = ("tip", "joints", "both")
@@ -170,3 +170,27 @@ def frozen_plant(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
     return control.ss(A, B, C, np.zeros((C.shape[0], 2)), states=state_names(arm),
                       inputs=["u1", "u2"], outputs=output_names(outputs),
                       name=f"P_theta2_{math.degrees(theta2):+.0f}deg")
+
+
+def crossover_frequency(P, input_index: int | None = None, w=None) -> float:
+    """Lowest frequency (rad/s) at which the gain falls through 1: ‖P(jω) e_i‖ for one
+    input column (input_index, e.g. 0 for u1 to the tip as in the paper's Fig. 2a) or
+    σ̄(P(jω)) for all inputs. Found on a log grid, then refined by bisection."""
+    w = np.logspace(-3, 4, 2000) if w is None else np.asarray(w, dtype=float)
+
+    def gain(x):
+        G = P(1j * x)
+        G = np.atleast_2d(G)
+        if input_index is not None:
+            return float(np.linalg.norm(G[:, input_index]))
+        return float(np.linalg.norm(G, 2))
+
+    g = np.array([gain(x) for x in w])
+    idx = np.where((g[:-1] >= 1.0) & (g[1:] < 1.0))[0]
+    if idx.size == 0:
+        return float("nan")
+    lo, hi = w[idx[0]], w[idx[0] + 1]
+    for _ in range(50):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if gain(mid) >= 1.0 else (lo, mid)
+    return float(math.sqrt(lo * hi))

@@ -1,0 +1,141 @@
+"""The fixed-rate closed loop shared by every plant, its result and metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .plants.base import Plant, SimulationDiverged
+
+__all__ = ["LoopOptions", "LoopResult", "run_loop"]
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Sampled-data effects applied between plant and controller.
+
+    Attributes:
+        noise_std: standard deviation of white measurement noise per sensor (SENSOR_NAMES
+            order: m, m, rad, rad, rad/s, rad/s); None for none.
+        delay: 0 or 1 control samples of measurement delay.
+        torque_limit: |u_i| ≤ limit (N m), None for none.
+        seed: seed of the noise generator (same seed, same run).
+    """
+
+    noise_std: tuple | None = None
+    delay: int = 0
+    torque_limit: float | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.delay not in (0, 1):
+            raise ValueError(f"LoopOptions.delay must be 0 or 1 samples, got {self.delay!r}")
+        if self.torque_limit is not None and not self.torque_limit > 0:
+            raise ValueError(f"LoopOptions.torque_limit must be > 0 N m, got {self.torque_limit!r}")
+        if self.noise_std is not None:
+            ns = np.asarray(self.noise_std, dtype=float)
+            if ns.shape != (6,) or np.any(ns < 0) or not np.all(np.isfinite(ns)):
+                raise ValueError("LoopOptions.noise_std must be 6 non-negative numbers (one per sensor)")
+
+
+@dataclass
+class LoopResult:
+    """A closed-loop run. Arrays over the T logged ticks.
+
+    Attributes:
+        t: (T,) s.  sensors: (T, 6) as the plant reported them (before noise).
+        torque: (T, 2) N m applied.  tip_ref: (T, 2) m.  theta_ref: (T, 2) rad.
+        q: (T, nq) assumed-modes coordinates where the plant has them, else None.
+        diverged_at: time of divergence (s) or None; reason: its message.
+    """
+
+    t: np.ndarray
+    sensors: np.ndarray
+    torque: np.ndarray
+    tip_ref: np.ndarray
+    theta_ref: np.ndarray
+    q: np.ndarray | None = None
+    diverged_at: float | None = None
+    reason: str = ""
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def stable(self) -> bool:
+        return self.diverged_at is None
+
+    @property
+    def tip(self) -> np.ndarray:
+        return self.sensors[:, :2]
+
+    @property
+    def tip_error(self) -> np.ndarray:
+        return np.linalg.norm(self.sensors[:, :2] - self.tip_ref, axis=1)
+
+    def metrics(self) -> dict:
+        """RMS, max and final tip error (m), peak |torque| (N m), stability."""
+        e = self.tip_error
+        return {
+            "stable": self.stable,
+            "diverged_at_s": self.diverged_at,
+            "rms_tip_error_m": float(np.sqrt(np.mean(e**2))) if e.size else float("nan"),
+            "max_tip_error_m": float(np.max(e)) if e.size else float("nan"),
+            "final_tip_error_m": float(e[-1]) if e.size else float("nan"),
+            "peak_torque_Nm": float(np.max(np.abs(self.torque))) if e.size else float("nan"),
+            "duration_s": float(self.t[-1]) if e.size else 0.0,
+        }
+
+
+def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions | None = None,
+             raise_on_divergence: bool = False) -> LoopResult:
+    """Run ``controller`` on ``plant`` every plant.control_dt for t_final seconds.
+
+    The controller is called as controller(k, sensors) -> torque (2,) at tick k (t = k·dt),
+    with the torque held until the next tick. A divergence ends the run: the result keeps
+    what was logged up to it and records when and why (or re-raises with
+    raise_on_divergence).
+    """
+    if not t_final > 0:
+        raise ValueError(f"t_final must be > 0 s, got {t_final!r}")
+    opts = options or LoopOptions()
+    dt = plant.control_dt
+    n = int(round(t_final / dt))
+    rng = np.random.default_rng(opts.seed)
+    noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
+    has_q = hasattr(plant, "q")
+    T, S, U, Q = [], [], [], []
+    prev = None
+    diverged_at, reason = None, ""
+    controller.reset()
+    for k in range(n + 1):
+        s = plant.sensors()
+        seen = s if noise is None else s + noise * rng.standard_normal(6)
+        if opts.delay:
+            seen, prev = (seen if prev is None else prev), seen
+        u = np.asarray(controller(k, seen), dtype=float)
+        if opts.torque_limit is not None:
+            u = np.clip(u, -opts.torque_limit, opts.torque_limit)
+        if not np.all(np.isfinite(u)):
+            diverged_at, reason = k * dt, "controller returned a non-finite torque"
+            break
+        T.append(k * dt)
+        S.append(s)
+        U.append(u)
+        if has_q:
+            Q.append(plant.q.copy())
+        if k == n:
+            break
+        try:
+            plant.step(u)
+        except SimulationDiverged as exc:
+            if raise_on_divergence:
+                raise
+            diverged_at, reason = exc.time, exc.reason
+            break
+    t = np.array(T)
+    nom = [controller.nominal(k) if hasattr(controller, "nominal") else None for k in range(len(T))]
+    tip_ref = np.array([m[1][:2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
+    theta_ref = np.array([m[2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
+    return LoopResult(t=t, sensors=np.array(S).reshape(-1, 6), torque=np.array(U).reshape(-1, 2),
+                      tip_ref=tip_ref.reshape(-1, 2), theta_ref=theta_ref.reshape(-1, 2),
+                      q=np.array(Q) if has_q and Q else None, diverged_at=diverged_at, reason=reason)

@@ -1,0 +1,77 @@
+"""The analytic assumed-modes arm as a fixed-rate plant (8 states at 1 mode per link:
+the paper's design model; 12 at 2: its evaluation model)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..arm import AssumedModesArm
+from ..params import ArmParams
+from .base import Plant, SimulationDiverged, substeps
+
+__all__ = ["AnalyticPlant"]
+
+#: Tip deflection beyond which the small-deflection model is meaningless, m.
+MAX_DEFLECTION_M = 0.5
+#: Joint rate beyond which a run is taken to have diverged, rad/s.
+MAX_RATE = 200.0
+
+
+class AnalyticPlant(Plant):
+    """Fixed-step RK4 integration of Eq. 1 with ``n_substeps`` steps per control period.
+
+    RK4 is stable for ω·dt < 2.8; at 1 kHz with 2 modes per link the fastest mode
+    (~53 rad/s) has ω·dt ≈ 0.05, where RK4's amplitude error per period is ~1e-9.
+    """
+
+    def __init__(self, params: ArmParams, control_dt: float = 1e-3, sim_dt: float | None = None):
+        self.arm = AssumedModesArm(params)
+        self.control_dt = float(control_dt)
+        self.n_sub = substeps(self.control_dt, sim_dt or self.control_dt)
+        self.h = self.control_dt / self.n_sub
+        self.name = f"model{2 * self.arm.nq}"
+        self._tipdef = max(abs(self.arm.modes[0].tip).max(), 1.0)
+        self.reset(np.zeros(self.arm.nq))
+
+    def reset(self, q0, qd0=None):
+        nq = self.arm.nq
+        self.q = np.array(q0, dtype=float).reshape(nq)
+        self.qd = np.zeros(nq) if qd0 is None else np.array(qd0, dtype=float).reshape(nq)
+        self.time = 0.0
+
+    def sensors(self):
+        return np.concatenate([self.arm.tip_position(self.q), self.q[:2], self.qd[:2]])
+
+    def _f(self, q, qd, u):
+        return self.arm.forward_dynamics(q, qd, u)
+
+    def step(self, u):
+        u = np.asarray(u, dtype=float)
+        q, qd, h = self.q, self.qd, self.h
+        for _ in range(self.n_sub):
+            a1 = self._f(q, qd, u)
+            q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
+            a2 = self._f(q2, v2, u)
+            q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * a2
+            a3 = self._f(q3, v3, u)
+            q4, v4 = q + h * v3, qd + h * a3
+            a4 = self._f(q4, v4, u)
+            q = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4)
+            qd = qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        self.time += self.control_dt
+        self._check(q, qd)
+        self.q, self.qd = q, qd
+
+    def _check(self, q, qd):
+        arm = self.arm
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise SimulationDiverged(self.time, "non-finite state")
+        for i, sl in ((1, arm.i_eta1), (2, arm.i_eta2)):
+            defl = abs(float(q[sl] @ arm.modes[i - 1].tip))
+            if defl > MAX_DEFLECTION_M:
+                raise SimulationDiverged(self.time, f"link {i} tip deflection {defl:.3g} m exceeds "
+                                                    f"{MAX_DEFLECTION_M} m (small-deflection model)")
+        r = np.max(np.abs(qd[:2]))
+        if r > MAX_RATE:
+            j = int(np.argmax(np.abs(qd[:2]))) + 1
+            raise SimulationDiverged(self.time, f"joint {j} rate {r:.3g} rad/s exceeds {MAX_RATE} rad/s")

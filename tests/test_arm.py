@@ -1,0 +1,126 @@
+"""Invariants of the assumed-modes arm: M SPD, Christoffel form of C, energy balance,
+rigid limit, Rayleigh–Ritz convergence, clamped beam with tip mass."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import brentq
+
+from flexarm_mj.arm import AssumedModesArm
+from flexarm_mj.params import LinkParams, seed_params
+from flexarm_mj.simulate_open import simulate_open_loop
+
+ARMS = {n: AssumedModesArm(seed_params(n)) for n in (1, 2, 3)}
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.sampled_from([1, 2, 3]), seed=st.integers(0, 2**31 - 1))
+def test_mass_matrix_spd(n, seed):
+    arm = ARMS[n]
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-math.pi, math.pi, arm.nq)
+    q[2:] = rng.normal(scale=0.1, size=arm.nq - 2)
+    M = arm.mass_matrix(q)
+    np.testing.assert_allclose(M, M.T, atol=1e-14)
+    assert np.linalg.eigvalsh(M).min() > 0
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_velocity_terms_match_christoffel_from_finite_differences(n):
+    arm = ARMS[n]
+    rng = np.random.default_rng(7)
+    q = rng.normal(scale=0.3, size=arm.nq)
+    qd = rng.normal(size=arm.nq)
+    h = 1e-6
+    nq = arm.nq
+    dM = [(arm.mass_matrix(q + h * e) - arm.mass_matrix(q - h * e)) / (2 * h) for e in np.eye(nq)]
+    C_fd = np.array([sum(0.5 * (dM[k][i, j] + dM[j][i, k] - dM[i][j, k]) * qd[j] * qd[k]
+                         for j in range(nq) for k in range(nq)) for i in range(nq)])
+    np.testing.assert_allclose(arm.velocity_terms(q, qd), C_fd, rtol=1e-7, atol=1e-7 * np.abs(C_fd).max())
+
+
+def test_energy_conserved_without_damping():
+    arm = AssumedModesArm(seed_params(2, damping_ratio=0.0))
+    q0 = np.zeros(arm.nq)
+    q0[1] = -1.2
+    q0[2:] = [0.04, -0.01, 0.03, 0.005]
+    qd0 = np.zeros(arm.nq)
+    qd0[0] = 0.3
+    r = simulate_open_loop(arm, lambda t: np.zeros(2), 5.0, q0, qd0, dt_out=0.01)
+    assert np.max(np.abs(r.energy / r.energy[0] - 1)) < 1e-6
+
+
+def test_energy_balance_with_damping_and_input():
+    arm = ARMS[1]
+    u = lambda t: np.array([0.3 * math.sin(2 * t), -0.1 * math.cos(3 * t)])  # noqa: E731
+    q0 = np.zeros(arm.nq)
+    q0[1] = -1.0
+    q0[2] = 0.02
+    r = simulate_open_loop(arm, u, 2.0, q0, dt_out=1e-3)
+    power = np.array([v @ arm.B @ u(t) - v @ arm.D @ v for t, v in zip(r.t, r.qd)])
+    dE = np.gradient(r.energy, r.t)
+    inner = slice(5, -5)
+    assert np.max(np.abs(dE[inner] - power[inner])) < 1e-4 * np.max(np.abs(power))
+
+
+def rigid_mass_matrix(p, theta2):
+    """Independent rigid 2R arm: link 1 = hub + rod + elbow mass/stator; link 2 = hub 2 + rod
+    + payload. Mass matrix by summing point/rod contributions directly."""
+    l1, l2, r1, r2 = p.link1.length, p.link2.length, p.link1.rho, p.link2.rho
+    # Link 2 treated as a rod from the elbow with density r2 plus tip mass; its kinetic
+    # energy about joint 1 via the parallel-axis pieces.
+    m2 = r2 * l2 + p.payload_mass
+    c2 = (r2 * l2 * l2 / 2 + p.payload_mass * l2)  # first moment about the elbow
+    I2 = r2 * l2**3 / 3 + p.payload_mass * l2**2 + p.hub2_inertia + p.payload_inertia
+    I1 = p.hub1_inertia + r1 * l1**3 / 3 + p.elbow_mass * l1**2 + p.elbow_inertia
+    cs = math.cos(theta2)
+    M11 = I1 + I2 + m2 * l1**2 + 2 * l1 * c2 * cs
+    M12 = I2 + l1 * c2 * cs
+    return np.array([[M11, M12], [M12, I2]])
+
+
+@pytest.mark.parametrize("theta2", [-1.5, -0.7, 0.4, 2.0])
+def test_rigid_limit_joint_block(theta2):
+    p = seed_params(2, payload_inertia=0.01, elbow_inertia=0.02)
+    arm = AssumedModesArm(p)
+    q = np.zeros(arm.nq)
+    q[1] = theta2
+    np.testing.assert_allclose(arm.mass_matrix(q)[:2, :2], rigid_mass_matrix(p, theta2), rtol=1e-12)
+
+
+def test_rayleigh_ritz_monotone_convergence():
+    w = [AssumedModesArm(seed_params(n)).natural_frequencies(-1.2)[0] for n in (1, 2, 3, 4)]
+    assert all(b <= a + 1e-12 for a, b in zip(w, w[1:]))
+    assert abs(w[3] - w[2]) / w[3] < 1e-3
+
+
+def test_clamped_beam_with_tip_mass():
+    m = 0.3
+    link = LinkParams()
+    p = seed_params(3, hub1_inertia=1e9, elbow_mass=m, hub2_inertia=0.0, payload_mass=0.0,
+                    link2=LinkParams(rho=1e-6, EI=1e6))
+    w = AssumedModesArm(p).natural_frequencies(-1.0)
+    ratio = m / (link.rho * link.length)
+    f = lambda b: 1 + math.cos(b) * math.cosh(b) + ratio * b * (math.cos(b) * math.sinh(b) - math.sin(b) * math.cosh(b))  # noqa: E731
+    b = brentq(f, 0.5, 1.875)
+    exact = b**2 * math.sqrt(link.EI / (link.rho * link.length**4))
+    lowest = min(w)
+    assert exact <= lowest <= exact * 1.005
+
+
+def test_tip_jacobian_matches_finite_differences():
+    arm = ARMS[2]
+    rng = np.random.default_rng(3)
+    q = rng.normal(scale=0.3, size=arm.nq)
+    h = 1e-6
+    J = np.array([(arm.tip_position(q + h * e) - arm.tip_position(q - h * e)) / (2 * h) for e in np.eye(arm.nq)]).T
+    np.testing.assert_allclose(arm.tip_jacobian(q), J, atol=1e-8)
+
+
+def test_forward_dynamics_speed_smoke():
+    arm = ARMS[1]
+    a = arm.forward_dynamics(np.array([0, -1.0, 0.01, 0.0]), np.array([0.1, 0.2, 0, 0]), [0.1, 0.0])
+    assert a.shape == (4,) and np.all(np.isfinite(a))

@@ -1,0 +1,53 @@
+"""Clamped-free beam modes against tabulated values (Blevins, Formulas for Natural
+Frequency and Mode Shape, Table 8-1) and the seed link's frequencies (DESIGN.md)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from flexarm_mj.beam import (beam_frequencies, clamped_free_root, modal_data,
+                             modal_integrals_quadrature, mode_shape)
+from flexarm_mj.params import LinkParams
+
+ROOTS = [1.87510407, 4.69409113, 7.85475744, 10.99554073]
+
+
+@pytest.mark.parametrize("j,root", list(enumerate(ROOTS, start=1)))
+def test_roots(j, root):
+    b = clamped_free_root(j)
+    assert abs(b - root) < 1e-8
+    assert abs(math.cos(b) * math.cosh(b) + 1) < 1e-10 * math.cosh(b)
+
+
+def test_seed_link_frequencies():
+    w = beam_frequencies(LinkParams(), 3)
+    np.testing.assert_allclose(w, [10.742, 67.316, 188.49], rtol=1e-4)
+
+
+def test_modal_constants():
+    link = LinkParams()
+    md = modal_data(link, 4)
+    np.testing.assert_allclose(md.tip, [2, -2, 2, -2], atol=1e-9)
+    assert abs(md.tip_slope[0] * link.length - 2.7530) < 1e-4
+    assert abs(md.int_phi[0] / link.length - 0.78299) < 1e-5
+    np.testing.assert_allclose(np.diag(md.stiffness) * link.length**3 / link.EI, md.beta_l**4, rtol=1e-12)
+
+
+def test_closed_forms_match_quadrature():
+    for link in (LinkParams(), LinkParams(length=0.7, EI=3.0, rho=0.4)):
+        md = modal_data(link, 4)
+        qd = modal_integrals_quadrature(link, 4)
+        for key in ("int_phi", "int_x_phi", "int_phi_phi", "stiffness"):
+            np.testing.assert_allclose(getattr(md, key), qd[key], rtol=1e-9, atol=1e-9 * np.abs(qd[key]).max())
+
+
+def test_derivatives_match_finite_differences():
+    x = np.linspace(0.05, 0.95, 7)
+    h = 1e-6
+    for j in (1, 2, 3):
+        d1 = (mode_shape(j, x + h) - mode_shape(j, x - h)) / (2 * h)
+        np.testing.assert_allclose(mode_shape(j, x, derivative=1), d1, rtol=1e-6, atol=1e-6)
+        d2 = (mode_shape(j, x + h, derivative=1) - mode_shape(j, x - h, derivative=1)) / (2 * h)
+        np.testing.assert_allclose(mode_shape(j, x, derivative=2), d2, rtol=1e-6, atol=1e-5)
+    assert mode_shape(1, 0.0) == 0.0 and mode_shape(1, 0.0, 1) == 0.0
