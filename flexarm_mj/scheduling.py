@@ -19,7 +19,8 @@ import scipy.linalg as sla
 __all__ = [
     "SchedulingError", "spd_sqrt", "lyapunov_similarity", "theorem1_interpolation",
     "DesignPoint", "Scheduler", "PaperScheduler", "NaiveScheduler", "SwitchingScheduler",
-    "LTIScheduler", "GainTable", "frozen_closed_loop", "spectral_abscissa",
+    "LTIScheduler", "GainTable", "frozen_closed_loop", "spectral_abscissa", "FrozenReport",
+    "frozen_stability_report",
 ]
 
 #: Condition number above which T_F / T_L are treated as singular (the remark after
@@ -338,3 +339,90 @@ class GainTable:
             eF = max(eF, np.linalg.norm(F - Fx) / np.linalg.norm(Fx))
             eL = max(eL, np.linalg.norm(L - Lx) / np.linalg.norm(Lx))
         return {"F": float(eF), "L": float(eL)}
+
+
+@dataclass(frozen=True)
+class FrozenReport:
+    """Frozen-point certificate of one scheme over a θ grid (arrays of shape (G,)).
+
+    Attributes:
+        name: the scheme.  theta: grid, rad.
+        abscissa: spectral abscissa of the frozen closed loop (Eq. 37), 1/s; < 0 is stable.
+        margin: NCF robustness margin b(Gs(θ), K∞(θ)) of the frozen shaped loop (0 if
+            unstable); the paper's design gives ≥ 1/γ at the design points.
+        lyapunov: for the paper's law, max eigenvalue of Ā_Fᵀ P_F0 + P_F0 Ā_F and of the
+            same for Ā_L (the inequality of the proof of Theorem 1), else None; < 0 holds.
+        cond_TF, cond_TL: condition numbers of T_F and T_L (paper's law only).
+    """
+
+    name: str
+    theta: np.ndarray
+    abscissa: np.ndarray
+    margin: np.ndarray | None
+    lyapunov: np.ndarray | None = None
+    cond_TF: np.ndarray | None = None
+    cond_TL: np.ndarray | None = None
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.abscissa < 0))
+
+    def interval_minima(self, points: Sequence[float]) -> list[dict]:
+        """Worst abscissa and smallest margin inside each interval between design points."""
+        out = []
+        for a, b in zip(points, points[1:]):
+            sel = (self.theta >= a - 1e-12) & (self.theta <= b + 1e-12)
+            out.append({"from_deg": math.degrees(a), "to_deg": math.degrees(b),
+                        "max_abscissa": float(np.max(self.abscissa[sel])),
+                        "min_margin": (float(np.min(self.margin[sel])) if self.margin is not None else None)})
+        return out
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "theta_deg": np.degrees(self.theta).tolist(),
+             "abscissa": self.abscissa.tolist(), "stable": self.stable}
+        for k in ("margin", "lyapunov", "cond_TF", "cond_TL"):
+            v = getattr(self, k)
+            d[k] = None if v is None else np.asarray(v).tolist()
+        return d
+
+
+def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | None = None,
+                            margins: bool = True) -> FrozenReport:
+    """The frozen-point certificate of a scheme on a dense θ grid (≥ 500 points advised).
+
+    plants: θ -> (A, B, C) of the shaped frozen plant the loop is closed around (default:
+    the scheduler's own family: the design model).
+    """
+    from .robust import ncf_margin
+
+    plants = plants or scheduler.family
+    grid = np.asarray(grid, dtype=float)
+    ab, mg, ly, cf, cl = [], [], [], [], []
+    is_paper = isinstance(scheduler, PaperScheduler)
+    if is_paper:
+        P_F0 = [_lyap(p.A + p.B @ p.F, scheduler.Q) for p in scheduler.points]
+        P_L0 = [_lyap(p.A + p.L @ p.C, scheduler.Q) for p in scheduler.points]
+    for th in grid:
+        th = float(th)
+        plant = plants(th)
+        ctrl = scheduler.controller(th)
+        Acl = frozen_closed_loop(plant, ctrl)
+        ab.append(spectral_abscissa(Acl))
+        if margins:
+            import control
+
+            A, B, C = plant
+            Ac, Bc, Cc, F, L = ctrl
+            G = control.ss(A, B, C, 0)
+            K = control.ss(Ac + Bc @ F + L @ Cc, -L, F, 0)
+            mg.append(ncf_margin(G, K, sign=+1) if ab[-1] < 0 else 0.0)
+        if is_paper:
+            k, lam, AFb, Fb, ALb, Lb = scheduler.interpolants(th)
+            PF, PL = P_F0[k], P_L0[k]
+            ly.append(max(np.linalg.eigvalsh(AFb.T @ PF + PF @ AFb)[-1],
+                          np.linalg.eigvalsh(ALb.T @ PL + PL @ ALb)[-1]))
+            cf.append(scheduler.last_conditions[0])
+            cl.append(scheduler.last_conditions[1])
+    arr = lambda v: np.array(v) if v else None  # noqa: E731
+    return FrozenReport(name=scheduler.name, theta=grid, abscissa=np.array(ab), margin=arr(mg),
+                        lyapunov=arr(ly), cond_TF=arr(cf), cond_TL=arr(cl))
