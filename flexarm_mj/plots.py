@@ -1,0 +1,116 @@
+"""Figures (PNG) of the paper remade, and of this project's measurements."""
+
+from __future__ import annotations
+
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen"]
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_loop_gains(P, Ps, path, w=None, theta2_deg=None):
+    """Fig. 2: magnitude from u1 to X_p and Y_p, unshaped (a) and shaped (b)."""
+    w = np.logspace(-1, 3, 800) if w is None else w
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
+    for ax, G, title in ((axes[0], P, "a) unshaped"), (axes[1], Ps, "b) shaped")):
+        fr = np.abs(G(1j * w))
+        for i, lab in enumerate(("X_p", "Y_p")):
+            ax.loglog(w, fr[i, 0, :], label=f"u1 → {lab}")
+        ax.axhline(1.0, color="k", lw=0.6)
+        ax.set_xlabel("frequency (rad/s)")
+        ax.set_title(title + (f", θ2 = {theta2_deg:.0f}°" if theta2_deg is not None else ""))
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    axes[0].set_ylabel("magnitude (m / N m)")
+    return _save(fig, path)
+
+
+def fig_gamma_min(theta2_deg, gmin, path, gamma=None, extra: dict | None = None):
+    """Fig. 3: γ_min of the shaped plant along θ2."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(theta2_deg, gmin, label="γ_min (default outputs)")
+    for lab, y in (extra or {}).items():
+        ax.plot(theta2_deg, y, "--", label=lab)
+    if gamma is not None:
+        ax.axhline(gamma, color="r", lw=0.8, ls=":", label=f"paper's γ = {gamma}")
+    ax.set_xlabel("θ2 (deg)")
+    ax.set_ylabel("γ_min = 1/ε_max")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def fig_distance(theta2_deg, dist, eps_first, path, points_deg=(), extra: dict | None = None):
+    """Fig. 4: distance ‖N − N1, M − M1‖∞ from the first design point, with ε_max."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(theta2_deg, dist, label="‖[N−N₁, M−M₁]‖∞ (Eq. 20)")
+    for lab, y in (extra or {}).items():
+        ax.plot(theta2_deg, y, "--", label=lab)
+    ax.axhline(eps_first, color="r", lw=0.8, ls=":", label=f"ε_max at first point = {eps_first:.3f}")
+    for p in points_deg:
+        ax.axvline(p, color="g", lw=0.6, alpha=0.6)
+    ax.set_xlabel("θ2 (deg)")
+    ax.set_ylabel("distance")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def fig_tracking(results: dict, path, title: str = ""):
+    """Figs. 5-6: desired (solid) and achieved (dashed) X_p, Y_p, θ1, θ2 for runs."""
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    labels = ("a) X_p (m)", "b) Y_p (m)", "c) θ1 (deg)", "d) θ2 (deg)")
+    first = next(iter(results.values()))
+    ref = np.column_stack([first.tip_ref, np.degrees(first.theta_ref)])
+    for i, ax in enumerate(axes.flat):
+        ax.plot(first.t, ref[:, i], "k-", lw=1.5, label="desired")
+        for name, r in results.items():
+            val = r.sensors[:, i] if i < 2 else np.degrees(r.sensors[:, i])
+            tag = name if r.stable else f"{name} (diverged at {r.diverged_at:.2f} s)"
+            ax.plot(r.t, val, "--", lw=1.0, label=tag)
+        ax.set_title(labels[i])
+        ax.grid(True, alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def fig_frozen(reports: dict, path, points_deg=()):
+    """Frozen-point certificates: spectral abscissa and NCF margin along θ2 per scheme."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for name, rep in reports.items():
+        th = np.degrees(rep.theta)
+        axes[0].plot(th, rep.abscissa, label=name)
+        if rep.margin is not None:
+            axes[1].plot(th, rep.margin, label=name)
+    axes[0].set_ylabel("spectral abscissa of A_cλ (1/s)")
+    axes[1].set_ylabel("NCF margin b(Gs, K∞) at frozen θ2")
+    for ax in axes:
+        for p in points_deg:
+            ax.axvline(p, color="g", lw=0.5, alpha=0.5)
+        ax.set_xlabel("θ2 (deg)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+

@@ -1,0 +1,219 @@
+"""`flexarm reproduce`: the paper's Sec. VII end to end, into one results folder."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from . import plots
+from .arm import AssumedModesArm
+from .design import PAPER_GAMMA, ArmDesign, DesignSpec
+from .experiments import CONTROLLERS, PLANTS, ControllerBank, RunSpec, simulate
+from .linearize import frozen_plant
+from .robust import gamma_min, shape_plant
+from .scheduling import frozen_stability_report
+
+__all__ = ["reproduce", "SUMMARY_FIELDS"]
+
+SUMMARY_FIELDS = ("plant", "controller", "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m",
+                  "final_tip_error_m", "peak_torque_Nm", "duration_s", "wall_s")
+
+
+def _design_section(design: ArmDesign, out: Path, n_grid: int, log) -> dict:
+    grid = design.theta2_grid(n_grid)
+    deg = np.degrees(grid)
+    t0 = time.perf_counter()
+    gmin = design.gamma_min_curve(grid)
+    dist = design.distance_curve(grid)
+    t_curves = time.perf_counter() - t0
+    sel = design.select_points(grid)
+    # γ_min for the other output choices (what moves it: README).
+    alt = {}
+    for outputs in ("tip", "joints", "both"):
+        if outputs == design.spec.outputs:
+            continue
+        arm = design.arm
+        alt[f"γ_min, outputs = {outputs}"] = np.array(
+            [gamma_min(shape_plant(frozen_plant(arm, float(t), outputs, design.ref), design.W1)) for t in grid[:: max(1, n_grid // 40)]])
+    th_typ = design.points[1] if len(design.points) > 1 else design.points[0]
+    P_tip = frozen_plant(design.arm, th_typ, "tip", design.ref)
+    plots.fig_loop_gains(P_tip, shape_plant(P_tip, design.W1), out / "fig2_loop_gains.png",
+                         theta2_deg=math.degrees(th_typ))
+    sub = deg[:: max(1, n_grid // 40)]
+    plots.fig_gamma_min(deg, gmin, out / "fig3_gamma_min.png", gamma=PAPER_GAMMA,
+                        extra={k: np.interp(deg, sub, v) for k, v in alt.items()})
+    plots.fig_distance(deg, dist, 1.0 / gmin[0], out / "fig4_distance.png",
+                       points_deg=np.degrees(design.points))
+    syn = design.designs()
+    info = {
+        "outputs": design.spec.outputs,
+        "theta2_deg": deg.tolist(),
+        "gamma_min": gmin.tolist(),
+        "distance_from_first": dist.tolist(),
+        "design_points_deg": np.degrees(sel.points).tolist(),
+        "paper_points_deg": np.degrees(design.points).tolist(),
+        "gamma_min_at_paper_points": [s.gamma_min for s in syn],
+        "gamma_used": [s.gamma for s in syn],
+        "gamma_min_other_outputs": {k: float(np.max(v)) for k, v in alt.items()},
+        "curves_wall_s": t_curves,
+    }
+    log(f"design: γ_min {gmin.min():.3f}..{gmin.max():.3f} ({design.spec.outputs} outputs); "
+        f"Eq. 20 selects {len(sel.points)} points; curves in {t_curves:.2f} s")
+    (out / "design.json").write_text(json.dumps(info, indent=1))
+    return info
+
+
+def _frozen_section(bank: ControllerBank, out: Path, n_grid: int, log) -> dict:
+    lo, hi = bank.design.ref.theta2_range
+    grid = np.linspace(lo, hi, n_grid)
+    reports = {}
+    for name in ("scheduled", "naive", "switching", "lti-90", "lti-65", "lti-36"):
+        reports[name] = frozen_stability_report(bank.scheduler(name), grid)
+    plots.fig_frozen(reports, out / "frozen_certificates.png", points_deg=np.degrees(bank.design.points))
+    table = {n: {"stable_everywhere": r.stable, "max_abscissa": float(r.abscissa.max()),
+                 "intervals": r.interval_minima(bank.design.points),
+                 "max_cond_TF": None if r.cond_TF is None else float(r.cond_TF.max()),
+                 "max_cond_TL": None if r.cond_TL is None else float(r.cond_TL.max())}
+             for n, r in reports.items()}
+    (out / "frozen.json").write_text(json.dumps(table, indent=1))
+    log("frozen: " + ", ".join(f"{n} {'stable' if t['stable_everywhere'] else 'UNSTABLE'}"
+                               f" (min margin {min(i['min_margin'] for i in t['intervals']):.3f})"
+                               for n, t in table.items()))
+    return table
+
+
+def _runs_section(bank: ControllerBank, spec: DesignSpec, out: Path, plants, controllers, resume: bool, log):
+    rows_path = out / "runs.jsonl"
+    done = {}
+    if resume and rows_path.exists():
+        for line in rows_path.read_text().splitlines():
+            if line.strip():
+                row = json.loads(line)
+                done[(row["plant"], row["controller"])] = row
+    elif rows_path.exists():
+        rows_path.unlink()
+    results = {}
+    rows = []
+    jobs = [(p, c) for p in plants for c in controllers]
+    with open(rows_path, "a") as fh:
+        for plant, ctrl in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
+            # Figures need the time histories: rerun what they show even when resuming.
+            need_hist = ctrl in ("ff", "scheduled", "naive", "lti-65")
+            if (plant, ctrl) in done and not need_hist:
+                rows.append(done[(plant, ctrl)])
+                continue
+            t0 = time.perf_counter()
+            res = simulate(RunSpec(plant=plant, controller=ctrl, design=spec), bank)
+            m = res.metrics()
+            row = {"plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0}
+            results[(plant, ctrl)] = res
+            rows.append(row)
+            if (plant, ctrl) not in done:
+                fh.write(json.dumps(row) + "\n")
+                fh.flush()
+    for plant, fig in (("model8", "fig5_design_model.png"), ("model12", "fig6_evaluation_model.png"),
+                       ("mujoco", "fig7_mujoco.png")):
+        sel = {c: results[(plant, c)] for c in ("ff", "scheduled", "naive", "lti-65") if (plant, c) in results}
+        if sel:
+            plots.fig_tracking(sel, out / fig, title=f"plant {plant}")
+    with open(out / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=SUMMARY_FIELDS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k) for k in SUMMARY_FIELDS})
+    (out / "summary.json").write_text(json.dumps(rows, indent=1))
+    for r in rows:
+        status = "stable" if r["stable"] else f"diverged at {r['diverged_at_s']:.3f} s"
+        log(f"  {r['plant']:8s} {r['controller']:10s} rms {r['rms_tip_error_m']:.4f} m, "
+            f"max {r['max_tip_error_m']:.4f} m, peak {r['peak_torque_Nm']:.2f} N m, {status}")
+    return rows, results
+
+
+def _report(out: Path, spec: DesignSpec, design_info: dict, frozen: dict, rows: list, wall: float, quick: bool):
+    by = {(r["plant"], r["controller"]): r for r in rows}
+
+    def cell(p, c):
+        r = by.get((p, c))
+        if r is None:
+            return "–"
+        return (f"{100 * r['rms_tip_error_m']:.2f} cm" if r["stable"]
+                else f"diverged {r['diverged_at_s']:.2f} s")
+
+    plants = sorted({r["plant"] for r in rows}, key=PLANTS.index)
+    ctrls = sorted({r["controller"] for r in rows}, key=CONTROLLERS.index)
+    lines = ["# flexarm reproduce: the seed paper's Sec. VII, measured", "",
+             f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.", "",
+             "## Claims side by side", "",
+             "| paper says | measured here |", "|---|---|"]
+    g = design_info["gamma_min_at_paper_points"]
+    lines.append(f"| γ = 4.6 > γ_min at −90°, −65°, −36° (tip outputs) | γ_min = "
+                 f"{', '.join(f'{x:.2f}' for x in g)} with `{design_info['outputs']}` outputs; "
+                 + "; ".join(f"{k}: up to {v:.1f}" for k, v in design_info["gamma_min_other_outputs"].items()) + " |")
+    lines.append(f"| Eq. 20 with Fig. 4 gives three design points | Eq. 20 marching from −90° selects "
+                 f"{len(design_info['design_points_deg'])}: "
+                 f"{', '.join(f'{x:.1f}°' for x in design_info['design_points_deg'])} |")
+    fs = frozen["scheduled"]
+    lines.append(f"| the scheduled law is stable at every frozen point | spectral abscissa ≤ {fs['max_abscissa']:.3f} 1/s "
+                 f"on the grid: {'holds' if fs['stable_everywhere'] else 'FAILS'} |")
+    mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen.items()}
+    lines.append("| performance at intermediate points is left open | smallest frozen NCF margin between design points: "
+                 + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + f" (design: 1/γ = {1 / design_info['gamma_used'][0]:.3f}) |")
+    lti = [c for c in ctrls if c.startswith("lti-")]
+    for p in plants:
+        unstable = [c for c in lti if not by[(p, c)]["stable"]]
+        lines.append(f"| each single LTI controller destabilizes the time-varying loop ({p}) | "
+                     f"{len(unstable)} of {len(lti)} LTI controllers diverge |")
+    if ("model8", "scheduled") in by and ("model8", "ff") in by:
+        lines.append(f"| the scheduled controller tracks the line (design model) | tip RMS {cell('model8', 'scheduled')} "
+                     f"vs feed-forward alone {cell('model8', 'ff')} |")
+    if ("model12", "scheduled") in by:
+        lines.append(f"| the second mode has no effect on stability (12-state model) | scheduled: {cell('model12', 'scheduled')} |")
+    lines += ["", "## Tip RMS error per plant and controller", "",
+              "| controller | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
+    for c in ctrls:
+        lines.append(f"| {c} | " + " | ".join(cell(p, c) for p in plants) + " |")
+    lines += ["", "## Assumptions", "", "Arm parameters (seed link data + this project's choices):", "",
+              "```json", json.dumps(asdict(spec.params), indent=1), "```", "",
+              f"Design: outputs `{spec.outputs}`, weight `{spec.weight}` (W_s = (s+1e5)/(s+100) per input), "
+              f"points {list(spec.points_deg)} deg, γ = {spec.gamma}; move {spec.line.duration} s from "
+              f"{spec.line.start} to {spec.line.end}, Gaussian width σ/T = {spec.line.width:.3f}; control at 1 kHz "
+              "with zero-order hold; scheduled on the measured θ2.", ""]
+    (out / "report.md").write_text("\n".join(lines))
+
+
+def reproduce(out: str | Path = "results", quick: bool = False, resume: bool = False,
+              spec: DesignSpec | None = None, video: bool = True, log=print) -> dict:
+    """Design, certify, run every controller on every plant, write figures, tables, a report
+    and a video into ``out``. quick: coarser grids, for CI (< 2 min)."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = spec or DesignSpec()
+    design = ArmDesign(spec)
+    arm_info = AssumedModesArm(spec.params)
+    log(f"arm: flexible frequencies at θ2 = −65°: {np.round(arm_info.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
+    design_info = _design_section(design, out, 60 if quick else 200, log)
+    bank = ControllerBank(design)
+    frozen = _frozen_section(bank, out, 60 if quick else 500, log)
+    rows, results = _runs_section(bank, spec, out, PLANTS, CONTROLLERS, resume, log)
+    if video:
+        try:
+            from .render import render_result
+
+            res = results.get(("mujoco", "scheduled"))
+            if res is not None:
+                render_result(res, out / "flexarm_mujoco.mp4", params=spec.params,
+                              size=(480, 360) if quick else (640, 480), fps=30, log=log)
+        except Exception as exc:  # the video is a bonus; say why it is missing
+            log(f"video skipped: {exc}")
+    wall = time.perf_counter() - t0
+    _report(out, spec, design_info, frozen, rows, wall, quick)
+    log(f"wrote {out}/ in {wall:.0f} s")
+    return {"design": design_info, "frozen": frozen, "runs": rows, "wall_s": wall}
