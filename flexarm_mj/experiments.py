@@ -18,6 +18,7 @@ from .design import ArmDesign, DesignSpec
 from .loop import LoopOptions, LoopResult, run_loop
 from .params import ArmParams
 from .plants.analytic import AnalyticPlant
+from .plants.mjcf import TORQUE_LIMITS
 from .scheduling import (DesignPoint, LTIScheduler, NaiveScheduler, PaperScheduler, Scheduler,
                          SwitchingScheduler)
 
@@ -41,7 +42,8 @@ class RunSpec:
             plant's number of modes); lets a study perturb the plant, not the design.
         control_dt: s.  settle: s after the move.  schedule_on: "measured" | "nominal".
         table: gain-table size (0: exact online evaluation every tick).
-        segments: MuJoCo segments per link.  options: sampled-data effects.
+        segments: MuJoCo segments per link.  options: sampled-data effects; by default
+            the actuator limits of the MJCF model (TORQUE_LIMITS) on every plant alike.
     """
 
     plant: str = "model8"
@@ -53,7 +55,7 @@ class RunSpec:
     schedule_on: str = "measured"
     table: int = 401
     segments: int = 10
-    options: LoopOptions = field(default_factory=LoopOptions)
+    options: LoopOptions = field(default_factory=lambda: LoopOptions(torque_limit=TORQUE_LIMITS))
 
     def __post_init__(self):
         if self.plant not in PLANTS:

@@ -19,20 +19,30 @@ class LoopOptions:
         noise_std: standard deviation of white measurement noise per sensor (SENSOR_NAMES
             order: m, m, rad, rad, rad/s, rad/s); None for none.
         delay: 0 or 1 control samples of measurement delay.
-        torque_limit: |u_i| ≤ limit (N m), None for none.
+        torque_limit: |u_i| ≤ limit_i (N m): one number for both joints, a pair, or None.
+        max_tip_error: a tip error above this (m) ends the run as diverged.
+        max_saturation_s: torque saturated without a break for this long (s) ends the run
+            as diverged: a loop that stays bounded only because the motors saturate is an
+            unstable loop in a limit cycle, not a stable one.
         seed: seed of the noise generator (same seed, same run).
     """
 
     noise_std: tuple | None = None
     delay: int = 0
-    torque_limit: float | None = None
+    torque_limit: float | tuple | None = None
+    max_tip_error: float = 0.5
+    max_saturation_s: float = 0.5
     seed: int = 0
 
     def __post_init__(self):
         if self.delay not in (0, 1):
             raise ValueError(f"LoopOptions.delay must be 0 or 1 samples, got {self.delay!r}")
-        if self.torque_limit is not None and not self.torque_limit > 0:
-            raise ValueError(f"LoopOptions.torque_limit must be > 0 N m, got {self.torque_limit!r}")
+        if self.torque_limit is not None:
+            lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (2,))
+            if not np.all(lim > 0):
+                raise ValueError(f"LoopOptions.torque_limit must be > 0 N m, got {self.torque_limit!r}")
+        if not self.max_tip_error > 0:
+            raise ValueError(f"LoopOptions.max_tip_error must be > 0 m, got {self.max_tip_error!r}")
         if self.noise_std is not None:
             ns = np.asarray(self.noise_std, dtype=float)
             if ns.shape != (6,) or np.any(ns < 0) or not np.all(np.isfinite(ns)):
@@ -82,6 +92,7 @@ class LoopResult:
             "max_tip_error_m": float(np.max(e)) if e.size else float("nan"),
             "final_tip_error_m": float(e[-1]) if e.size else float("nan"),
             "peak_torque_Nm": float(np.max(np.abs(self.torque))) if e.size else float("nan"),
+            "saturated_fraction": self.meta.get("saturated_ticks", 0) / max(e.size, 1),
             "duration_s": float(self.t[-1]) if e.size else 0.0,
         }
 
@@ -103,6 +114,8 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
     rng = np.random.default_rng(opts.seed)
     noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
     has_q = hasattr(plant, "q")
+    lim = None if opts.torque_limit is None else np.broadcast_to(np.asarray(opts.torque_limit, float), (2,))
+    sat = run_sat = 0
     T, S, U, Q = [], [], [], []
     prev = None
     diverged_at, reason = None, ""
@@ -113,11 +126,25 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
         if opts.delay:
             seen, prev = (seen if prev is None else prev), seen
         u = np.asarray(controller(k, seen), dtype=float)
-        if opts.torque_limit is not None:
-            u = np.clip(u, -opts.torque_limit, opts.torque_limit)
         if not np.all(np.isfinite(u)):
             diverged_at, reason = k * dt, "controller returned a non-finite torque"
             break
+        if lim is not None:
+            is_sat = bool(np.any(np.abs(u) > lim))
+            sat += is_sat
+            run_sat = run_sat + 1 if is_sat else 0
+            u = np.clip(u, -lim, lim)
+            if run_sat * dt > opts.max_saturation_s:
+                diverged_at = k * dt
+                reason = (f"torque saturated for {opts.max_saturation_s} s without a break "
+                          "(limit cycle at the actuator limits)")
+                break
+        if hasattr(controller, "nominal"):
+            e = float(np.hypot(*(s[:2] - controller.nominal(k)[1][:2])))
+            if e > opts.max_tip_error:
+                diverged_at = k * dt
+                reason = f"tip error {e:.3g} m exceeds max_tip_error = {opts.max_tip_error} m"
+                break
         T.append(k * dt)
         S.append(s)
         U.append(u)
@@ -138,4 +165,5 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
     theta_ref = np.array([m[2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
     return LoopResult(t=t, sensors=np.array(S).reshape(-1, 6), torque=np.array(U).reshape(-1, 2),
                       tip_ref=tip_ref.reshape(-1, 2), theta_ref=theta_ref.reshape(-1, 2),
-                      q=np.array(Q) if has_q and Q else None, diverged_at=diverged_at, reason=reason)
+                      q=np.array(Q) if has_q and Q else None, diverged_at=diverged_at, reason=reason,
+                      meta={"saturated_ticks": sat})

@@ -23,7 +23,7 @@ from .scheduling import frozen_stability_report
 __all__ = ["reproduce", "SUMMARY_FIELDS"]
 
 SUMMARY_FIELDS = ("plant", "controller", "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m",
-                  "final_tip_error_m", "peak_torque_Nm", "duration_s", "wall_s")
+                  "final_tip_error_m", "peak_torque_Nm", "saturated_fraction", "duration_s", "wall_s", "reason")
 
 
 def _design_section(design: ArmDesign, out: Path, n_grid: int, log) -> dict:
@@ -112,7 +112,8 @@ def _runs_section(bank: ControllerBank, spec: DesignSpec, out: Path, plants, con
             t0 = time.perf_counter()
             res = simulate(RunSpec(plant=plant, controller=ctrl, design=spec), bank)
             m = res.metrics()
-            row = {"plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0}
+            row = {"plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0,
+                   "reason": res.reason}
             results[(plant, ctrl)] = res
             rows.append(row)
             if (plant, ctrl) not in done:

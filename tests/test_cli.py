@@ -1,0 +1,45 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from flexarm_mj.cli import main
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "flexarm_mj.cli", *args], capture_output=True, text=True)
+
+
+def test_help_lists_subcommands():
+    r = run("--help")
+    assert r.returncode == 0
+    for cmd in ("modes", "plant", "design", "simulate", "reproduce", "render", "bench"):
+        assert cmd in r.stdout
+
+
+def test_modes_json(capsys):
+    assert main(["modes", "--json", "--n-modes", "2"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert abs(data["beam_clamped_free_rad_s"][0] - 10.742) < 1e-3 and len(data["arm_rad_s"]) == 4
+
+
+def test_plant_json(capsys):
+    assert main(["plant", "--theta2", "-65", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) >= {"poles", "zeros", "crossover_rad_s"} and 0.7 < data["crossover_rad_s"] < 1.4
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["simulate", "--plant", "bogus"], "invalid choice"),
+    (["simulate", "--controller", "pid"], "invalid choice"),
+    (["simulate", "--duration", "-1"], "must be > 0"),
+    (["reproduce", "--out", "/proc/forbidden/x"], "not writable"),
+    (["plant", "--theta2", "10"], "outside the path's range"),
+    (["render", "--size", "huge"], "WxH"),
+])
+def test_bad_input_exits_2_with_one_line(args, needle):
+    r = run(*args)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle in lines[0]

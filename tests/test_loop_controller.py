@@ -1,0 +1,127 @@
+"""Fixed-rate loop, runtime controller and the closed-loop runs on the design model."""
+
+import math
+
+import numpy as np
+import pytest
+
+from flexarm_mj.controller import DiscreteSchedule, controller_state_space, discrete_frozen_radius, zoh
+from flexarm_mj.design import ArmDesign, DesignSpec
+from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
+from flexarm_mj.loop import LoopOptions, run_loop
+from flexarm_mj.plants.analytic import AnalyticPlant
+from flexarm_mj.plants.base import substeps
+from flexarm_mj.robust import ncf_margin
+
+
+@pytest.fixture(scope="module")
+def bank():
+    return ControllerBank(ArmDesign(DesignSpec()))
+
+
+def test_substeps_refuse_non_integer_ratio():
+    assert substeps(1e-3, 1e-4) == 10
+    with pytest.raises(ValueError, match="integer multiple"):
+        substeps(1e-3, 3e-4)
+
+
+def test_controller_state_space_equals_w1_kinf(bank):
+    syn = bank.design.synthesis(bank.design.points[0])
+    AK, BK, CK = controller_state_space(syn.A, syn.B, syn.C, syn.F, syn.L, bank.design._w)
+    n = AK.shape[0]
+    for w in (0.1, 2.0, 40.0):
+        K = CK @ np.linalg.solve(1j * w * np.eye(n) - AK, BK)
+        np.testing.assert_allclose(K, syn.K(1j * w), rtol=1e-8, atol=1e-10 * np.abs(K).max())
+
+
+def test_zoh_of_integrator():
+    Phi, Gam = zoh(np.zeros((1, 1)), np.ones((1, 1)), 0.01)
+    assert Phi[0, 0] == 1.0 and abs(Gam[0, 0] - 0.01) < 1e-15
+
+
+def test_discrete_frozen_loop_keeps_continuous_decay(bank):
+    d = bank.design
+    for name in ("scheduled", "naive", "lti-65"):
+        sch = bank.schedule(name)
+        for th in np.radians([-90, -70, -50, -36.39]):
+            th = d.ref.clamp_theta2(th)
+            A, B, C = d.plant(th).A, d.plant(th).B, d.plant(th).C
+            rho = discrete_frozen_radius((np.asarray(A), np.asarray(B), np.asarray(C)), sch, th)
+            assert rho < 1
+    # At a design point the discrete decay rate matches the continuous one to 0.1 %.
+    syn = d.synthesis(d.points[1])
+    from flexarm_mj.scheduling import frozen_closed_loop, spectral_abscissa
+
+    cont = spectral_abscissa(frozen_closed_loop((syn.A, syn.B, syn.C), (syn.A, syn.B, syn.C, syn.F, syn.L)))
+    P = d.plant(d.points[1])
+    rho = discrete_frozen_radius((np.asarray(P.A), np.asarray(P.B), np.asarray(P.C)), bank.schedule("scheduled"),
+                                 d.points[1])
+    assert abs(math.log(rho) / 1e-3 - cont) < 1e-3 * abs(cont)
+    assert ncf_margin(syn.shaped, syn.K_inf) > 0.2
+
+
+def test_table_and_online_schedules_agree(bank):
+    sch = bank.scheduler("scheduled")
+    online = DiscreteSchedule(sch, bank.design._w, 1e-3, table=0)
+    table = bank.schedule("scheduled")
+    th = math.radians(-71.3)
+    for a, b in zip(online(th), table(th)):
+        assert np.max(np.abs(a - b)) < 1e-3 * np.max(np.abs(a))
+
+
+# Regression bound, measured with the seed design (both outputs, W_s, γ = 4.6) on the
+# 8-state model for the default 4 s move: the paper's law reaches 15.4 cm tip RMS and
+# feed-forward alone 5.2 cm (README: the seed's loop shape does not beat feed-forward).
+SCHEDULED_RMS_8 = 0.1544
+FF_RMS_8 = 0.0519
+
+
+def test_scheduled_on_design_model_regression(bank):
+    m = simulate(RunSpec(plant="model8", controller="scheduled"), bank).metrics()
+    assert m["stable"]
+    assert abs(m["rms_tip_error_m"] - SCHEDULED_RMS_8) < 0.002
+
+
+def test_feedforward_reproducible(bank):
+    a = simulate(RunSpec(plant="model8", controller="ff", settle=0.0), bank).metrics()
+    b = simulate(RunSpec(plant="model8", controller="ff", settle=0.0), bank).metrics()
+    assert a == b
+    full = simulate(RunSpec(plant="model8", controller="ff"), bank).metrics()
+    assert abs(full["rms_tip_error_m"] - FF_RMS_8) < 0.001
+
+
+def test_divergence_reported_with_time(bank):
+    r = simulate(RunSpec(plant="model12", controller="lti-65", settle=0.0), bank)
+    assert not r.stable and 0 < r.diverged_at < 1.0 and r.reason
+    assert r.t[-1] <= r.diverged_at
+
+
+def test_noise_delay_saturation_and_seed(bank):
+    opts = LoopOptions(noise_std=(1e-4, 1e-4, 1e-4, 1e-4, 0, 0), delay=1, torque_limit=(50.0, 20.0), seed=4)
+    spec = RunSpec(plant="model8", controller="naive", settle=0.0, options=opts)
+    from dataclasses import replace
+
+    spec = replace(spec, design=replace(spec.design, line=replace(spec.design.line, duration=0.5)))
+    a = simulate(spec, bank)
+    b = simulate(spec, bank)
+    assert np.array_equal(a.torque, b.torque)
+    c = simulate(replace(spec, options=replace(opts, seed=5)), bank)
+    assert not np.array_equal(a.torque, c.torque)
+    with pytest.raises(ValueError, match="delay"):
+        LoopOptions(delay=2)
+
+
+def test_loop_with_trivial_controller_runs_on_analytic_plant():
+    from flexarm_mj.params import seed_params
+
+    class Zero:
+        def reset(self):
+            pass
+
+        def __call__(self, k, s):
+            return np.zeros(2)
+
+    plant = AnalyticPlant(seed_params(), 1e-3)
+    plant.reset(np.array([0.0, -1.0, 0.01, 0.0]))
+    r = run_loop(plant, Zero(), 0.2)
+    assert r.t.size == 201 and r.stable
