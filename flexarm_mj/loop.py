@@ -21,9 +21,9 @@ class LoopOptions:
         delay: 0 or 1 control samples of measurement delay.
         torque_limit: |u_i| ≤ limit_i (N m): one number for both joints, a pair, or None.
         max_tip_error: a tip error above this (m) ends the run as diverged.
-        max_saturation_s: torque saturated without a break for this long (s) ends the run
-            as diverged: a loop that stays bounded only because the motors saturate is an
-            unstable loop in a limit cycle, not a stable one.
+        max_saturation_s: torque saturated in more than 80 % of the ticks of any window
+            this long (s) ends the run as diverged: a loop that stays bounded only because
+            the motors saturate (bang-bang) is an unstable loop in a limit cycle.
         seed: seed of the noise generator (same seed, same run).
     """
 
@@ -115,7 +115,9 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
     noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
     has_q = hasattr(plant, "q")
     lim = None if opts.torque_limit is None else np.broadcast_to(np.asarray(opts.torque_limit, float), (2,))
-    sat = run_sat = 0
+    sat = 0
+    window = max(1, int(round(opts.max_saturation_s / dt)))
+    flags = np.zeros(window, dtype=bool)
     T, S, U, Q = [], [], [], []
     prev = None
     diverged_at, reason = None, ""
@@ -132,12 +134,12 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
         if lim is not None:
             is_sat = bool(np.any(np.abs(u) > lim))
             sat += is_sat
-            run_sat = run_sat + 1 if is_sat else 0
+            flags[k % window] = is_sat
             u = np.clip(u, -lim, lim)
-            if run_sat * dt > opts.max_saturation_s:
+            if k >= window and flags.mean() > 0.8:
                 diverged_at = k * dt
-                reason = (f"torque saturated for {opts.max_saturation_s} s without a break "
-                          "(limit cycle at the actuator limits)")
+                reason = (f"torque saturated in {100 * flags.mean():.0f} % of the last "
+                          f"{opts.max_saturation_s} s (limit cycle at the actuator limits)")
                 break
         if hasattr(controller, "nominal"):
             e = float(np.hypot(*(s[:2] - controller.nominal(k)[1][:2])))
