@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from scipy.optimize import brentq
@@ -32,7 +32,7 @@ def _char(b: float) -> float:
     return math.cos(b) + 1.0 / math.cosh(b)
 
 
-@lru_cache(maxsize=None)
+@cache
 def clamped_free_root(j: int) -> float:
     """β_j l, the j-th positive root of cos β cosh β = −1 (j = 1, 2, ...), to ~1e-14."""
     if j < 1:

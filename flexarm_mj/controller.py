@@ -23,7 +23,6 @@ import numpy as np
 import scipy.linalg as sla
 
 from .linearize import OUTPUTS
-
 from .scheduling import Scheduler
 from .trajectory import ReferenceMotion
 
@@ -107,20 +106,22 @@ class FeedForward:
 
     name = "ff"
 
+    _BLOCK = 1024  # ticks of the reference computed at once (vectorised)
+
     def __init__(self, ref: ReferenceMotion, dt: float):
         self.ref = ref
         self.dt = float(dt)
-        self._cache: dict[int, tuple] = {}
+        self._blocks: dict[int, tuple] = {}
 
     def nominal(self, k: int):
-        """(u_n, y_n = [tip, θ], θ_n) at tick k, cached."""
-        if k not in self._cache:
-            t = k * self.dt
-            th, thd, thdd = self.ref.joints(t)
-            u = self.ref.rigid.inverse_dynamics(th, thd, thdd)
-            y = np.concatenate([self.ref.line.tip(t)[0], th])
-            self._cache[k] = (u, y, th)
-        return self._cache[k]
+        """(u_n, y_n = [tip, θ], θ_n) at tick k (t = k·dt), from vectorised blocks."""
+        b, i = divmod(k, self._BLOCK)
+        blk = self._blocks.get(b)
+        if blk is None:
+            S = self.ref.sample((b * self._BLOCK + np.arange(self._BLOCK)) * self.dt)
+            blk = (S["u"], np.hstack([S["tip"], S["theta"]]), S["theta"])
+            self._blocks[b] = blk
+        return blk[0][i], blk[1][i], blk[2][i]
 
     def reset(self):
         pass

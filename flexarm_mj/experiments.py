@@ -19,9 +19,7 @@ from .loop import LoopOptions, LoopResult, run_loop
 from .params import ArmParams
 from .plants.analytic import AnalyticPlant
 from .plants.mjcf import TORQUE_LIMITS
-from .scheduling import (DesignPoint, LTIScheduler, NaiveScheduler, PaperScheduler, Scheduler,
-                         SwitchingScheduler)
-
+from .scheduling import DesignPoint, LTIScheduler, NaiveScheduler, PaperScheduler, Scheduler, SwitchingScheduler
 
 __all__ = ["PLANTS", "CONTROLLERS", "RunSpec", "ControllerBank", "make_plant", "simulate"]
 

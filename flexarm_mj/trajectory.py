@@ -163,15 +163,38 @@ class ReferenceMotion:
         return self.rigid.inverse_dynamics(th, thd, thdd)
 
     def sample(self, t):
-        """Arrays over times t (shape (T,)): dict of tip (T,2), theta/theta_d/theta_dd (T,2), u (T,2)."""
+        """Vectorised over times t (shape (T,)): dict of tip (T, 2) m, theta, theta_d,
+        theta_dd (T, 2) rad, rad/s, rad/s², and u (T, 2) N m. Same formulas as
+        :meth:`joints` and :meth:`feedforward`, element-wise."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = {k: np.zeros((t.size, 2)) for k in ("tip", "theta", "theta_d", "theta_dd", "u")}
-        out["tip"] = self.line.tip(t)[0]
-        for i, ti in enumerate(t):
-            th, thd, thdd = self.joints(ti)
-            out["theta"][i], out["theta_d"][i], out["theta_dd"][i] = th, thd, thdd
-            out["u"][i] = self.rigid.inverse_dynamics(th, thd, thdd)
-        return out
+        l1, l2 = self.rigid.l1, self.rigid.l2
+        p, pd, pdd = self.line.tip(t)
+        x, y = p[:, 0], p[:, 1]
+        c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        t2 = -np.arccos(np.clip(c2, -1.0, 1.0))
+        t1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
+        s1, co1, s12, c12 = np.sin(t1), np.cos(t1), np.sin(t1 + t2), np.cos(t1 + t2)
+        # J = [[a, b], [c, d]]; det = l1 l2 sin θ2.
+        a, b = -l1 * s1 - l2 * s12, -l2 * s12
+        c, d = l1 * co1 + l2 * c12, l2 * c12
+        det = a * d - b * c
+
+        def solve(r0, r1):
+            return (d * r0 - b * r1) / det, (-c * r0 + a * r1) / det
+
+        w1, w2 = solve(pd[:, 0], pd[:, 1])
+        w12 = w1 + w2
+        r0 = pdd[:, 0] + l1 * co1 * w1**2 + l2 * c12 * w12**2
+        r1 = pdd[:, 1] + l1 * s1 * w1**2 + l2 * s12 * w12**2
+        a1_, a2_ = solve(r0, r1)
+        rg = self.rigid
+        cth2, sth2 = np.cos(t2), np.sin(t2)
+        m11, m12 = rg.a1 + 2 * rg.a3 * cth2, rg.a2 + rg.a3 * cth2
+        h = rg.a3 * sth2
+        u1 = m11 * a1_ + m12 * a2_ - h * (2 * w1 * w2 + w2**2)
+        u2 = m12 * a1_ + rg.a2 * a2_ + h * w1**2
+        st = lambda u, v: np.column_stack([u, v])  # noqa: E731
+        return {"tip": p, "theta": st(t1, t2), "theta_d": st(w1, w2), "theta_dd": st(a1_, a2_), "u": st(u1, u2)}
 
     # ------------------------------------------------------------ the θ2 parameterisation
     @cached_property

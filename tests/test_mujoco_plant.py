@@ -10,8 +10,7 @@ from flexarm_mj.arm import AssumedModesArm
 from flexarm_mj.linearize import frozen_plant
 from flexarm_mj.params import LinkParams, seed_params
 from flexarm_mj.plants.base import SimulationDiverged
-from flexarm_mj.plants.mjcf import (MODELS_DIR, build_beam_spec, build_model, model_xml, rest_frequencies,
-                                    scene_xml)
+from flexarm_mj.plants.mjcf import MODELS_DIR, build_beam_spec, build_model, model_xml, rest_frequencies, scene_xml
 from flexarm_mj.plants.mujoco import MujocoPlant
 from flexarm_mj.trajectory import ReferenceMotion
 
@@ -79,7 +78,6 @@ def test_linearization_matches_frozen_plant_below_second_mode():
 def test_analytic_model_predicts_mujoco_under_feedforward():
     from flexarm_mj.design import ArmDesign, DesignSpec
     from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
-
     from flexarm_mj.trajectory import TipLine
 
     spec = DesignSpec(line=TipLine(duration=8.0))

@@ -7,8 +7,19 @@ import control
 import numpy as np
 import pytest
 
-from flexarm_mj.robust import (RiccatiError, coprime_distance, epsilon_max_hankel, gamma_min, gap_metric,
-                               hinf_norm, left_ncf, ncf_margin, ncf_synthesis, nu_gap, right_ncf)
+from flexarm_mj.robust import (
+    RiccatiError,
+    coprime_distance,
+    epsilon_max_hankel,
+    gamma_min,
+    gap_metric,
+    hinf_norm,
+    left_ncf,
+    ncf_margin,
+    ncf_synthesis,
+    nu_gap,
+    right_ncf,
+)
 
 s = control.tf("s")
 

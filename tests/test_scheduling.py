@@ -6,9 +6,18 @@ import scipy.linalg as sla
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from flexarm_mj.scheduling import (DesignPoint, GainTable, NaiveScheduler, PaperScheduler, SchedulingError,
-                                   frozen_closed_loop, frozen_stability_report, lyapunov_similarity,
-                                   spd_sqrt, spectral_abscissa, theorem1_interpolation)
+from flexarm_mj.scheduling import (
+    DesignPoint,
+    GainTable,
+    NaiveScheduler,
+    PaperScheduler,
+    SchedulingError,
+    frozen_stability_report,
+    lyapunov_similarity,
+    spd_sqrt,
+    spectral_abscissa,
+    theorem1_interpolation,
+)
 
 
 def hurwitz(rng, n):

@@ -94,3 +94,13 @@ def test_flexible_arm_deviates_under_rigid_feedforward():
     err = np.linalg.norm(r.tip - REF.line.tip(r.t)[0], axis=1)
     # Measured: max 8.3 cm for the default 4 s move (README); the flexible arm lags.
     assert 0.02 < err.max() < 0.2
+
+
+def test_vectorised_sample_equals_scalar_path():
+    t = np.linspace(0, REF.line.duration, 37)
+    S = REF.sample(t)
+    for i, ti in enumerate(t):
+        th, thd, thdd = REF.joints(ti)
+        np.testing.assert_allclose(S["theta"][i], th, atol=1e-14)
+        np.testing.assert_allclose(S["theta_dd"][i], thdd, atol=1e-12)
+        np.testing.assert_allclose(S["u"][i], REF.feedforward(ti), atol=1e-12)

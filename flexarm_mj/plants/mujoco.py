@@ -8,16 +8,19 @@ with ``mj_step`` and calls ``mj_step1`` again for the next sample.
 
 from __future__ import annotations
 
-import numpy as np
-
 import mujoco
+import numpy as np
 
 from ..beam import mode_shape
 from ..params import ArmParams
 from .base import Plant, SimulationDiverged, substeps
-from .mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model, hinge_positions
+from .mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model
 
 __all__ = ["MujocoPlant", "hinge_angles_from_modes"]
+
+#: A hinge rate above this (rad/s) is taken as divergence: the bending hinges of a healthy
+#: run stay below ~10 rad/s, the joints below ~5 rad/s.
+MAX_HINGE_RATE = 1e3
 
 
 def hinge_angles_from_modes(params: ArmParams, segments: int, eta1, eta2) -> tuple[np.ndarray, np.ndarray]:
@@ -111,14 +114,12 @@ class MujocoPlant(Plant):
             dof = int(w.lastinfo)
             name = self.model.joint(int(self.model.dof_jntid[dof])).name if 0 <= dof < self.model.nv else "?"
             raise SimulationDiverged(self.time, f"MuJoCo reported bad qacc (joint {name}); it reset the state")
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            bad = int(np.argmax(~np.isfinite(d.qvel)))
-            raise SimulationDiverged(self.time, f"non-finite state at joint {self.model.joint(int(self.model.dof_jntid[bad])).name}")
-        r = np.max(np.abs(d.qvel))
-        if r > 1e3:
-            bad = int(np.argmax(np.abs(d.qvel)))
-            raise SimulationDiverged(self.time, f"joint {self.model.joint(int(self.model.dof_jntid[bad])).name} "
-                                                f"rate {r:.3g} rad/s exceeds 1e3 rad/s")
+        vmax = float(np.max(np.abs(d.qvel)))
+        if not vmax < MAX_HINGE_RATE:  # also catches NaN, which fails every comparison
+            bad = int(np.argmax(np.where(np.isfinite(d.qvel), np.abs(d.qvel), np.inf)))
+            name = self.model.joint(int(self.model.dof_jntid[bad])).name
+            what = "non-finite state" if not np.isfinite(d.qvel[bad]) else f"rate {abs(d.qvel[bad]):.3g} rad/s"
+            raise SimulationDiverged(self.time, f"{what} at joint {name} (limit {MAX_HINGE_RATE:g} rad/s)")
 
     def linearization(self):
         """(A, B) of the hinge-chain model at rest at the current configuration:

@@ -14,8 +14,8 @@ from .ncf import (
     RiccatiError,
     gamma_min,
     left_ncf,
-    normalized_coprime_factors,
     ncf_synthesis,
+    normalized_coprime_factors,
     right_ncf,
     shape_plant,
 )

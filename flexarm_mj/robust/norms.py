@@ -77,7 +77,7 @@ def closed_loop_four_block(P, K, sign: int = +1):
     if np.any(Dp):
         raise ValueError("closed_loop_four_block needs a strictly proper plant (D = 0)")
     ny, nu = Cp.shape[0], Bp.shape[1]
-    npx, nk = Ap.shape[0], Ak.shape[0]
+    nk = Ak.shape[0]
     # y = Cp xp + dy; v = Ck xk + Dk y; u = v + du.
     A = np.block([[Ap + Bp @ Dk @ Cp, Bp @ Ck], [Bk @ Cp, Ak]])
     B = np.block([[Bp @ Dk, Bp], [Bk, np.zeros((nk, nu))]])

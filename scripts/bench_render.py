@@ -1,0 +1,37 @@
+"""Benchmark: offscreen rendering speed at 640x480 (issue 8)."""
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _bench import report  # noqa: E402
+
+import flexarm_mj  # noqa: E402,F401
+from flexarm_mj.design import ArmDesign  # noqa: E402
+from flexarm_mj.experiments import ControllerBank, RunSpec, simulate  # noqa: E402
+from flexarm_mj.render import render_frames, write_video  # noqa: E402
+
+
+def main():
+    r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0), ControllerBank(ArmDesign()))
+    t0 = time.perf_counter()
+    frames = render_frames(r, fps=30, size=(640, 480))
+    t_r = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        write_video(Path(tmp) / "clip.mp4", frames, fps=30)
+        t_w = time.perf_counter() - t0
+    clip = r.t[-1]
+    report("rendering (target: a 5 s clip at 30 fps in under a minute)", [
+        ("frames rendered (640x480)", len(frames), ""),
+        ("render time", t_r, "s"),
+        ("frames per second", len(frames) / t_r, "fps"),
+        ("H.264 encode time", t_w, "s"),
+        (f"total for the {clip:.0f} s clip", t_r + t_w, "s"),
+    ], [("total / 60 s target", (t_r + t_w) / 60.0)])
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""Offscreen rendering (MUJOCO_GL=egl, set by the package unless the user chose one)."""
+
+import numpy as np
+import pytest
+
+import flexarm_mj  # noqa: F401  (selects the headless GL backend before mujoco is imported)
+from flexarm_mj.design import ArmDesign, DesignSpec
+from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
+from flexarm_mj.render import render_frames, write_video
+
+
+@pytest.fixture(scope="module")
+def run():
+    spec = DesignSpec()
+    return simulate(RunSpec(plant="model8", controller="ff", settle=0.0, design=spec),
+                    ControllerBank(ArmDesign(spec)))
+
+
+def test_frames_not_blank_trace_moves_and_deterministic(run):
+    assert run.stable
+    fr = render_frames(run, size=(320, 240), times=[0.0, 4.0, 4.0], ghost=False)
+    assert fr[0].shape == (240, 320, 3) and fr[0].dtype == np.uint8
+    assert fr[0].std() > 5  # not a blank image
+    red = lambda f: (f[..., 0].astype(int) - f[..., 1] > 60) & (f[..., 0] > 120)  # noqa: E731
+    assert red(fr[2]).sum() > red(fr[0]).sum()  # the red tip trace grows over the move
+    assert np.array_equal(fr[1], fr[2])
+
+
+def test_video_decodes_to_expected_frames(run, tmp_path):
+    import imageio_ffmpeg
+    import mediapy
+
+    fr = render_frames(run, size=(160, 128), fps=5)
+    path = write_video(tmp_path / "clip.mp4", fr, fps=5)
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    v = mediapy.read_video(path)
+    assert v.shape == (len(fr), 128, 160, 3) and len(fr) == 21
+    assert abs(v.metadata.fps - 5) < 1e-6
+    gif = write_video(tmp_path / "clip.gif", fr[:3], fps=5)
+    assert gif.stat().st_size > 0
