@@ -114,10 +114,13 @@ def cmd_plant(args):
 
 
 def _design_spec(args):
-    from .design import DesignSpec
+    from .design import PAPER_GAMMA, DesignSpec
 
-    return DesignSpec(outputs=getattr(args, "outputs", "both") or "both",
-                      weight=getattr(args, "weight", "seed") or "seed")
+    weight = getattr(args, "weight", "robust") or "robust"
+    gamma = getattr(args, "gamma", None)
+    if gamma is None and weight == "seed":
+        gamma = PAPER_GAMMA
+    return DesignSpec(outputs=getattr(args, "outputs", "both") or "both", weight=weight, gamma=gamma)
 
 
 def cmd_design(args):
@@ -204,6 +207,36 @@ def cmd_render(args):
         print(json.dumps({"video": str(path), "fps": args.fps, "size": [w, h]}))
 
 
+def cmd_sweep(args):
+    from .studies import load_spec, sweep
+    from .studies.results import summarize
+
+    spec = load_spec(args.spec)  # validated before any run starts
+    if args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    out = _outdir(args.out)
+    rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                 progress=not args.json)
+    summ = summarize(rows)
+    if args.json:
+        print(json.dumps(summ, indent=1))
+    else:
+        for r in summ:
+            print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {100 * r['stable_fraction']:5.1f} %  "
+                  f"median {100 * r['median_rms_tip_error_m']:.2f} cm  p95 {100 * r['p95_rms_tip_error_m']:.2f} cm")
+        print(f"wrote {out}/runs.jsonl, runs.csv, summary.csv and plots")
+
+
+def cmd_certify(args):
+    from .certify import certify_design
+
+    out = _outdir(args.out) if args.out else None
+    res = certify_design(_design_spec(args), schemes=tuple(args.schemes.split(",")), grid_points=args.grid,
+                         nu_max=args.nu_max, out=out, log=None if args.json else print)
+    if args.json:
+        print(json.dumps(res, indent=1, default=float))
+
+
 def cmd_bench(args):
     import runpy
 
@@ -228,8 +261,11 @@ def build_parser() -> argparse.ArgumentParser:
         if outputs:
             sp.add_argument("--outputs", choices=OUTPUTS, default="both",
                             help="measured outputs of the design (default: both = tip + joint encoders)")
-            sp.add_argument("--weight", choices=("seed", "none"), default="seed",
-                            help="precompensator: seed = (s+1e5)/(s+100) per input (Eq. 41)")
+            sp.add_argument("--weight", choices=("seed", "robust", "none"), default="robust",
+                            help="loop shape: robust (default) = this project's 5(s+1)/s·10/(s+10) per input with "
+                                 "joint outputs weighted 0.3; seed = the paper's (s+1e5)/(s+100) (Eq. 41) at γ = 4.6")
+            sp.add_argument("--gamma", type=_positive("--gamma"), default=None,
+                            help="absolute γ (default: 4.6 with --weight seed, else 1.1·γ_min)")
 
     sp = sub.add_parser("modes", help="beam and arm natural frequencies")
     sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=2, metavar="{1..4}")
@@ -280,6 +316,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--size", default="640x480", help="WxH pixels")
     common(sp)
     sp.set_defaults(func=cmd_render)
+
+    sp = sub.add_parser("sweep", help="a model-mismatch study on Dask (resumable)")
+    sp.add_argument("spec", help="study spec (TOML), e.g. scripts/studies/payload_stiffness.toml")
+    sp.add_argument("--out", required=True, help="results folder")
+    sp.add_argument("--workers", type=int, default=2, help="local worker processes (1: serial, no Dask)")
+    sp.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    sp.add_argument("--resume", action="store_true", help="redo only the runs missing from OUT/runs.jsonl")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_sweep)
+
+    sp = sub.add_parser("certify", help="rate-bounded stability certificate and gain rates per scheme")
+    sp.add_argument("--schemes", default="scheduled,naive,switching,lti-65",
+                    help="comma-separated controllers (default: scheduled,naive,switching,lti-65)")
+    sp.add_argument("--grid", type=int, default=7, help="θ2 grid nodes besides the design points (>= 2)")
+    sp.add_argument("--nu-max", type=_positive("--nu-max"), default=20.0, help="upper end of the rate search, rad/s")
+    sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")
+    common(sp)
+    sp.set_defaults(func=cmd_certify)
 
     sp = sub.add_parser("bench", help="run a benchmark script (numbers and ratios)")
     sp.add_argument("what", help="model | design | scheduling | mujoco | loop | render")

@@ -42,11 +42,11 @@ def zoh(A: np.ndarray, B: np.ndarray, h: float):
     return E[:n, :n], E[:n, n:]
 
 
-def controller_state_space(A, B, C, F, L, weight):
-    """(A_K, B_K, C_K) of K = W1 K∞ for the observer-based K∞ given by (A, B, C, F, L).
+def controller_state_space(A, B, C, F, L, weight, W2=None):
+    """(A_K, B_K, C_K) of K = W1 K∞ W2 for the observer-based K∞ given by (A, B, C, F, L).
 
-    weight: (A_w, B_w, C_w, D_w) of W1. Input δy (p,), output δu (m,), state
-    z = [x̂ (n), x_w (n_w)]. Positive feedback: δu = K δy.
+    weight: (A_w, B_w, C_w, D_w) of W1; W2: static output weight (p, p) or None. Input δy
+    (p,), output δu (m,), state z = [x̂ (n), x_w (n_w)]. Positive feedback: δu = K δy.
     """
     Aw, Bw, Cw, Dw = weight
     n, nw = A.shape[0], Aw.shape[0]
@@ -54,7 +54,8 @@ def controller_state_space(A, B, C, F, L, weight):
     AK[:n, :n] = A + B @ F + L @ C
     AK[n:, :n] = Bw @ F
     AK[n:, n:] = Aw
-    BK = np.vstack([-L, np.zeros((nw, L.shape[1]))])
+    LW = L if W2 is None else L @ W2
+    BK = np.vstack([-LW, np.zeros((nw, L.shape[1]))])
     CK = np.hstack([Dw @ F, Cw])
     return AK, BK, CK
 
@@ -64,15 +65,16 @@ class DiscreteSchedule:
 
     Args:
         scheduler: any Scheduler (the paper's law, naive, switching, LTI).
-        weight: W1 matrices (A_w, B_w, C_w, D_w).
+        weight: W1 matrices (A_w, B_w, C_w, D_w).  W2: static output weight or None.
         dt: control period, s.
         table: number of θ2 grid points for a precomputed table with linear
             interpolation (0: evaluate the scheduler and expm every call).
     """
 
-    def __init__(self, scheduler: Scheduler, weight, dt: float, table: int = 401):
+    def __init__(self, scheduler: Scheduler, weight, dt: float, table: int = 401, W2=None):
         self.scheduler = scheduler
         self.weight = weight
+        self.W2 = W2
         self.dt = float(dt)
         self.name = scheduler.name
         self.theta_range = scheduler.theta_range
@@ -84,7 +86,7 @@ class DiscreteSchedule:
             self._tab = [np.array([m[i] for m in mats]) for i in range(3)]
 
     def exact(self, theta2: float):
-        AK, BK, CK = controller_state_space(*self.scheduler.controller(theta2), self.weight)
+        AK, BK, CK = controller_state_space(*self.scheduler.controller(theta2), self.weight, self.W2)
         Phi, Gam = zoh(AK, BK, self.dt)
         return Phi, Gam, CK
 

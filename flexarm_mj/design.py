@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import control
 import numpy as np
@@ -16,7 +16,8 @@ from .robust import NCFSynthesis, coprime_distance, gamma_min, ncf_synthesis, sh
 from .robust.design_points import DesignPointSelection, select_design_points
 from .trajectory import ReferenceMotion, TipLine
 
-__all__ = ["DesignSpec", "seed_weight", "weight_ss", "ArmDesign", "PAPER_POINTS_DEG", "PAPER_GAMMA"]
+__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "weight_ss", "output_weight", "ArmDesign",
+           "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS"]
 
 #: The paper's design points (Sec. VII), deg.
 PAPER_POINTS_DEG = (-90.0, -65.0, -36.0)
@@ -32,18 +33,50 @@ def seed_weight() -> control.TransferFunction:
     return (s + 1e5) / (s + 100)
 
 
-def weight_ss(name: str = "seed", n_inputs: int = 2) -> control.StateSpace:
-    """The precompensator W1 = diag(W_s, ..., W_s) as a StateSpace.
+def robust_weight() -> control.TransferFunction:
+    """W_r = 5 (s + 1)/s · 10/(s + 10): integral action, crossover near the first flexible
+    mode, and roll-off a decade below the second modes (48-52 rad/s), where W_s is flat.
 
-    name: "seed" (Eq. 41) or "none" (identity).
+    Chosen by a two-stage screening (scripts/screen_weights.py) of PI + first-order roll-off
+    shapes k (s + z)/s · ω_r/(s + ω_r), k ∈ {3, 5, 10, 20}, z ∈ {0.3, 1, 3} rad/s,
+    ω_r ∈ {10, 20} rad/s, joint-output weight 0.1 or 0.3: first frozen stability of the
+    8-state design on the 12-state model and on the MuJoCo linearization at the three design
+    points, then the tip RMS error of the scheduled loop in time on all three plants.
     """
-    if name == "none":
+    s = control.tf("s")
+    return 5 * (s + 1) / s * 10 / (s + 10)
+
+
+#: Named precompensators (per input) and their output weights on [X_p, Y_p, θ1, θ2].
+WEIGHTS = {
+    "seed": (seed_weight, None),
+    "robust": (robust_weight, (1.0, 1.0, 0.3, 0.3)),
+    "none": (None, None),
+}
+
+
+def weight_ss(name: str = "seed", n_inputs: int = 2) -> control.StateSpace:
+    """The precompensator W1 = diag(W, ..., W) as a StateSpace.
+
+    name: "seed" (Eq. 41), "robust" (:func:`robust_weight`) or "none" (identity).
+    """
+    if name not in WEIGHTS:
+        raise ValueError(f"weight must be one of {tuple(WEIGHTS)}, got {name!r}")
+    make = WEIGHTS[name][0]
+    if make is None:
         return control.ss(np.zeros((0, 0)), np.zeros((0, n_inputs)), np.zeros((n_inputs, 0)),
                           np.eye(n_inputs))
-    if name != "seed":
-        raise ValueError(f"weight must be 'seed' or 'none', got {name!r}")
-    w = control.ss(seed_weight())
+    w = control.ss(make())
     return control.append(*([w] * n_inputs))
+
+
+def output_weight(name: str, outputs: str) -> np.ndarray | None:
+    """Static postcompensator W2 for the weight's outputs (None: identity)."""
+    w = WEIGHTS[name][1]
+    if w is None:
+        return None
+    idx = {"tip": [0, 1], "joints": [2, 3], "both": [0, 1, 2, 3]}[outputs]
+    return np.diag(np.asarray(w, dtype=float)[idx])
 
 
 @dataclass(frozen=True)
@@ -54,26 +87,37 @@ class DesignSpec:
         params: the design model's arm (n_modes = 1: the paper's 8-state model).
         outputs: "tip" (the paper's), "joints" or "both" (tip and joint encoders: default,
             see README — with tip only γ_min ≈ 30, far above the paper's 4.6).
-        weight: precompensator name for :func:`weight_ss`.
+        The defaults are this project's robust design; :func:`paper_spec` is the paper's.
+        weight: loop shape: "seed" (the paper's W_s, Eq. 41), "robust" (this project's,
+            :func:`robust_weight`, with output weights) or "none".
         points_deg: design points θ2, deg.
-        gamma: absolute γ (None: factor·γ_min at each point).
+        gamma: absolute γ (None: factor·γ_min at each point); the paper's 4.6 with the
+            seed weight.
         factor: γ/γ_min when gamma is None.
         line: the reference tip line.
     """
 
     params: ArmParams = field(default_factory=seed_params)
     outputs: str = "both"
-    weight: str = "seed"
+    weight: str = "robust"
     points_deg: tuple = PAPER_POINTS_DEG
-    gamma: float | None = PAPER_GAMMA
+    gamma: float | None = None
     factor: float = 1.1
     line: TipLine = field(default_factory=TipLine)
 
     def __post_init__(self):
         if self.outputs not in OUTPUTS:
             raise ValueError(f"DesignSpec.outputs must be one of {OUTPUTS}, got {self.outputs!r}")
+        if self.weight not in WEIGHTS:
+            raise ValueError(f"DesignSpec.weight must be one of {tuple(WEIGHTS)}, got {self.weight!r}")
         if len(self.points_deg) < 1 or any(np.diff(self.points_deg) <= 0):
             raise ValueError(f"DesignSpec.points_deg must be increasing, got {self.points_deg!r}")
+
+
+def paper_spec(**changes) -> DesignSpec:
+    """The paper's design: W_s of Eq. 41 on each input, γ = 4.6, the three design points
+    (outputs tip + joints by default; see README for why)."""
+    return replace(DesignSpec(weight="seed", gamma=PAPER_GAMMA), **changes)
 
 
 class ArmDesign:
@@ -84,6 +128,7 @@ class ArmDesign:
         self.arm = AssumedModesArm(self.spec.params)
         self.ref = ReferenceMotion(self.spec.params, self.spec.line)
         self.W1 = weight_ss(self.spec.weight)
+        self.W2 = output_weight(self.spec.weight, self.spec.outputs)
         self._w = tuple(np.asarray(m, dtype=float) for m in (self.W1.A, self.W1.B, self.W1.C, self.W1.D))
         lo, hi = self.ref.theta2_range
         pts = np.radians(self.spec.points_deg)
@@ -104,12 +149,14 @@ class ArmDesign:
 
     def shaped(self, theta2: float) -> control.StateSpace:
         """Shaped plant Gs = P(θ2) W1, states [plant; weight] (10 states, seed weight)."""
-        return shape_plant(self.plant(theta2), self.W1)
+        return shape_plant(self.plant(theta2), self.W1, self.W2)
 
     def shaped_matrices(self, theta2: float):
         """(A, B, C) of :meth:`shaped` as numpy arrays, without building StateSpace objects
         (the scheduler calls this every control tick)."""
         Ap, Bp, Cp = frozen_matrices(self.arm, theta2, self.spec.outputs, self.ref)
+        if self.W2 is not None:
+            Cp = self.W2 @ Cp
         Aw, Bw, Cw, Dw = self._w
         n, nw = Ap.shape[0], Aw.shape[0]
         A = np.zeros((n + nw, n + nw))
@@ -122,7 +169,7 @@ class ArmDesign:
         """NCF design at θ2 (cached): γ = spec.gamma, or factor·γ_min when that is None or
         not above γ_min (the latter only if spec.gamma is None; otherwise it raises)."""
         if theta2 not in self._syn:
-            self._syn[theta2] = ncf_synthesis(self.plant(theta2), W1=self.W1,
+            self._syn[theta2] = ncf_synthesis(self.plant(theta2), W1=self.W1, W2=self.W2,
                                               gamma=self.spec.gamma, factor=self.spec.factor)
         return self._syn[theta2]
 

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from . import plots
 from .arm import AssumedModesArm
-from .design import PAPER_GAMMA, ArmDesign, DesignSpec
+from .design import PAPER_GAMMA, ArmDesign, DesignSpec, paper_spec
 from .experiments import CONTROLLERS, PLANTS, ControllerBank, RunSpec, simulate
 from .linearize import frozen_plant
 from .robust import gamma_min, shape_plant
@@ -22,11 +22,11 @@ from .scheduling import frozen_stability_report
 
 __all__ = ["reproduce", "SUMMARY_FIELDS"]
 
-SUMMARY_FIELDS = ("plant", "controller", "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m",
+SUMMARY_FIELDS = ("design", "plant", "controller", "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m",
                   "final_tip_error_m", "peak_torque_Nm", "saturated_fraction", "duration_s", "wall_s", "reason")
 
 
-def _design_section(design: ArmDesign, out: Path, n_grid: int, log) -> dict:
+def _design_section(design: ArmDesign, robust: ArmDesign, out: Path, n_grid: int, log) -> dict:
     grid = design.theta2_grid(n_grid)
     deg = np.degrees(grid)
     t0 = time.perf_counter()
@@ -42,6 +42,8 @@ def _design_section(design: ArmDesign, out: Path, n_grid: int, log) -> dict:
         arm = design.arm
         alt[f"γ_min, outputs = {outputs}"] = np.array(
             [gamma_min(shape_plant(frozen_plant(arm, float(t), outputs, design.ref), design.W1)) for t in grid[:: max(1, n_grid // 40)]])
+    sub_grid = grid[:: max(1, n_grid // 40)]
+    alt["γ_min, robust loop shape (this project)"] = robust.gamma_min_curve(sub_grid)
     th_typ = design.points[1] if len(design.points) > 1 else design.points[0]
     P_tip = frozen_plant(design.arm, th_typ, "tip", design.ref)
     plots.fig_loop_gains(P_tip, shape_plant(P_tip, design.W1), out / "fig2_loop_gains.png",
@@ -70,60 +72,68 @@ def _design_section(design: ArmDesign, out: Path, n_grid: int, log) -> dict:
     return info
 
 
-def _frozen_section(bank: ControllerBank, out: Path, n_grid: int, log) -> dict:
+def _frozen_section(bank: ControllerBank, out: Path, n_grid: int, log, tag: str) -> dict:
     lo, hi = bank.design.ref.theta2_range
     grid = np.linspace(lo, hi, n_grid)
     reports = {}
     for name in ("scheduled", "naive", "switching", "lti-90", "lti-65", "lti-36"):
         reports[name] = frozen_stability_report(bank.scheduler(name), grid)
-    plots.fig_frozen(reports, out / "frozen_certificates.png", points_deg=np.degrees(bank.design.points))
+    plots.fig_frozen(reports, out / f"frozen_certificates_{tag}.png", points_deg=np.degrees(bank.design.points))
     table = {n: {"stable_everywhere": r.stable, "max_abscissa": float(r.abscissa.max()),
                  "intervals": r.interval_minima(bank.design.points),
                  "max_cond_TF": None if r.cond_TF is None else float(r.cond_TF.max()),
                  "max_cond_TL": None if r.cond_TL is None else float(r.cond_TL.max())}
              for n, r in reports.items()}
-    (out / "frozen.json").write_text(json.dumps(table, indent=1))
-    log("frozen: " + ", ".join(f"{n} {'stable' if t['stable_everywhere'] else 'UNSTABLE'}"
+    log(f"frozen ({tag}): " + ", ".join(f"{n} {'stable' if t['stable_everywhere'] else 'UNSTABLE'}"
                                f" (min margin {min(i['min_margin'] for i in t['intervals']):.3f})"
                                for n, t in table.items()))
     return table
 
 
-def _runs_section(bank: ControllerBank, spec: DesignSpec, out: Path, plants, controllers, resume: bool, log):
+def _runs_section(banks: dict, out: Path, plants, controllers, resume: bool, log, quick: bool = False):
+    """Every (design, plant, controller) run; each row is appended to runs.jsonl as it
+    finishes, and --resume reuses the rows found there."""
     rows_path = out / "runs.jsonl"
     done = {}
     if resume and rows_path.exists():
         for line in rows_path.read_text().splitlines():
             if line.strip():
                 row = json.loads(line)
-                done[(row["plant"], row["controller"])] = row
+                done[(row["design"], row["plant"], row["controller"])] = row
     elif rows_path.exists():
         rows_path.unlink()
     results = {}
     rows = []
-    jobs = [(p, c) for p in plants for c in controllers]
+    # --quick runs the paper's design with the schemes its figures show only.
+    quick_paper = ("ff", "lti-65", "naive", "scheduled")
+    jobs = [(d, p, c) for d in banks for p in plants for c in controllers
+            if not (quick and d == "paper" and c not in quick_paper)]
     with open(rows_path, "a") as fh:
-        for plant, ctrl in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
+        for key in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
+            tag, plant, ctrl = key
             # Figures need the time histories: rerun what they show even when resuming.
             need_hist = ctrl in ("ff", "scheduled", "naive", "lti-65")
-            if (plant, ctrl) in done and not need_hist:
-                rows.append(done[(plant, ctrl)])
+            if key in done and not need_hist:
+                rows.append(done[key])
                 continue
+            bank = banks[tag]
             t0 = time.perf_counter()
-            res = simulate(RunSpec(plant=plant, controller=ctrl, design=spec), bank)
+            res = simulate(RunSpec(plant=plant, controller=ctrl, design=bank.design.spec), bank)
             m = res.metrics()
-            row = {"plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0,
+            row = {"design": tag, "plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0,
                    "reason": res.reason}
-            results[(plant, ctrl)] = res
+            results[key] = res
             rows.append(row)
-            if (plant, ctrl) not in done:
+            if key not in done:
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
-    for plant, fig in (("model8", "fig5_design_model.png"), ("model12", "fig6_evaluation_model.png"),
-                       ("mujoco", "fig7_mujoco.png")):
-        sel = {c: results[(plant, c)] for c in ("ff", "scheduled", "naive", "lti-65") if (plant, c) in results}
-        if sel:
-            plots.fig_tracking(sel, out / fig, title=f"plant {plant}")
+    figs = (("model8", "fig5_design_model"), ("model12", "fig6_evaluation_model"), ("mujoco", "fig7_mujoco"))
+    for tag in banks:
+        for plant, fig in figs:
+            sel = {c: results[(tag, plant, c)] for c in ("ff", "scheduled", "naive", "lti-65")
+                   if (tag, plant, c) in results}
+            if sel:
+                plots.fig_tracking(sel, out / f"{fig}_{tag}.png", title=f"{tag} design, plant {plant}")
     with open(out / "summary.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=SUMMARY_FIELDS)
         w.writeheader()
@@ -132,16 +142,16 @@ def _runs_section(bank: ControllerBank, spec: DesignSpec, out: Path, plants, con
     (out / "summary.json").write_text(json.dumps(rows, indent=1))
     for r in rows:
         status = "stable" if r["stable"] else f"diverged at {r['diverged_at_s']:.3f} s"
-        log(f"  {r['plant']:8s} {r['controller']:10s} rms {r['rms_tip_error_m']:.4f} m, "
+        log(f"  {r['design']:6s} {r['plant']:8s} {r['controller']:10s} rms {r['rms_tip_error_m']:.4f} m, "
             f"max {r['max_tip_error_m']:.4f} m, peak {r['peak_torque_Nm']:.2f} N m, {status}")
     return rows, results
 
 
-def _report(out: Path, spec: DesignSpec, design_info: dict, frozen: dict, rows: list, wall: float, quick: bool):
-    by = {(r["plant"], r["controller"]): r for r in rows}
+def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list, wall: float, quick: bool):
+    by = {(r["design"], r["plant"], r["controller"]): r for r in rows}
 
-    def cell(p, c):
-        r = by.get((p, c))
+    def cell(d, p, c):
+        r = by.get((d, p, c))
         if r is None:
             return "–"
         return (f"{100 * r['rms_tip_error_m']:.2f} cm" if r["stable"]
@@ -149,72 +159,84 @@ def _report(out: Path, spec: DesignSpec, design_info: dict, frozen: dict, rows: 
 
     plants = sorted({r["plant"] for r in rows}, key=PLANTS.index)
     ctrls = sorted({r["controller"] for r in rows}, key=CONTROLLERS.index)
-    lines = ["# flexarm reproduce: the seed paper's Sec. VII, measured", "",
-             f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.", "",
-             "## Claims side by side", "",
-             "| paper says | measured here |", "|---|---|"]
     g = design_info["gamma_min_at_paper_points"]
-    lines.append(f"| γ = 4.6 > γ_min at −90°, −65°, −36° (tip outputs) | γ_min = "
-                 f"{', '.join(f'{x:.2f}' for x in g)} with `{design_info['outputs']}` outputs; "
+    lines = ["# flexarm reproduce: the seed paper's Sec. VII, measured", "",
+             f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.",
+             "Two designs: `paper` (W_s = (s+1e5)/(s+100) per input, γ = 4.6, Eq. 41) and `robust` (this",
+             "project's loop shape, kept beside it). Both measure tip and joint angles.", "",
+             "## Claims side by side (paper design)", "", "| paper says | measured here |", "|---|---|"]
+    lines.append(f"| γ = 4.6 > γ_min at −90°, −65°, −36° (tip outputs) | γ_min = {', '.join(f'{x:.2f}' for x in g)} "
+                 f"with `{design_info['outputs']}` outputs; "
                  + "; ".join(f"{k}: up to {v:.1f}" for k, v in design_info["gamma_min_other_outputs"].items()) + " |")
-    lines.append(f"| Eq. 20 with Fig. 4 gives three design points | Eq. 20 marching from −90° selects "
-                 f"{len(design_info['design_points_deg'])}: "
-                 f"{', '.join(f'{x:.1f}°' for x in design_info['design_points_deg'])} |")
-    fs = frozen["scheduled"]
+    pts = design_info["design_points_deg"]
+    lines.append(f"| Eq. 20 with Fig. 4 gives three design points | Eq. 20 marching from −90° selects {len(pts)}: "
+                 f"{', '.join(f'{x:.1f}°' for x in pts)} |")
+    fs = frozen["paper"]["scheduled"]
     lines.append(f"| the scheduled law is stable at every frozen point | spectral abscissa ≤ {fs['max_abscissa']:.3f} 1/s "
                  f"on the grid: {'holds' if fs['stable_everywhere'] else 'FAILS'} |")
-    mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen.items()}
-    lines.append("| performance at intermediate points is left open | smallest frozen NCF margin between design points: "
-                 + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + f" (design: 1/γ = {1 / design_info['gamma_used'][0]:.3f}) |")
+    mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen["paper"].items()}
+    lines.append("| performance at intermediate points is left open | smallest frozen NCF margin between design "
+                 "points: " + ", ".join(f"{n} {v:.3f}" for n, v in mins.items())
+                 + f" (design: 1/γ = {1 / design_info['gamma_used'][0]:.3f}) |")
     lti = [c for c in ctrls if c.startswith("lti-")]
     for p in plants:
-        unstable = [c for c in lti if not by[(p, c)]["stable"]]
+        unstable = [c for c in lti if ("paper", p, c) in by and not by[("paper", p, c)]["stable"]]
         lines.append(f"| each single LTI controller destabilizes the time-varying loop ({p}) | "
                      f"{len(unstable)} of {len(lti)} LTI controllers diverge |")
-    if ("model8", "scheduled") in by and ("model8", "ff") in by:
-        lines.append(f"| the scheduled controller tracks the line (design model) | tip RMS {cell('model8', 'scheduled')} "
-                     f"vs feed-forward alone {cell('model8', 'ff')} |")
-    if ("model12", "scheduled") in by:
-        lines.append(f"| the second mode has no effect on stability (12-state model) | scheduled: {cell('model12', 'scheduled')} |")
-    lines += ["", "## Tip RMS error per plant and controller", "",
-              "| controller | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
-    for c in ctrls:
-        lines.append(f"| {c} | " + " | ".join(cell(p, c) for p in plants) + " |")
+    lines.append(f"| the scheduled controller tracks the line (design model) | tip RMS {cell('paper', 'model8', 'scheduled')}"
+                 f" vs feed-forward alone {cell('paper', 'model8', 'ff')} |")
+    lines.append(f"| the second mode has no effect on stability (12-state model) | scheduled: "
+                 f"{cell('paper', 'model12', 'scheduled')} |")
+    for tag in specs:
+        lines += ["", f"## Tip RMS error, {tag} design", "",
+                  "| controller | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
+        for c in ctrls:
+            lines.append(f"| {c} | " + " | ".join(cell(tag, p, c) for p in plants) + " |")
+        mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen[tag].items()}
+        lines += ["", "Smallest frozen NCF margin between design points: "
+                  + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + "."]
+    spec = next(iter(specs.values()))
     lines += ["", "## Assumptions", "", "Arm parameters (seed link data + this project's choices):", "",
-              "```json", json.dumps(asdict(spec.params), indent=1), "```", "",
-              f"Design: outputs `{spec.outputs}`, weight `{spec.weight}` (W_s = (s+1e5)/(s+100) per input), "
-              f"points {list(spec.points_deg)} deg, γ = {spec.gamma}; move {spec.line.duration} s from "
-              f"{spec.line.start} to {spec.line.end}, Gaussian width σ/T = {spec.line.width:.3f}; control at 1 kHz "
-              "with zero-order hold; scheduled on the measured θ2.", ""]
+              "```json", json.dumps(asdict(spec.params), indent=1), "```", ""]
+    for tag, sp in specs.items():
+        lines.append(f"- {tag}: outputs `{sp.outputs}`, weight `{sp.weight}`, points {list(sp.points_deg)} deg, "
+                     f"γ = {sp.gamma if sp.gamma is not None else f'{sp.factor}·γ_min'}")
+    lines += [f"- move {spec.line.duration} s from {spec.line.start} to {spec.line.end}, Gaussian speed σ/T = "
+              f"{spec.line.width:.3f}, then {1.0} s of settling; control at 1 kHz with zero-order hold; scheduled on the "
+              "measured θ2; torque limits ±50 / ±20 N m on every plant.", ""]
     (out / "report.md").write_text("\n".join(lines))
 
 
 def reproduce(out: str | Path = "results", quick: bool = False, resume: bool = False,
-              spec: DesignSpec | None = None, video: bool = True, log=print) -> dict:
-    """Design, certify, run every controller on every plant, write figures, tables, a report
-    and a video into ``out``. quick: coarser grids, for CI (< 2 min)."""
+              video: bool = True, log=print) -> dict:
+    """Design, certify, run every controller on every plant for the paper's design and this
+    project's robust design, and write figures, tables, a report and a video into ``out``.
+    quick: coarser grids (CI, about a minute)."""
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    spec = spec or DesignSpec()
-    design = ArmDesign(spec)
-    arm_info = AssumedModesArm(spec.params)
-    log(f"arm: flexible frequencies at θ2 = −65°: {np.round(arm_info.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
-    design_info = _design_section(design, out, 60 if quick else 200, log)
-    bank = ControllerBank(design)
-    frozen = _frozen_section(bank, out, 60 if quick else 500, log)
-    rows, results = _runs_section(bank, spec, out, PLANTS, CONTROLLERS, resume, log)
+    specs = {"paper": paper_spec(), "robust": DesignSpec()}
+    designs = {k: ArmDesign(v) for k, v in specs.items()}
+    arm_info = AssumedModesArm(specs["paper"].params)
+    log(f"arm: flexible frequencies at θ2 = −65°: "
+        f"{np.round(arm_info.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
+    design_info = _design_section(designs["paper"], designs["robust"], out, 60 if quick else 200, log)
+    banks = {k: ControllerBank(d) for k, d in designs.items()}
+    frozen = {k: _frozen_section(b, out, 60 if quick else 500, log, k) for k, b in banks.items()}
+    (out / "frozen.json").write_text(json.dumps(frozen, indent=1))
+    rows, results = _runs_section(banks, out, PLANTS, CONTROLLERS, resume, log, quick)
     if video:
         try:
             from .render import render_result
 
-            res = results.get(("mujoco", "scheduled"))
+            res = results.get(("robust", "mujoco", "scheduled"))
             if res is not None:
-                render_result(res, out / "flexarm_mujoco.mp4", params=spec.params,
-                              size=(480, 360) if quick else (640, 480), fps=30, log=log)
+                render_result(res, out / "flexarm_mujoco.mp4", params=specs["robust"].params,
+                              size=(320, 240) if quick else (640, 480), fps=15 if quick else 30, log=log,
+                              labels=("robust design, scheduled, MuJoCo", ""))
         except Exception as exc:  # the video is a bonus; say why it is missing
             log(f"video skipped: {exc}")
     wall = time.perf_counter() - t0
-    _report(out, spec, design_info, frozen, rows, wall, quick)
+    _report(out, specs, design_info, frozen, rows, wall, quick)
     log(f"wrote {out}/ in {wall:.0f} s")
     return {"design": design_info, "frozen": frozen, "runs": rows, "wall_s": wall}

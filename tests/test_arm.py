@@ -108,7 +108,7 @@ def test_clamped_beam_with_tip_mass():
     b = brentq(f, 0.5, 1.875)
     exact = b**2 * math.sqrt(link.EI / (link.rho * link.length**4))
     lowest = min(w)
-    assert exact <= lowest <= exact * 1.005
+    assert exact * (1 - 1e-6) <= lowest <= exact * 1.005  # Rayleigh–Ritz: from above (to rounding)
 
 
 def test_tip_jacobian_matches_finite_differences():

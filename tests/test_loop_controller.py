@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from flexarm_mj.controller import DiscreteSchedule, controller_state_space, discrete_frozen_radius, zoh
-from flexarm_mj.design import ArmDesign, DesignSpec
+from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
 from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
 from flexarm_mj.loop import LoopOptions, run_loop
 from flexarm_mj.plants.analytic import AnalyticPlant
@@ -16,6 +16,13 @@ from flexarm_mj.robust import ncf_margin
 
 @pytest.fixture(scope="module")
 def bank():
+    """The paper's design (W_s, γ = 4.6)."""
+    return ControllerBank(ArmDesign(paper_spec()))
+
+
+@pytest.fixture(scope="module")
+def robust_bank():
+    """This project's default design (robust loop shape)."""
     return ControllerBank(ArmDesign(DesignSpec()))
 
 
@@ -77,7 +84,7 @@ FF_RMS_8 = 0.0519
 
 
 def test_scheduled_on_design_model_regression(bank):
-    m = simulate(RunSpec(plant="model8", controller="scheduled"), bank).metrics()
+    m = simulate(RunSpec(plant="model8", controller="scheduled", design=paper_spec()), bank).metrics()
     assert m["stable"]
     assert abs(m["rms_tip_error_m"] - SCHEDULED_RMS_8) < 0.002
 
@@ -91,14 +98,14 @@ def test_feedforward_reproducible(bank):
 
 
 def test_divergence_reported_with_time(bank):
-    r = simulate(RunSpec(plant="model12", controller="lti-65", settle=0.0), bank)
+    r = simulate(RunSpec(plant="model12", controller="lti-65", settle=0.0, design=paper_spec()), bank)
     assert not r.stable and 0 < r.diverged_at < 1.0 and r.reason
     assert r.t[-1] <= r.diverged_at
 
 
 def test_noise_delay_saturation_and_seed(bank):
     opts = LoopOptions(noise_std=(1e-4, 1e-4, 1e-4, 1e-4, 0, 0), delay=1, torque_limit=(50.0, 20.0), seed=4)
-    spec = RunSpec(plant="model8", controller="naive", settle=0.0, options=opts)
+    spec = RunSpec(plant="model8", controller="naive", settle=0.0, options=opts, design=paper_spec())
     from dataclasses import replace
 
     spec = replace(spec, design=replace(spec.design, line=replace(spec.design.line, duration=0.5)))
@@ -125,3 +132,12 @@ def test_loop_with_trivial_controller_runs_on_analytic_plant():
     plant.reset(np.array([0.0, -1.0, 0.01, 0.0]))
     r = run_loop(plant, Zero(), 0.2)
     assert r.t.size == 201 and r.stable
+
+
+@pytest.mark.parametrize("plant", ["model8", "model12", "mujoco"])
+def test_robust_scheduled_stable_and_beats_feedforward(robust_bank, plant):
+    fb = simulate(RunSpec(plant=plant, controller="scheduled"), robust_bank).metrics()
+    ff = simulate(RunSpec(plant=plant, controller="ff"), robust_bank).metrics()
+    assert fb["stable"] and fb["saturated_fraction"] == 0.0
+    # Measured (README): 3.98 / 4.49 / 4.78 cm against 5.19 / 5.44 / 5.91 cm.
+    assert fb["rms_tip_error_m"] < 0.9 * ff["rms_tip_error_m"]

@@ -135,10 +135,10 @@ def test_gain_table_error_is_small_and_reported():
 # ------------------------------------------------------------------ on the arm
 @pytest.fixture(scope="module")
 def bank():
-    from flexarm_mj.design import ArmDesign
+    from flexarm_mj.design import ArmDesign, paper_spec
     from flexarm_mj.experiments import ControllerBank
 
-    return ControllerBank(ArmDesign())
+    return ControllerBank(ArmDesign(paper_spec()))
 
 
 def test_paper_law_frozen_stable_on_arm(bank):
@@ -168,3 +168,14 @@ def test_intermediate_margins_measured_for_every_scheme(bank):
     # mid-interval; naive interpolation keeps ~0.11 (README, "Intermediate points").
     assert res["scheduled"].margin[1:-1].min() < 0.02 < res["naive"].margin[1:-1].min()
     _ = math
+
+
+def test_robust_design_keeps_margin_between_design_points():
+    from flexarm_mj.design import ArmDesign, DesignSpec
+    from flexarm_mj.experiments import ControllerBank
+
+    bank = ControllerBank(ArmDesign(DesignSpec()))
+    grid = np.radians(np.linspace(-90, -65, 11))
+    rep = frozen_stability_report(bank.scheduler("scheduled"), grid)
+    # Measured: min 0.15 between −90° and −65° against 1/γ ≈ 0.17 at the design points.
+    assert rep.stable and rep.margin.min() > 0.5 * rep.margin[0]

@@ -1,0 +1,205 @@
+"""Resumable parallel execution of a study on Dask (local cluster or any scheduler).
+
+Every finished run is appended to ``runs.jsonl`` (one JSON object per line: its id, inputs,
+seed, metrics or error) and flushed at once, so a killed sweep loses only the runs in
+flight; ``resume=True`` skips every id already there. A run that raises or diverges is a
+row with its error, never the end of the sweep.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import time
+import traceback
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .spec import StudySpec
+
+__all__ = ["Job", "expand_jobs", "run_job", "sweep", "perturbed_params"]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a study: id, plant, controller, the point's inputs, seed, design."""
+
+    id: str
+    plant: str
+    controller: str
+    inputs: dict
+    seed: int
+    design: dict
+
+
+def expand_jobs(spec: StudySpec) -> list[Job]:
+    """All runs of a study, in a fixed order (the same spec gives the same jobs)."""
+    grid_dims = [d for d in spec.dimensions if d.grid is not None]
+    dist_dims = [d for d in spec.dimensions if d.dist is not None]
+    combos = list(itertools.product(*[d.grid for d in grid_dims])) if grid_dims else [()]
+    points = []
+    if spec.samples:
+        rng = np.random.default_rng(spec.seed)
+        for _ in range(spec.samples):
+            draw = {d.name: d.draw(rng) for d in dist_dims}
+            for c in combos:
+                points.append({**dict(zip([d.name for d in grid_dims], c)), **draw})
+    else:
+        points = [dict(zip([d.name for d in grid_dims], c)) for c in combos]
+    jobs = []
+    for i, pt in enumerate(points):
+        for plant in spec.plants:
+            for ctrl in spec.controllers:
+                jobs.append(Job(id=f"{plant}/{ctrl}/{i:05d}", plant=plant, controller=ctrl, inputs=pt,
+                                seed=spec.seed + i, design=dict(spec.design)))
+    return jobs
+
+
+def perturbed_params(inputs: dict):
+    """The evaluation plant's ArmParams: seed_params() changed once by the inputs."""
+    from ..params import seed_params
+
+    p = seed_params()
+    links = {1: p.link1, 2: p.link2}
+    for i in (1, 2):
+        ch = {}
+        if f"EI{i}_pct" in inputs:
+            ch["EI"] = links[i].EI * (1 + inputs[f"EI{i}_pct"] / 100)
+        if f"rho{i}_pct" in inputs:
+            ch["rho"] = links[i].rho * (1 + inputs[f"rho{i}_pct"] / 100)
+        if ch:
+            links[i] = replace(links[i], **ch)
+    direct = {k: inputs[k] for k in ("payload_mass", "hub1_inertia", "hub2_inertia", "elbow_mass",
+                                     "elbow_inertia", "damping_ratio") if k in inputs}
+    return replace(p, link1=links[1], link2=links[2], **direct)
+
+
+_BANKS: dict = {}
+
+
+def _bank(design: dict, duration: float, control_dt: float):
+    """The controllers of a design, built once per worker process and reused."""
+    from ..design import PAPER_GAMMA, ArmDesign, DesignSpec
+    from ..experiments import ControllerBank
+    from ..trajectory import TipLine
+
+    key = (tuple(sorted(design.items())), duration, control_dt)
+    if key not in _BANKS:
+        d = dict(design)
+        if d.get("weight") == "seed" and "gamma" not in d:
+            d["gamma"] = PAPER_GAMMA
+        spec = DesignSpec(line=TipLine(duration=duration), **d)
+        _BANKS[key] = ControllerBank(ArmDesign(spec), control_dt)
+    return _BANKS[key]
+
+
+def run_job(job: Job) -> dict:
+    """Run one job; returns its row (metrics, or the error that stopped it)."""
+    from ..experiments import RunSpec, simulate
+    from ..loop import LoopOptions
+    from ..plants.mjcf import TORQUE_LIMITS
+    from ..trajectory import DEFAULT_DURATION_S
+
+    t0 = time.perf_counter()
+    x = job.inputs
+    row = {"id": job.id, "plant": job.plant, "controller": job.controller, "seed": job.seed, **x}
+    try:
+        dt = 1.0 / x["control_rate_hz"] if "control_rate_hz" in x else 1e-3
+        duration = float(x.get("duration", DEFAULT_DURATION_S))
+        bank = _bank(job.design, duration, dt)
+        noise = None
+        if "noise_tip_m" in x or "noise_joint_rad" in x:
+            nt, nj = x.get("noise_tip_m", 0.0), x.get("noise_joint_rad", 0.0)
+            noise = (nt, nt, nj, nj, 0.0, 0.0)
+        lim = x.get("torque_limit", TORQUE_LIMITS)
+        opts = LoopOptions(noise_std=noise, delay=int(x.get("delay", 0)), torque_limit=lim, seed=job.seed)
+        spec = RunSpec(plant=job.plant, controller=job.controller, design=bank.design.spec,
+                       plant_params=perturbed_params(x), control_dt=dt, segments=int(x.get("segments", 10)),
+                       options=opts)
+        res = simulate(spec, bank)
+        row.update(res.metrics())
+        row["error"] = res.reason or None
+    except Exception as exc:  # recorded, never fatal for the sweep
+        row.update({"stable": False, "error": f"{type(exc).__name__}: {exc}",
+                    "traceback": traceback.format_exc(limit=3)})
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def _read_done(path: Path) -> dict:
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:  # a line cut by a kill: that run is redone
+                    continue
+                done[row["id"]] = row
+    return done
+
+
+def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, resume: bool = False,
+          progress: bool = True, jobs: list | None = None) -> list[dict]:
+    """Run the study into ``out``; returns all rows (finished earlier ones included).
+
+    workers: local worker processes (1: serial, in this process, no Dask); scheduler: the
+    address of an existing Dask scheduler (then ``workers`` is ignored).
+    """
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = expand_jobs(spec) if jobs is None else jobs
+    (out / "spec.json").write_text(json.dumps(spec.to_dict(), indent=1))
+    runs_path = out / "runs.jsonl"
+    if not resume and runs_path.exists():
+        runs_path.unlink()
+    done = _read_done(runs_path) if resume else {}
+    todo = [j for j in jobs if j.id not in done]
+    rows = dict(done)
+    failed = sum(1 for r in done.values() if not r.get("stable"))
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=spec.name, unit="run", disable=not progress)
+    with open(runs_path, "a") as fh:
+        def record(row):
+            nonlocal failed
+            fh.write(json.dumps(row, default=float) + "\n")
+            fh.flush()
+            rows[row["id"]] = row
+            failed += not row.get("stable")
+            bar.set_postfix(failed=failed)
+            bar.update()
+
+        if scheduler is None and workers <= 1:
+            for j in todo:
+                record(run_job(j))
+        else:
+            from dask.distributed import Client, LocalCluster, as_completed
+
+            cluster = None
+            if scheduler is None:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+            client = Client(scheduler or cluster)
+            try:
+                futures = {client.submit(run_job, j, pure=False, key=f"run-{j.id}"): j for j in todo}
+                for fut in as_completed(futures):
+                    try:
+                        row = fut.result()
+                    except Exception as exc:  # the worker died: record and go on
+                        j = futures[fut]
+                        row = {"id": j.id, "plant": j.plant, "controller": j.controller, "seed": j.seed,
+                               **j.inputs, "stable": False, "error": f"worker failure: {exc}"}
+                    record(row)
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+    bar.close()
+    ordered = [rows[j.id] for j in jobs if j.id in rows]
+    from .results import write_outputs
+
+    write_outputs(ordered, spec, out)
+    return ordered

@@ -1,0 +1,191 @@
+"""Study specification: what to compare, on which plant, under which mismatches.
+
+TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
+
+    name = "payload_stiffness"          # the study's name (required)
+    plants = ["model12"]                # evaluation plants: model8, model12, mujoco
+    controllers = ["scheduled", "naive", "lti-65"]
+    samples = 0                         # 0: full grid over the grid dimensions;
+                                        # N > 0: N random draws from the distributions
+    seed = 0                            # base seed (run i uses seed + i)
+    [design]                            # the design model (never perturbed)
+    weight = "robust"                   # seed | robust | none
+    outputs = "both"                    # tip | joints | both
+    gamma = 4.6                         # optional absolute γ (else factor·γ_min)
+    [dimensions.payload_mass]           # one table per swept dimension, either
+    grid = [0.0, 0.1, 0.3]              #   a grid of values, or
+    # dist = "uniform", low = .., high = ..   or   dist = "normal", mean = .., std = ..
+
+Dimensions (DIMENSIONS) and their allowed ranges are checked before any run starts.
+Perturbations apply once to the nominal parameters (seed_params()), never compounding.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["DIMENSIONS", "Dimension", "StudySpec", "load_spec"]
+
+#: name -> (lo, hi, meaning). Percentages are relative changes of the nominal value.
+DIMENSIONS = {
+    "EI1_pct": (-90.0, 500.0, "link 1 bending stiffness change, %"),
+    "EI2_pct": (-90.0, 500.0, "link 2 bending stiffness change, %"),
+    "rho1_pct": (-90.0, 500.0, "link 1 mass per length change, %"),
+    "rho2_pct": (-90.0, 500.0, "link 2 mass per length change, %"),
+    "payload_mass": (0.0, 5.0, "payload mass at link 2's tip, kg"),
+    "hub1_inertia": (0.0, 10.0, "hub 1 inertia, kg m²"),
+    "hub2_inertia": (0.0, 5.0, "elbow rotor/hub inertia, kg m²"),
+    "elbow_mass": (0.0, 5.0, "elbow motor mass, kg"),
+    "elbow_inertia": (0.0, 5.0, "elbow stator inertia, kg m²"),
+    "damping_ratio": (0.0, 0.5, "modal damping ratio"),
+    "segments": (2, 100, "MuJoCo segments per link (integer)"),
+    "control_rate_hz": (50.0, 10000.0, "control rate, Hz (1e4/rate must be an integer)"),
+    "delay": (0, 1, "measurement delay, samples (0 or 1)"),
+    "noise_tip_m": (0.0, 0.1, "tip measurement noise std, m"),
+    "noise_joint_rad": (0.0, 0.1, "joint angle noise std, rad"),
+    "torque_limit": (0.1, 1000.0, "torque limit on both joints, N m"),
+    "duration": (0.5, 60.0, "move duration, s"),
+}
+PLANTS = ("model8", "model12", "mujoco")
+CONTROLLERS = ("ff", "lti-90", "lti-65", "lti-36", "naive", "switching", "scheduled")
+_INTEGER = {"segments", "delay"}
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """One swept dimension: a grid, or a distribution ("uniform" low..high, "normal")."""
+
+    name: str
+    grid: tuple | None = None
+    dist: str | None = None
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = None
+
+    def __post_init__(self):
+        where = f"dimensions.{self.name}"
+        if self.name not in DIMENSIONS:
+            raise ValueError(f"{where}: unknown parameter {self.name!r}; allowed: {sorted(DIMENSIONS)}")
+        lo, hi, _ = DIMENSIONS[self.name]
+        if (self.grid is None) == (self.dist is None):
+            raise ValueError(f"{where}: give either 'grid' or 'dist'")
+        if self.grid is not None:
+            if len(self.grid) == 0:
+                raise ValueError(f"{where}.grid must not be empty")
+            for v in self.grid:
+                self._check(v, lo, hi, f"{where}.grid")
+        else:
+            if self.dist == "uniform":
+                if self.low is None or self.high is None:
+                    raise ValueError(f"{where}: uniform needs 'low' and 'high'")
+                if not self.low <= self.high:
+                    raise ValueError(f"{where}: negative range, low = {self.low} > high = {self.high}")
+                self._check(self.low, lo, hi, f"{where}.low")
+                self._check(self.high, lo, hi, f"{where}.high")
+            elif self.dist == "normal":
+                if self.mean is None or self.std is None:
+                    raise ValueError(f"{where}: normal needs 'mean' and 'std'")
+                if not self.std >= 0:
+                    raise ValueError(f"{where}.std must be >= 0, got {self.std}")
+                self._check(self.mean, lo, hi, f"{where}.mean")
+            else:
+                raise ValueError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
+            if self.name in _INTEGER:
+                raise ValueError(f"{where}: {self.name} takes a grid of integers, not a distribution")
+
+    def _check(self, v, lo, hi, where):
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+            raise ValueError(f"{where}: {v!r} is not a finite number")
+        if not lo <= v <= hi:
+            raise ValueError(f"{where}: {v} is outside the allowed range [{lo}, {hi}] ({DIMENSIONS[self.name][2]})")
+        if self.name in _INTEGER and int(v) != v:
+            raise ValueError(f"{where}: {v} must be an integer")
+        if self.name == "control_rate_hz" and abs(1e4 / v - round(1e4 / v)) > 1e-9:
+            raise ValueError(f"{where}: {v} Hz is not an integer divisor of the 10 kHz physics rate")
+
+    def draw(self, rng):
+        lo, hi, _ = DIMENSIONS[self.name]
+        if self.dist == "uniform":
+            return float(rng.uniform(self.low, self.high))
+        return float(min(max(rng.normal(self.mean, self.std), lo), hi))
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A study (the TOML file as a Python object). See the module docstring."""
+
+    name: str
+    plants: tuple = ("model12",)
+    controllers: tuple = ("scheduled", "naive", "lti-65")
+    dimensions: tuple = ()
+    samples: int = 0
+    seed: int = 0
+    design: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError("name: required, a non-empty string")
+        for p in self.plants:
+            if p not in PLANTS:
+                raise ValueError(f"plants: unknown plant {p!r}; allowed: {PLANTS}")
+        for c in self.controllers:
+            if c not in CONTROLLERS:
+                raise ValueError(f"controllers: unknown controller {c!r}; allowed: {CONTROLLERS}")
+        if not self.plants or not self.controllers:
+            raise ValueError("plants and controllers must not be empty")
+        if not isinstance(self.samples, int) or self.samples < 0:
+            raise ValueError(f"samples must be an integer >= 0, got {self.samples!r}")
+        if self.samples and not any(d.dist for d in self.dimensions):
+            raise ValueError("samples > 0 needs at least one dimension with a 'dist'")
+        if not self.samples and any(d.dist for d in self.dimensions):
+            raise ValueError("a dimension with 'dist' needs samples > 0")
+        allowed = {"weight", "outputs", "gamma", "factor"}
+        unknown = set(self.design) - allowed
+        if unknown:
+            raise ValueError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "StudySpec":
+        known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design"}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+        if "name" not in data:
+            raise ValueError("name: missing required field")
+        dims = []
+        for name, d in (data.get("dimensions") or {}).items():
+            if not isinstance(d, dict):
+                raise ValueError(f"dimensions.{name} must be a table with 'grid' or 'dist'")
+            extra = set(d) - {"grid", "dist", "low", "high", "mean", "std"}
+            if extra:
+                raise ValueError(f"dimensions.{name}: unknown field(s) {sorted(extra)}")
+            dims.append(Dimension(name=name, grid=tuple(d["grid"]) if "grid" in d else None,
+                                  **{k: d[k] for k in ("dist", "low", "high", "mean", "std") if k in d}))
+        return cls(name=data["name"], plants=tuple(data.get("plants", cls.plants)),
+                   controllers=tuple(data.get("controllers", cls.controllers)), dimensions=tuple(dims),
+                   samples=int(data.get("samples", 0)), seed=int(data.get("seed", 0)),
+                   design=dict(data.get("design", {})))
+
+    def to_dict(self) -> dict:
+        dims = {}
+        for d in self.dimensions:
+            dims[d.name] = ({"grid": list(d.grid)} if d.grid is not None else
+                            {k: getattr(d, k) for k in ("dist", "low", "high", "mean", "std") if getattr(d, k) is not None})
+        return {"name": self.name, "plants": list(self.plants), "controllers": list(self.controllers),
+                "samples": self.samples, "seed": self.seed, "design": dict(self.design), "dimensions": dims}
+
+
+def load_spec(path) -> StudySpec:
+    """Read and validate a TOML study spec; errors name the field."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"study spec {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"study spec {str(path)!r} is not valid TOML: {exc}") from None
+    return StudySpec.from_dict(data)

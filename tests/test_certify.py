@@ -1,0 +1,62 @@
+"""The rate-bounded certificate on an LPV system whose destabilizing rate is known, checked
+against simulation; and on the arm (heavy)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from flexarm_mj.certify import rate_certificate
+
+A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
+S = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def rot(t):
+    return np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+
+
+def a_of(theta):
+    # Frozen-stable for every θ (eigenvalues −1, −1). With θ̇ = ω, z = R(θ)ᵀx obeys
+    # ż = (A0 − ωS) z, unstable once ω(10 + ω) < −1: for ω < −0.1010 (exact root of
+    # ω² + 10ω + 1 = 0), so no certificate may exceed 0.1010 rad/s.
+    return rot(theta) @ A0 @ rot(theta).T
+
+
+NU_CRIT = (10 - math.sqrt(96)) / 2  # 0.10102
+
+
+def growth(rate, T):
+    sol = solve_ivp(lambda t, x: a_of(rate * t) @ x, (0, T), [1.0, 0.0], rtol=1e-9, atol=1e-12)
+    return np.linalg.norm(sol.y[:, -1])
+
+
+def test_certificate_below_the_destabilizing_rate_and_checked_in_simulation():
+    grid = np.linspace(0, 2 * math.pi, 25)
+    cert = rate_certificate(a_of, grid, "rotating", nu_max=1.0, periodic=True)
+    assert not cert.quadratic
+    assert 0.0 < cert.max_rate_rad_s <= NU_CRIT
+    assert cert.dense_check < 0
+    # Under the bound, both directions, over ten revolutions: the state decays.
+    nu = 0.95 * cert.max_rate_rad_s
+    for sgn in (1, -1):
+        assert growth(sgn * nu, 20 * math.pi / nu) < 1e-3
+    # A case that exceeds it: at −0.2 rad/s, ż = (A0 + 0.2 S) z grows as e^{0.38 t}.
+    assert growth(-0.2, 20 * math.pi / 0.2) > 1e6
+
+
+def test_quadratically_stable_family_certifies_any_rate():
+    cert = rate_certificate(lambda th: np.array([[-1.0, 0.3 * math.sin(th)], [0.0, -2.0]]),
+                            np.linspace(0, 3, 7), "diag")
+    assert cert.quadratic and cert.max_rate_rad_s == math.inf
+
+
+@pytest.mark.heavy
+def test_arm_certificate_covers_the_default_move_and_simulation_agrees():
+    from flexarm_mj.certify import certify_design
+    from flexarm_mj.design import DesignSpec
+
+    res = certify_design(DesignSpec(), schemes=("scheduled",), grid_points=5)
+    nu = res["schemes"]["scheduled"]["max_rate_rad_s"]
+    assert nu > res["move_rates_rad_s"]["4s"]

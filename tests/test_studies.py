@@ -1,0 +1,105 @@
+"""Studies: spec validation, Dask vs serial equality, kill and resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from flexarm_mj.studies import StudySpec, expand_jobs, load_spec, sweep
+from flexarm_mj.studies.runner import perturbed_params
+
+SMALL = {"name": "small", "plants": ["model8"], "controllers": ["ff", "naive"],
+         "design": {"weight": "robust"}, "dimensions": {"payload_mass": {"grid": [0.0, 0.2]},
+                                                      "duration": {"grid": [0.5]}}}
+
+
+def test_shipped_specs_load():
+    for name in ("higher_modes", "higher_modes_paper", "payload_stiffness", "motion"):
+        spec = load_spec(f"scripts/studies/{name}.toml")
+        assert expand_jobs(spec)
+
+
+@pytest.mark.parametrize("change,needle", [
+    ({"dimensions": {"payload": {"grid": [1.0]}}}, "dimensions.payload: unknown parameter"),
+    ({"dimensions": {"payload_mass": {"dist": "uniform", "low": 0.5, "high": 0.1}}, "samples": 3},
+     "negative range"),
+    ({"dimensions": {"damping_ratio": {"grid": [-0.1]}}}, r"outside the allowed range \[0.0, 0.5\]"),
+    ({"plants": ["robot"]}, "plants: unknown plant"),
+    ({"colour": "red"}, "unknown field"),
+    ({"dimensions": {"control_rate_hz": {"grid": [300.0]}}}, "not an integer divisor"),
+])
+def test_bad_specs_rejected_with_field_named(change, needle):
+    with pytest.raises(ValueError, match=needle):
+        StudySpec.from_dict({**SMALL, **change})
+
+
+def test_missing_name_rejected():
+    with pytest.raises(ValueError, match="name: missing"):
+        StudySpec.from_dict({k: v for k, v in SMALL.items() if k != "name"})
+
+
+def test_perturbations_apply_once_to_nominal():
+    from flexarm_mj.params import seed_params
+
+    p = perturbed_params({"EI1_pct": 20.0, "payload_mass": 0.5})
+    assert p.link1.EI == pytest.approx(1.4 * 1.2) and p.payload_mass == 0.5
+    assert perturbed_params({"EI1_pct": 20.0}).link1.EI == pytest.approx(1.68)  # not compounding
+    assert perturbed_params({}) == seed_params()
+
+
+def _stable_part(rows):
+    return [{k: v for k, v in r.items() if k not in ("wall_s",)} for r in rows]
+
+
+def test_local_cluster_equals_serial(tmp_path):
+    spec = StudySpec.from_dict(SMALL)
+    serial = sweep(spec, tmp_path / "serial", workers=1, progress=False)
+    dask = sweep(spec, tmp_path / "dask", workers=2, progress=False)
+    assert _stable_part(serial) == _stable_part(dask)
+    assert (tmp_path / "dask" / "summary.csv").exists() and (tmp_path / "dask" / "runs.csv").exists()
+
+
+def test_kill_and_resume(tmp_path):
+    spec_path = tmp_path / "s.toml"
+    spec_path.write_text("""
+name = "killme"
+plants = ["model8"]
+controllers = ["ff"]
+[design]
+weight = "robust"
+[dimensions.duration]
+grid = [0.5]
+[dimensions.payload_mass]
+grid = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
+""")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "flexarm_mj.cli", "sweep", str(spec_path), "--out", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    runs = out / "runs.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if runs.exists() and len(runs.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = [json.loads(x) for x in runs.read_text().splitlines() if x.strip().endswith("}")]
+    assert 3 <= len(before) < 8
+    spec = load_spec(spec_path)
+    rows = sweep(spec, out, workers=1, resume=True, progress=False)
+    after = [json.loads(x) for x in runs.read_text().splitlines() if x.strip()]
+    ids = [r["id"] for r in after]
+    assert len(ids) == len(set(ids)) == 8  # nothing finished was redone
+    full = sweep(spec, tmp_path / "full", workers=1, progress=False)
+    assert _stable_part(rows) == _stable_part(full)
+
+
+def test_failing_run_recorded_not_fatal(tmp_path):
+    spec = StudySpec.from_dict({**SMALL, "dimensions": {"duration": {"grid": [0.5]},
+                                                        "EI1_pct": {"grid": [-90.0]}}})
+    rows = sweep(spec, tmp_path, workers=1, progress=False)
+    assert len(rows) == 2 and all("error" in r for r in rows)
