@@ -29,7 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["RateCertificate", "closed_loop_matrix", "rate_certificate", "schedule_profile", "certify_design"]
+__all__ = ["RateCertificate", "closed_loop_matrix", "rate_certificate", "lyapunov_rate_certificate",
+           "schedule_profile", "certify_design"]
 
 
 def closed_loop_matrix(plant, controller_ss) -> np.ndarray:
@@ -180,6 +181,53 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
     return done(lo, False, best, grid)
 
 
+def lyapunov_rate_certificate(a_of_theta, grid, name: str = "", checks: int = 8,
+                              max_nodes: int = 257) -> RateCertificate:
+    """A fast certificate with a fixed P(θ): P_i solves A(θ_i)ᵀP + P A(θ_i) = −I at the
+    nodes, linear in between. Then on segment i, with M(θ) = AᵀP + PA and D_i its slope,
+    V̇ < 0 for |θ̇| ≤ ν iff −M ∓ ν D_i ≻ 0, i.e. ν < 1/ρ(L⁻¹ D_i L⁻ᵀ) with −M = L Lᵀ; ν is the
+    minimum over ``checks`` points per segment (ends included). No SDP: milliseconds, and
+    sound on those points; conservative, since P is not optimised (the SDP method is).
+    Where −M is not positive definite between nodes the grid is refined."""
+    t0 = time.perf_counter()
+    grid = np.asarray(grid, dtype=float)
+    A_mid = a_of_theta(0.5 * (grid[0] + grid[-1]))
+    _, (scale, _perm) = sla.matrix_balance(A_mid, permute=False, separate=True)
+    S, Si = np.diag(scale), np.diag(1.0 / scale)
+    n = A_mid.shape[0]
+    delta = 1e-9 * max(1.0, float(np.ptp(grid)))
+    while True:
+        P = []
+        for th in grid:
+            A = Si @ a_of_theta(th) @ S
+            X = sla.solve_continuous_lyapunov(A.T, -np.eye(n))
+            P.append(0.5 * (X + X.T))
+        nu, refine = math.inf, []
+        for i in range(grid.size - 1):
+            D = (P[i + 1] - P[i]) / (grid[i + 1] - grid[i])
+            for w in np.linspace(0.0, 1.0, checks):
+                th = min(max(grid[i] + w * (grid[i + 1] - grid[i]), grid[i] + delta), grid[i + 1] - delta)
+                A = Si @ a_of_theta(th) @ S
+                Pt = (1 - w) * P[i] + w * P[i + 1]
+                Mneg = -(A.T @ Pt + Pt @ A)
+                try:
+                    Lc = np.linalg.cholesky(0.5 * (Mneg + Mneg.T))
+                except np.linalg.LinAlgError:
+                    refine.append(i)
+                    break
+                K = np.linalg.solve(Lc, np.linalg.solve(Lc, D).T)
+                rho = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (K + K.T)))))
+                nu = min(nu, 1.0 / rho if rho > 0 else math.inf)
+        if not refine:
+            break
+        if grid.size + len(refine) > max_nodes:
+            nu = 0.0
+            break
+        grid = np.sort(np.concatenate([grid, [0.5 * (grid[i] + grid[i + 1]) for i in set(refine)]]))
+    return RateCertificate(name, float(nu), False, tuple(np.degrees(grid)), float("nan"),
+                           time.perf_counter() - t0, "lyapunov (no SDP)")
+
+
 def _dense_check(a_of_theta, grid, P, nu, S, Si) -> float:
     worst = -np.inf
     for i in range(grid.size - 1):
@@ -219,17 +267,18 @@ def schedule_profile(bank, grid) -> dict:
 
 
 def certify_design(spec, schemes=("scheduled", "naive", "switching", "lti-65"), grid_points: int = 7,
-                   nu_max: float = 20.0, out=None, log=None) -> dict:
+                   nu_max: float = 20.0, out=None, log=None, method: str = "lyapunov") -> dict:
     """Rate certificates (max |dθ2/dt|, rad/s) for each scheme of a design, beside the θ2
     rates of the 2, 4, 8, 16 s moves, and the gain-rate profile. Writes certify.json and
-    gain_rates.png into ``out`` when given."""
+    gain_rates.png into ``out`` when given. method: "lyapunov" (fixed P, fast) or "sdp"
+    (P optimised by cvxpy, tighter, minutes per scheme)."""
     import json
 
-    from ..controller import controller_state_space
-    from ..design import ArmDesign
-    from ..experiments import ControllerBank
-    from ..linearize import frozen_matrices
-    from ..trajectory import ReferenceMotion, TipLine
+    from .controller import controller_state_space
+    from .design import ArmDesign
+    from .experiments import ControllerBank
+    from .linearize import frozen_matrices
+    from .trajectory import ReferenceMotion, TipLine
 
     d = ArmDesign(spec)
     bank = ControllerBank(d)
@@ -253,7 +302,10 @@ def certify_design(spec, schemes=("scheduled", "naive", "switching", "lti-65"), 
         if not frozen_ok:
             cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
         else:
-            cert = rate_certificate(a_of, grid, name, nu_max=nu_max)
+            if method == "sdp":
+                cert = rate_certificate(a_of, grid, name, nu_max=nu_max)
+            else:
+                cert = lyapunov_rate_certificate(a_of, np.unique(np.concatenate([grid, np.linspace(lo, hi, 33)])), name)
         res["schemes"][name] = {**cert.to_dict(), "frozen_stable": frozen_ok}
         if log:
             rate = "any rate (quadratic)" if cert.quadratic else f"{cert.max_rate_rad_s:.3g} rad/s"

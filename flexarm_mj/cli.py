@@ -232,7 +232,7 @@ def cmd_certify(args):
 
     out = _outdir(args.out) if args.out else None
     res = certify_design(_design_spec(args), schemes=tuple(args.schemes.split(",")), grid_points=args.grid,
-                         nu_max=args.nu_max, out=out, log=None if args.json else print)
+                         nu_max=args.nu_max, out=out, log=None if args.json else print, method=args.method)
     if args.json:
         print(json.dumps(res, indent=1, default=float))
 
@@ -331,6 +331,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="comma-separated controllers (default: scheduled,naive,switching,lti-65)")
     sp.add_argument("--grid", type=int, default=7, help="θ2 grid nodes besides the design points (>= 2)")
     sp.add_argument("--nu-max", type=_positive("--nu-max"), default=20.0, help="upper end of the rate search, rad/s")
+    sp.add_argument("--method", choices=("lyapunov", "sdp"), default="lyapunov",
+                    help="lyapunov: fixed P(θ) from frozen Lyapunov equations (seconds); "
+                         "sdp: P(θ) optimised as an LMI with cvxpy (minutes per scheme)")
     sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")
     common(sp)
     sp.set_defaults(func=cmd_certify)

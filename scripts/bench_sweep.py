@@ -1,0 +1,54 @@
+"""Benchmark: study runs per second on 1 and 2 Dask workers for a MuJoCo study (issue 9),
+and the per-run overhead of scheduling and result writing against in-process serial runs."""
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _bench import report  # noqa: E402
+
+from flexarm_mj.studies import StudySpec, sweep  # noqa: E402
+
+SPEC = StudySpec.from_dict({
+    "name": "bench_mujoco", "plants": ["mujoco"], "controllers": ["scheduled"],
+    "design": {"weight": "robust"},
+    "dimensions": {"payload_mass": {"grid": [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55]}},
+})
+
+
+def timed(workers, serial=False):
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        rows = sweep(SPEC, tmp, workers=1 if serial else workers, progress=False) if serial else \
+            _dask(tmp, workers)
+        return time.perf_counter() - t0, len(rows)
+
+
+def _dask(tmp, workers):
+    # A LocalCluster even for one worker, so 1 vs 2 workers compares like with like.
+    from dask.distributed import LocalCluster
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    try:
+        return sweep(SPEC, tmp, scheduler=cluster.scheduler_address, progress=False)
+    finally:
+        cluster.close()
+
+
+def main():
+    t_serial, n = timed(1, serial=True)
+    t1, _ = timed(1)
+    t2, _ = timed(2)
+    report(f"study throughput, {n} MuJoCo runs (5 s each, N = 10)", [
+        ("serial, in process: runs/s", n / t_serial, "runs/s"),
+        ("Dask, 1 worker: runs/s", n / t1, "runs/s"),
+        ("Dask, 2 workers: runs/s", n / t2, "runs/s"),
+        ("overhead per run, Dask 1 worker vs serial (cluster start, design per worker, writing)",
+         (t1 - t_serial) / n, "s"),
+    ], [("speed-up, 2 workers / 1 worker (target >= 1.7)", t1 / t2)])
+
+
+if __name__ == "__main__":
+    main()
