@@ -67,6 +67,13 @@ class RateCertificate:
                 "solver": self.solver}
 
 
+def _balancing(a_of_theta, grid):
+    """A fixed diagonal similarity (S, S⁻¹) balancing A at the range's middle, and n."""
+    A_mid = a_of_theta(0.5 * (grid[0] + grid[-1]))
+    _, (scale, _perm) = sla.matrix_balance(A_mid, permute=False, separate=True)
+    return np.diag(scale), np.diag(1.0 / scale), A_mid.shape[0]
+
+
 def _solver():
     import cvxpy as cp
 
@@ -101,10 +108,7 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
 
     t0 = time.perf_counter()
     grid = np.asarray(grid, dtype=float)
-    A_mid = a_of_theta(0.5 * (grid[0] + grid[-1]))
-    _, (scale, _perm) = sla.matrix_balance(A_mid, permute=False, separate=True)
-    S, Si = np.diag(scale), np.diag(1.0 / scale)
-    n = A_mid.shape[0]
+    S, Si, n = _balancing(a_of_theta, grid)
     solver = _solver()
 
     alpha = decay * min(-np.max(np.linalg.eigvals(a_of_theta(t)).real) for t in grid)
@@ -191,10 +195,7 @@ def lyapunov_rate_certificate(a_of_theta, grid, name: str = "", checks: int = 8,
     Where −M is not positive definite between nodes the grid is refined."""
     t0 = time.perf_counter()
     grid = np.asarray(grid, dtype=float)
-    A_mid = a_of_theta(0.5 * (grid[0] + grid[-1]))
-    _, (scale, _perm) = sla.matrix_balance(A_mid, permute=False, separate=True)
-    S, Si = np.diag(scale), np.diag(1.0 / scale)
-    n = A_mid.shape[0]
+    S, Si, n = _balancing(a_of_theta, grid)
     delta = 1e-9 * max(1.0, float(np.ptp(grid)))
     while True:
         P = []

@@ -231,6 +231,13 @@ def reproduce(out: str | Path = "results", quick: bool = False, resume: bool = F
 
             res = results.get(("robust", "mujoco", "scheduled"))
             if res is not None:
+                from PIL import Image
+
+                from .render import render_frames
+
+                still = render_frames(res, params=specs["robust"].params, size=(640, 480), times=[3.0],
+                                      caption="robust design, scheduled, MuJoCo")[0]
+                Image.fromarray(still).save(out / "frame.png")
                 render_result(res, out / "flexarm_mujoco.mp4", params=specs["robust"].params,
                               size=(320, 240) if quick else (640, 480), fps=15 if quick else 30, log=log,
                               labels=("robust design, scheduled, MuJoCo", ""))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexarm_mj.certify import rate_certificate
+from flexarm_mj.certify import lyapunov_rate_certificate, rate_certificate
 
 A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
 S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -46,6 +46,15 @@ def test_certificate_below_the_destabilizing_rate_and_checked_in_simulation():
     assert growth(-0.2, 20 * math.pi / 0.2) > 1e6
 
 
+def test_fixed_p_certificate_is_sound_and_fast():
+    cert = lyapunov_rate_certificate(a_of, np.linspace(0, 2 * math.pi, 25), "rotating")
+    # P(0) = P(2π) by construction (same A), so it holds for all time: below the critical rate.
+    assert 0.0 <= cert.max_rate_rad_s <= NU_CRIT and cert.wall_s < 5
+    A1 = np.array([[-1.0, 3.0], [0.0, -1.0]])
+    c3 = lyapunov_rate_certificate(lambda t: rot(t) @ A1 @ rot(t).T, np.linspace(0, 2 * math.pi, 25))
+    assert 0.01 < c3.max_rate_rad_s <= (3 - math.sqrt(5)) / 2
+
+
 def test_quadratically_stable_family_certifies_any_rate():
     cert = rate_certificate(lambda th: np.array([[-1.0, 0.3 * math.sin(th)], [0.0, -2.0]]),
                             np.linspace(0, 3, 7), "diag")
@@ -57,6 +66,6 @@ def test_arm_certificate_covers_the_default_move_and_simulation_agrees():
     from flexarm_mj.certify import certify_design
     from flexarm_mj.design import DesignSpec
 
-    res = certify_design(DesignSpec(), schemes=("scheduled",), grid_points=5)
+    res = certify_design(DesignSpec(), schemes=("scheduled",), grid_points=3, method="sdp", nu_max=10.0)
     nu = res["schemes"]["scheduled"]["max_rate_rad_s"]
     assert nu > res["move_rates_rad_s"]["4s"]

@@ -111,6 +111,19 @@ def _add_link(parent, name: str, link: LinkParams, segments: int, zeta: float, j
     return body, dl / 2
 
 
+def _empty_spec(name: str, sim_dt: float) -> mujoco.MjSpec:
+    """Compiler and options shared by every generated model (see the module docstring)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = name
+    spec.compiler.degree = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.option.timestep = sim_dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0.0, 0.0, -9.81]
+    spec.option.disableflags = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    return spec
+
+
 def build_spec(params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS,
                sim_dt: float = SIM_DT) -> mujoco.MjSpec:
     """MjSpec of the arm for any ArmParams and any N (segments per link, 2..100)."""
@@ -119,14 +132,7 @@ def build_spec(params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS
         raise ValueError(f"segments must be an integer in 2..100, got {segments!r}")
     if not 0 < sim_dt <= 1e-2:
         raise ValueError(f"sim_dt must be in (0, 0.01] s, got {sim_dt!r}")
-    spec = mujoco.MjSpec()
-    spec.modelname = "flexarm"
-    spec.compiler.degree = False
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-    spec.option.timestep = sim_dt
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.gravity = [0.0, 0.0, -9.81]
-    spec.option.disableflags = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    spec = _empty_spec("flexarm", sim_dt)
     p = params
     z = p.damping_ratio
     tip1, half1 = _add_link(spec.worldbody, "link1", p.link1, segments, z, p.hub1_inertia,
@@ -154,13 +160,7 @@ def build_spec(params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS
 def build_beam_spec(link: LinkParams, segments: int = DEFAULT_SEGMENTS, zeta: float = 0.0,
                     sim_dt: float = SIM_DT) -> mujoco.MjSpec:
     """One clamped-free link alone (root welded to the world), for checking the layout."""
-    spec = mujoco.MjSpec()
-    spec.modelname = "clamped_beam"
-    spec.compiler.degree = False
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-    spec.option.timestep = sim_dt
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.disableflags = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    spec = _empty_spec("clamped_beam", sim_dt)
     _add_link(spec.worldbody, "beam", link, segments, zeta, 0.0, 0.0, 0.0, None, [0.7, 0.7, 0.7, 1], (0, 0, 0))
     return spec
 

@@ -1,0 +1,41 @@
+"""Copy the figures the README shows from a results folder into scripts/readme/.
+
+    flexarm reproduce --out results
+    flexarm sweep scripts/studies/motion.toml --out results/motion
+    flexarm sweep scripts/studies/payload_stiffness.toml --out results/payload_stiffness
+    flexarm certify --out results/certify
+    python scripts/readme_figures.py results
+"""
+
+import shutil
+import sys
+from pathlib import Path
+
+FIGURES = {
+    "fig2_loop_gains.png": "fig2_loop_gains.png",
+    "fig3_gamma_min.png": "fig3_gamma_min.png",
+    "fig4_distance.png": "fig4_distance.png",
+    "fig5_design_model_paper.png": "fig5_design_model_paper.png",
+    "fig7_mujoco_robust.png": "fig7_mujoco_robust.png",
+    "frozen_certificates_paper.png": "frozen_certificates_paper.png",
+    "motion/error_vs_duration_mujoco.png": "motion_mujoco.png",
+    "payload_stiffness/stability_map_mujoco.png": "payload_stiffness_map.png",
+    "certify/gain_rates.png": "gain_rates.png",
+    "frame.png": "frame.png",
+}
+
+
+def main():
+    src = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
+    dst = Path(__file__).parent / "readme"
+    dst.mkdir(exist_ok=True)
+    for a, b in FIGURES.items():
+        if (src / a).exists():
+            shutil.copy(src / a, dst / b)
+            print(f"{src / a} -> {dst / b}")
+        else:
+            print(f"missing {src / a}")
+
+
+if __name__ == "__main__":
+    main()
