@@ -16,11 +16,15 @@ Kinetic energy is assembled per link from its *local* generalised velocity
 ν = [v_x, v_y, ω, η̇] (root velocity in the link frame, frame angular rate, modal rates):
 T_i = ½ νᵀ M_loc(η) ν with closed-form modal integrals, and ν = J(q) q̇. Hence
 M(q) = Σ_i J_iᵀ M_loc,i J_i, depending on q only through θ2 + α1 and the η's.
-C(q, q̇) = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, with ∂M/∂q_k by complex-step differentiation, which
-is exact to rounding (M is analytic in q) and needs no finite-difference step choice.
+C(q, q̇) = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q. For speed, M is also written as M0 + Σ_k f_k(q) B_k
+with six scalar functions of (θ2 + α1, w1(l1), w2(l2), ∫w ...) and constant B_k, so M and
+every ∂M/∂q_k cost one small product; the direct assembly, differentiated by complex step
+(exact to rounding), is kept as the independent check.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -82,6 +86,7 @@ class AssumedModesArm:
         J1[3:, self.i_eta1] = np.eye(n)
         self._M1 = J1.T @ self._loc1 @ J1  # link 1's share of M; it has no q-dependence
         # except through ∫w1² (added in _mass) and the elbow mass's -w1(l) ω term (ditto).
+        self._build_structure()
 
     # ------------------------------------------------------------------ kinetic energy
     def _local_constant(self, md: ModalData, j_root, m_tip, j_tip):
@@ -139,12 +144,73 @@ class AssumedModesArm:
         M += np.einsum("bki,bkl,blj->bij", J2, L2, J2)
         return M
 
+    def _build_structure(self) -> None:
+        """M(q) = M0 + Σ_k f_k(q) B_k with six scalar functions f_k and constant symmetric
+        B_k (the η-dependence of the link frames, written out), so that M and all ∂M/∂q_j
+        cost one small matrix product each. Derived from the same local inertias as _mass;
+        a test keeps the two equal."""
+        p = self.params
+        m1, m2 = self.modes
+        n, nq = self.n, self.nq
+        e0 = np.zeros(nq)
+        e0[0] = 1.0
+        ew = np.zeros(nq)  # link 2's frame rate: θ̇1 + θ̇2 + φ1'(l1)·η̇1
+        ew[0] = ew[1] = 1.0
+        ew[self.i_eta1] = m1.tip_slope
+        uy = np.zeros(nq)  # y-velocity of link 2's root in link 1's tip frame (rigid part)
+        uy[0] = m1.length
+        uy[self.i_eta1] = m1.tip
+        ry = (self._loc2[1, 2]) * ew  # link 2's v_y coupling row: ω part ...
+        ry[self.i_eta2] += self._loc2[1, 3:]  # ... and η̇2 part
+        sym = lambda a, b: np.outer(a, b) + np.outer(b, a)  # noqa: E731
+        self._B = np.array([np.outer(e0, e0), sym(e0, ew), sym(e0, ry), sym(uy, ew), sym(uy, ry), np.outer(ew, ew)])
+        self._Bflat = self._B.reshape(6, -1)
+        doff = -(m2.rho * m2.int_phi + p.payload_mass * m2.tip)
+        m12 = p.elbow_mass + m2.rho * m2.length + p.payload_mass
+        self._consts = ((m1.tip.tolist(), m1.tip_slope.tolist(), m2.tip.tolist(), doff.tolist()),
+                        (m1.rho * m1.length, m2.rho * m2.length, p.payload_mass, m12))
+        q0 = np.zeros(nq)
+        q0[1] = math.pi / 2  # η = 0 and cos β = 0: every f_k vanishes except f_4 = sin β · 0
+        self._M0 = self._mass(q0[None])[0] - np.tensordot(self._f(q0)[0], self._B, axes=1)
+
+    def _f(self, q):
+        """(f, ∂f/∂q) of _build_structure: shapes (6,), (nq, 6). Scalar Python on purpose:
+        for nq ≤ 10 it is several times faster than numpy's per-call overhead."""
+        c1, c2 = self._consts
+        n = self.n
+        a1, b1, a2, dof = c1
+        r1l1, r2l2, mp, m12 = c2
+        qq = q.tolist()
+        e1, e2 = qq[2:2 + n], qq[2 + n:]
+        w1l = sum(x * y for x, y in zip(e1, a1))
+        w2l = sum(x * y for x, y in zip(e2, a2))
+        off = sum(x * y for x, y in zip(e2, dof))
+        beta = qq[1] + sum(x * y for x, y in zip(e1, b1))
+        c, s = math.cos(beta), math.sin(beta)
+        f = np.array([r1l1 * sum(x * x for x in e1) + m12 * w1l * w1l, -w1l * c * off, w1l * s, s * off, c,
+                      r2l2 * sum(x * x for x in e2) + mp * w2l * w2l])
+        rows = [[0.0] * 6, [0.0, w1l * s * off, w1l * c, c * off, -s, 0.0]]
+        for j in range(n):
+            rows.append([2 * r1l1 * e1[j] + 2 * m12 * w1l * a1[j], -a1[j] * c * off + w1l * s * off * b1[j],
+                         a1[j] * s + w1l * c * b1[j], c * off * b1[j], -s * b1[j], 0.0])
+        for j in range(n):
+            rows.append([0.0, -w1l * c * dof[j], 0.0, s * dof[j], 0.0, 2 * r2l2 * e2[j] + 2 * mp * w2l * a2[j]])
+        return f, np.array(rows)
+
     def mass_matrix(self, q) -> np.ndarray:
         """M(q), kg m² / kg m / kg in the matching blocks, shape (nq, nq), symmetric PD."""
-        return self._mass(np.asarray(q, dtype=float)[None])[0]
+        f, _ = self._f(np.asarray(q, dtype=float))
+        return self._M0 + (f @ self._Bflat).reshape(self.nq, self.nq)
 
     def mass_matrix_derivatives(self, q):
         """(M, dM) with dM[k] = ∂M/∂q_k, shapes (nq, nq) and (nq, nq, nq); dM[0] = 0."""
+        f, df = self._f(np.asarray(q, dtype=float))
+        nq = self.nq
+        return self._M0 + (f @ self._Bflat).reshape(nq, nq), (df @ self._Bflat).reshape(nq, nq, nq)
+
+    def mass_matrix_derivatives_complex_step(self, q):
+        """The same (M, dM) by complex-step differentiation of the direct assembly _mass
+        (exact to rounding); the independent check of the closed form."""
         q = np.asarray(q, dtype=float)
         nq = self.nq
         qs = np.repeat(q[None].astype(complex), nq - 1, axis=0)
@@ -159,10 +225,14 @@ class AssumedModesArm:
         return self._mass_and_velocity_terms(q, qd)[1]
 
     def _mass_and_velocity_terms(self, q, qd):
-        M, dM = self.mass_matrix_derivatives(q)
+        # C = Ṁ q̇ − ½ ∂(q̇ᵀMq̇)/∂q with M = M0 + Σ f_k B_k: Ṁ q̇ = Σ_k (ḟ_k) B_k q̇ and
+        # ∂(q̇ᵀMq̇)/∂q_j = Σ_k ∂f_k/∂q_j q̇ᵀB_k q̇.
+        f, df = self._f(np.asarray(q, dtype=float))
         qd = np.asarray(qd, dtype=float)
-        dMqd = dM @ qd  # (k, i): ∂M/∂q_k q̇
-        C = qd @ dMqd - 0.5 * dMqd @ qd
+        nq = self.nq
+        M = self._M0 + (f @ self._Bflat).reshape(nq, nq)
+        Bq = self._B @ qd  # (6, nq)
+        C = (qd @ df) @ Bq - 0.5 * df @ (Bq @ qd)
         return M, C
 
     def forward_dynamics(self, q, qd, u) -> np.ndarray:

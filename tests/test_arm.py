@@ -124,3 +124,17 @@ def test_forward_dynamics_speed_smoke():
     arm = ARMS[1]
     a = arm.forward_dynamics(np.array([0, -1.0, 0.01, 0.0]), np.array([0.1, 0.2, 0, 0]), [0.1, 0.0])
     assert a.shape == (4,) and np.all(np.isfinite(a))
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_closed_form_structure_equals_direct_assembly(n):
+    """M = M0 + Σ f_k(q) B_k and its derivatives against the direct per-link assembly
+    differentiated by complex step (with every lumped body nonzero)."""
+    arm = AssumedModesArm(seed_params(n, payload_mass=0.2, elbow_inertia=0.01, payload_inertia=0.003))
+    rng = np.random.default_rng(10 + n)
+    for _ in range(5):
+        q = rng.normal(size=arm.nq) * 0.5
+        M, dM = arm.mass_matrix_derivatives(q)
+        Mc, dMc = arm.mass_matrix_derivatives_complex_step(q)
+        np.testing.assert_allclose(M, Mc, atol=1e-12 * np.abs(Mc).max())
+        np.testing.assert_allclose(dM, dMc, atol=1e-11 * max(1.0, np.abs(dMc).max()))
