@@ -151,7 +151,7 @@ class AssumedModesArm:
         a test keeps the two equal."""
         p = self.params
         m1, m2 = self.modes
-        n, nq = self.n, self.nq
+        nq = self.nq
         e0 = np.zeros(nq)
         e0[0] = 1.0
         ew = np.zeros(nq)  # link 2's frame rate: θ̇1 + θ̇2 + φ1'(l1)·η̇1
@@ -307,7 +307,9 @@ class AssumedModesArm:
         """
         q = np.zeros(self.nq)
         q[0], q[1] = theta1, theta2
-        M = self.mass_matrix(q)
-        w2 = np.linalg.eigvals(np.linalg.solve(M, self.K)).real
-        w2 = np.sort(w2)[2:]
+        import scipy.linalg as sla
+
+        # Symmetric-definite generalized problem K v = ω² M v: well conditioned even when a
+        # hub inertia is huge (np.linalg.eigvals of M⁻¹K is not).
+        w2 = sla.eigh(self.K, self.mass_matrix(q), eigvals_only=True)[2:]
         return np.sqrt(np.clip(w2, 0.0, None))
