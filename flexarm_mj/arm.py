@@ -71,6 +71,7 @@ class AssumedModesArm:
         D[self.i_eta1, self.i_eta1] = np.diag(2 * z * m1.omega * m1.rho * m1.length)
         D[self.i_eta2, self.i_eta2] = np.diag(2 * z * m2.omega * m2.rho * m2.length)
         self.D = D
+        self.KD = np.hstack([K, D])  # (nq, 2 nq), for the state matrix [−M⁻¹K, −M⁻¹D]
         # Joint torques do work on θ1 and θ2 only (the elbow stator sits on link 1's tip).
         B = np.zeros((nq, 2))
         B[0, 0] = B[1, 1] = 1.0
@@ -258,22 +259,24 @@ class AssumedModesArm:
         return r1 + _rot(psi) @ np.array([m2.length, eta2 @ m2.tip])
 
     def tip_jacobian(self, q) -> np.ndarray:
-        """∂y/∂q of the tip position, shape (2, nq)."""
-        q = np.asarray(q, dtype=float)
+        """∂y/∂q of the tip position, shape (2, nq). Scalar Python: it runs every tick."""
         m1, m2 = self.modes
-        eta1, eta2 = q[self.i_eta1], q[self.i_eta2]
-        S = np.array([[0.0, -1.0], [1.0, 0.0]])
-        R1 = _rot(q[0])
-        psi = q[0] + q[1] + eta1 @ m1.tip_slope
-        R2 = _rot(psi)
-        r2 = R2 @ np.array([m2.length, eta2 @ m2.tip])
-        y = R1 @ np.array([m1.length, eta1 @ m1.tip]) + r2
-        Jy = np.zeros((2, self.nq))
-        Jy[:, 0] = S @ y
-        Jy[:, 1] = S @ r2
-        Jy[:, self.i_eta1] = np.outer(R1[:, 1], m1.tip) + np.outer(S @ r2, m1.tip_slope)
-        Jy[:, self.i_eta2] = np.outer(R2[:, 1], m2.tip)
-        return Jy
+        c1, _ = self._consts
+        a1, b1, a2, _dof = c1
+        n = self.n
+        qq = np.asarray(q, dtype=float).tolist()
+        e1, e2 = qq[2:2 + n], qq[2 + n:]
+        w1l = sum(x * y for x, y in zip(e1, a1))
+        w2l = sum(x * y for x, y in zip(e2, a2))
+        psi = qq[0] + qq[1] + sum(x * y for x, y in zip(e1, b1))
+        co, si = math.cos(qq[0]), math.sin(qq[0])
+        cp, sp = math.cos(psi), math.sin(psi)
+        l1, l2 = m1.length, m2.length
+        r2x, r2y = cp * l2 - sp * w2l, sp * l2 + cp * w2l  # R(ψ)[l2, w2(l2)]
+        yx, yy = co * l1 - si * w1l + r2x, si * l1 + co * w1l + r2y
+        row_x = [-yy, -r2y] + [-si * a + (-r2y) * b for a, b in zip(a1, b1)] + [-sp * a for a in a2]
+        row_y = [yx, r2x] + [co * a + r2x * b for a, b in zip(a1, b1)] + [cp * a for a in a2]
+        return np.array([row_x, row_y])
 
     def joint_positions(self, q) -> np.ndarray:
         """Base, elbow and tip positions, shape (3, 2), m."""

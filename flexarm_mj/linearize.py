@@ -148,9 +148,9 @@ def frozen_matrices(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
     Minv = np.linalg.inv(arm.mass_matrix(q))
     A = np.zeros((2 * nq, 2 * nq))
     A[:nq, nq:] = np.eye(nq)
-    A[nq:, :nq] = -Minv @ arm.K
-    A[nq:, nq:] = -Minv @ arm.D
-    B = np.vstack([np.zeros((nq, 2)), Minv @ arm.B])
+    A[nq:, :] = -Minv @ arm.KD  # [K D] side by side: one product
+    B = np.zeros((2 * nq, 2))
+    B[nq:] = Minv[:, :2]  # M⁻¹ B with B = [I2; 0]
     return A, B, output_matrix(arm, q, outputs)
 
 

@@ -8,6 +8,7 @@ A + BF and A + LC Hurwitz. Between design points θ_k and θ_{k+1},
 
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -23,7 +24,7 @@ __all__ = [
     "frozen_stability_report",
 ]
 
-#: Condition number above which T_F / T_L are treated as singular (the remark after
+#: 1-norm condition number above which T_F / T_L are treated as singular (the remark after
 #: Theorem 2: the pair is then numerically uncontrollable / unobservable).
 COND_LIMIT = 1e10
 
@@ -100,6 +101,7 @@ class Scheduler(ABC):
         self.points = tuple(points)
         self.family = family
         self.thetas = np.array(th)
+        self._theta_list = [float(t) for t in th]
 
     @property
     def theta_range(self) -> tuple[float, float]:
@@ -107,13 +109,13 @@ class Scheduler(ABC):
 
     def locate(self, theta: float) -> tuple[int, float]:
         """(k, λ): the interval [θ_k, θ_k+1] holding θ (clamped to the range) and λ in it."""
-        lo, hi = self.theta_range
-        theta = min(max(theta, lo), hi)
-        if len(self.points) == 1:
+        th = self._theta_list
+        theta = min(max(float(theta), th[0]), th[-1])
+        if len(th) == 1:
             return 0, 0.0
-        k = int(np.clip(np.searchsorted(self.thetas, theta, side="right") - 1, 0, len(self.points) - 2))
-        lam = (theta - self.thetas[k]) / (self.thetas[k + 1] - self.thetas[k])
-        return k, float(min(max(lam, 0.0), 1.0))
+        k = min(max(bisect.bisect_right(th, theta) - 1, 0), len(th) - 2)
+        lam = (theta - th[k]) / (th[k + 1] - th[k])
+        return k, min(max(lam, 0.0), 1.0)
 
     @abstractmethod
     def gains(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
@@ -250,18 +252,26 @@ class PaperScheduler(Scheduler):
                 if sep < 1e-12 * scale:
                     raise SchedulingError(f"Eq. {eq} has no unique solution at {where}: {pair} "
                                           f"share an eigenvalue (separation {sep:.3g})")
-        # Eq. 32: A T − T Ā_F = −B F̄   (scipy: a x + x b = q).
-        TF = sla.solve_sylvester(A, -AFb, -B @ Fb)
-        # Eq. 35 with Y = T_L⁻¹: Ā_L Y − Y A = L̄ C.
-        Y = sla.solve_sylvester(ALb, -A, Lb @ C)
-        cF, cY = np.linalg.cond(TF), np.linalg.cond(Y)
+        # Eqs. 32 and 35 by Bartels–Stewart with one real Schur form of A_λ shared by both:
+        # A T − T Ā_F = −B F̄ and (Y = T_L⁻¹) Ā_L Y − Y A = L̄ C.
+        R, U = _schur(A)
+        S, V = _schur(AFb)
+        W_, Wm = _schur(ALb)
+        X1, sc1, info1 = _trsyl(R, S, U.T @ (-B @ Fb) @ V)
+        X2, sc2, info2 = _trsyl(W_, R, Wm.T @ (Lb @ C) @ U)
+        TF = U @ (X1 / sc1) @ V.T
+        Y = Wm @ (X2 / sc2) @ U.T
+        (cF, luF), (cY, luY) = _cond1(TF), _cond1(Y)
         self.last_conditions = (cF, cY)
-        for c, name, eq in ((cF, "T_F", "32"), (cY, "T_L", "35")):
+        for c, name, eq, info in ((cF, "T_F", "32", info1), (cY, "T_L", "35", info2)):
+            if info > 0:  # LAPACK: A and B have (nearly) common eigenvalues; perturbed values used
+                raise SchedulingError(f"Eq. {eq} has no unique solution at {where}: its matrices share "
+                                      f"an eigenvalue (LAPACK trsyl info = {info}); cond({name}) = {c:.3g}")
             if not np.isfinite(c) or c > self.cond_limit:
                 raise SchedulingError(f"{name} of Eq. {eq} is singular or badly conditioned at "
                                       f"{where}: cond({name}) = {c:.3g} > {self.cond_limit:.3g}")
-        F = np.linalg.solve(TF.T, Fb.T).T  # F̄ T_F⁻¹
-        L = np.linalg.solve(Y, Lb)  # T_L L̄ with T_L = Y⁻¹
+        F = _DGETRS(*luF, Fb.T, trans=1)[0].T  # F̄ T_F⁻¹ (solve T_Fᵀ Fᵀ = F̄ᵀ with T_F's LU)
+        L = _DGETRS(*luY, Lb)[0]  # T_L L̄ with T_L = Y⁻¹
         return TF, Y, F, L
 
     def gains(self, theta, A=None, B=None, C=None):
@@ -271,6 +281,35 @@ class PaperScheduler(Scheduler):
         A, B, C = self.family(theta)
         F, L = self.gains(theta, A, B, C)
         return A, B, C, F, L
+
+
+_DGEES = sla.lapack.get_lapack_funcs("gees", dtype=np.float64)
+_DGETRF, _DGECON, _DGETRS = sla.lapack.get_lapack_funcs(("getrf", "gecon", "getrs"), dtype=np.float64)
+
+
+def _schur(A: np.ndarray):
+    """Real Schur form (T, Z), A = Z T Zᵀ, by LAPACK dgees directly (the scipy wrapper's
+    checks cost more than the 10 × 10 factorisation on the control-tick path)."""
+    T, _sdim, _wr, _wi, Z, _work, info = _DGEES(lambda x, y: None, A, compute_v=1, sort_t=0)
+    if info != 0:
+        raise SchedulingError(f"Schur decomposition failed (LAPACK dgees info = {info})")
+    return T, Z
+
+
+def _cond1(X: np.ndarray):
+    """(1-norm condition number estimate, (lu, piv)) by LAPACK dgetrf + dgecon; the LU is
+    reused for the solves. inf if singular."""
+    lu, piv, info = _DGETRF(X)
+    if info > 0:
+        return float("inf"), (lu, piv)
+    rcond, _ = _DGECON(lu, float(np.abs(X).sum(axis=0).max()), norm="1")
+    return (float("inf") if rcond == 0 else 1.0 / rcond), (lu, piv)
+
+
+def _trsyl(R: np.ndarray, S: np.ndarray, C: np.ndarray):
+    """X with R X − X S = scale·C for quasi-triangular (real Schur) R, S: LAPACK dtrsyl."""
+    X, scale, info = sla.lapack.dtrsyl(R, S, C, isgn=-1)
+    return X, scale, info
 
 
 def _separation(A1: np.ndarray, A2: np.ndarray) -> float:

@@ -179,3 +179,22 @@ def test_robust_design_keeps_margin_between_design_points():
     rep = frozen_stability_report(bank.scheduler("scheduled"), grid)
     # Measured: min 0.15 between −90° and −65° against 1/γ ≈ 0.17 at the design points.
     assert rep.stable and rep.margin.min() > 0.5 * rep.margin[0]
+
+
+def test_default_law_gains_continuous_with_bounded_rate():
+    """The default (robust) design's scheduled gains along θ2: continuous, with a bounded
+    rate. Measured by differences on grids of 271, 1081 and 4321 points: ‖dF/dθ2‖ ≤ 2.33 /rad
+    and ‖dL/dθ2‖ → 895, 1050, 1108 /rad, converging to the one-sided derivative at −90°
+    (≈ 1130 /rad, under 10 % of ‖L‖ per radian); the test states 1400 /rad."""
+    from flexarm_mj.certify import schedule_profile
+    from flexarm_mj.design import ArmDesign, DesignSpec
+    from flexarm_mj.experiments import ControllerBank
+
+    bank = ControllerBank(ArmDesign(DesignSpec()))
+    lo, hi = bank.design.ref.theta2_range
+    prof = schedule_profile(bank, np.linspace(lo, hi, 1081))["scheduled"]
+    fine = schedule_profile(bank, np.linspace(lo, hi, 4321))["scheduled"]
+    assert fine["max_dF_per_rad"] < 2.8 and fine["max_dL_per_rad"] < 1400
+    # Continuity: a four times finer grid finds rates within 10 % (a jump would grow 4x).
+    assert fine["max_dF_per_rad"] < 1.1 * prof["max_dF_per_rad"]
+    assert fine["max_dL_per_rad"] < 1.1 * prof["max_dL_per_rad"]
