@@ -14,7 +14,7 @@ from flexarm_mj.studies import StudySpec, sweep  # noqa: E402
 SPEC = StudySpec.from_dict({
     "name": "bench_mujoco", "plants": ["mujoco"], "controllers": ["scheduled"],
     "design": {"weight": "robust"},
-    "dimensions": {"payload_mass": {"grid": [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55]}},
+    "dimensions": {"payload_mass": {"grid": [round(0.02 * i, 2) for i in range(24)]}},
 })
 
 
@@ -28,9 +28,9 @@ def timed(workers, serial=False):
 
 def _dask(tmp, workers):
     # A LocalCluster even for one worker, so 1 vs 2 workers compares like with like.
-    from dask.distributed import LocalCluster
+    from flexarm_mj.studies.runner import _local_cluster
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = _local_cluster(workers)
     try:
         return sweep(SPEC, tmp, scheduler=cluster.scheduler_address, progress=False)
     finally:

@@ -128,6 +128,28 @@ def run_job(job: Job) -> dict:
     return row
 
 
+def _local_cluster(workers: int):
+    """A LocalCluster of single-threaded worker processes. BLAS threads are pinned to one
+    per worker (set in the environment the worker processes inherit): the runs are many
+    small matrix products, and two workers each spawning BLAS threads on two cores only
+    oversubscribe them."""
+    import os
+
+    from dask.distributed import LocalCluster
+
+    keys = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    saved = {k: os.environ.get(k) for k in keys}
+    os.environ.update({k: "1" for k in keys})
+    try:
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def _read_done(path: Path) -> dict:
     done = {}
     if path.exists():
@@ -176,12 +198,11 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
             for j in todo:
                 record(run_job(j))
         else:
-            from dask.distributed import Client, LocalCluster, as_completed
+            from dask.distributed import Client, as_completed
 
             cluster = None
             if scheduler is None:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                cluster = _local_cluster(workers)
             client = Client(scheduler or cluster)
             try:
                 futures = {client.submit(run_job, j, pure=False, key=f"run-{j.id}"): j for j in todo}
