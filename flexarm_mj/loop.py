@@ -117,7 +117,9 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
     lim = None if opts.torque_limit is None else np.broadcast_to(np.asarray(opts.torque_limit, float), (2,))
     sat = 0
     window = max(1, int(round(opts.max_saturation_s / dt)))
-    flags = np.zeros(window, dtype=bool)
+    flags = [False] * window  # saturation of the last `window` ticks, and their count
+    n_flag = 0
+    l1, l2 = (None, None) if lim is None else (float(lim[0]), float(lim[1]))
     T, S, U, Q = [], [], [], []
     prev = None
     diverged_at, reason = None, ""
@@ -132,13 +134,16 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
             diverged_at, reason = k * dt, "controller returned a non-finite torque"
             break
         if lim is not None:
-            is_sat = bool(np.any(np.abs(u) > lim))
+            u0, u1 = float(u[0]), float(u[1])
+            is_sat = abs(u0) > l1 or abs(u1) > l2
             sat += is_sat
+            n_flag += is_sat - flags[k % window]
             flags[k % window] = is_sat
-            u = np.clip(u, -lim, lim)
-            if k >= window and flags.mean() > 0.8:
+            if is_sat:
+                u = np.array([min(max(u0, -l1), l1), min(max(u1, -l2), l2)])
+            if k >= window and n_flag > 0.8 * window:
                 diverged_at = k * dt
-                reason = (f"torque saturated in {100 * flags.mean():.0f} % of the last "
+                reason = (f"torque saturated in {100 * n_flag / window:.0f} % of the last "
                           f"{opts.max_saturation_s} s (limit cycle at the actuator limits)")
                 break
         if hasattr(controller, "nominal"):
@@ -151,7 +156,7 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
         S.append(s)
         U.append(u)
         if has_q:
-            Q.append(plant.q.copy())
+            Q.append(plant.q)  # plants hand out a fresh array (analytic: rebound each step; MuJoCo: a copy)
         if k == n:
             break
         try:

@@ -25,22 +25,30 @@ class Zero:
         return np.zeros(2)
 
 
-def physics_rtf(segments, seconds=5.0):
-    plant = MujocoPlant(seed_params(), segments)
-    plant.reset(np.array([0.0, -1.2, 0.0, 0.0]))
-    m, d = plant.model, plant.data
-    n = int(seconds / m.opt.timestep)
-    t0 = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=n)
-    return seconds / (time.perf_counter() - t0)
+def physics_rtf(segments, seconds=5.0, repeat=3):
+    """Best of ``repeat`` real-time factors of plain mj_step over ``seconds``."""
+    best = 0.0
+    for _ in range(repeat):
+        plant = MujocoPlant(seed_params(), segments)
+        plant.reset(np.array([0.0, -1.2, 0.0, 0.0]))
+        m, d = plant.model, plant.data
+        n = int(seconds / m.opt.timestep)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=n)
+        best = max(best, seconds / (time.perf_counter() - t0))
+    return best
 
 
-def loop_rtf(segments, seconds=5.0):
-    plant = MujocoPlant(seed_params(), segments)
-    plant.reset(np.array([0.0, -1.2, 0.0, 0.0]))
-    t0 = time.perf_counter()
-    run_loop(plant, Zero(), seconds)
-    return seconds / (time.perf_counter() - t0)
+def loop_rtf(segments, seconds=5.0, repeat=3):
+    """Best of ``repeat`` real-time factors of the 1 kHz loop with a trivial controller."""
+    best = 0.0
+    for _ in range(repeat):
+        plant = MujocoPlant(seed_params(), segments)
+        plant.reset(np.array([0.0, -1.2, 0.0, 0.0]))
+        t0 = time.perf_counter()
+        run_loop(plant, Zero(), seconds)
+        best = max(best, seconds / (time.perf_counter() - t0))
+    return best
 
 
 def main():

@@ -68,6 +68,7 @@ class MujocoPlant(Plant):
                                      for n in ("tip_pos", "theta1_pos", "theta2_pos", "theta1_vel", "theta2_vel")])
         self._sens = np.delete(self._sens, 2)  # drop the tip's z
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._warn = self.data.warning[self._badqacc]  # a live view into mjData
         self.time = 0.0
 
     @property
@@ -109,7 +110,7 @@ class MujocoPlant(Plant):
 
     def _check(self):
         d = self.data
-        w = d.warning[self._badqacc]
+        w = self._warn
         if w.number > 0:
             dof = int(w.lastinfo)
             name = self.model.joint(int(self.model.dof_jntid[dof])).name if 0 <= dof < self.model.nv else "?"
