@@ -126,7 +126,7 @@ class FeedForward:
         return blk[0][i], blk[1][i], blk[2][i]
 
     def reset(self):
-        pass
+        """Feed-forward has no state to reset."""
 
     def __call__(self, k: int, sensors: np.ndarray) -> np.ndarray:
         return self.nominal(k)[0]

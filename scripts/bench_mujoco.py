@@ -19,7 +19,7 @@ from flexarm_mj.plants.mujoco import MujocoPlant  # noqa: E402
 
 class Zero:
     def reset(self):
-        pass
+        """No state."""
 
     def __call__(self, k, s):
         return np.zeros(2)

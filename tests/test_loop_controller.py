@@ -123,7 +123,7 @@ def test_loop_with_trivial_controller_runs_on_analytic_plant():
 
     class Zero:
         def reset(self):
-            pass
+            """No state."""
 
         def __call__(self, k, s):
             return np.zeros(2)

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
-from .ncf import _abcd, _as_ss, _care, gamma_min, left_ncf, right_ncf
+from .ncf import _abcd, _as_ss, _care, left_ncf, right_ncf
 
 __all__ = ["hinf_norm", "hankel_norm", "epsilon_max_hankel", "closed_loop_four_block",
            "ncf_margin", "coprime_distance", "gap_metric", "directed_gap", "nu_gap"]
@@ -288,4 +288,3 @@ def nu_gap(P1, P2, w=None) -> float:
     return float(min(best, 1.0))
 
 
-_ = gamma_min  # re-exported for convenience through flexarm_mj.robust

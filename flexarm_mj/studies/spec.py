@@ -27,6 +27,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..experiments import CONTROLLERS, PLANTS
+
 __all__ = ["DIMENSIONS", "Dimension", "StudySpec", "load_spec"]
 
 #: name -> (lo, hi, meaning). Percentages are relative changes of the nominal value.
@@ -49,8 +51,6 @@ DIMENSIONS = {
     "torque_limit": (0.1, 1000.0, "torque limit on both joints, N m"),
     "duration": (0.5, 60.0, "move duration, s"),
 }
-PLANTS = ("model8", "model12", "mujoco")
-CONTROLLERS = ("ff", "lti-90", "lti-65", "lti-36", "naive", "switching", "scheduled")
 _INTEGER = {"segments", "delay"}
 
 
