@@ -240,9 +240,11 @@ def cmd_certify(args):
 def cmd_bench(args):
     import runpy
 
-    script = Path(__file__).resolve().parents[1] / "scripts" / f"bench_{args.what}.py"
+    scripts = Path(__file__).resolve().parents[1] / "scripts"
+    allowed = sorted(p.stem[len("bench_"):] for p in scripts.glob("bench_*.py"))
+    script = scripts / f"bench_{args.what}.py"
     if not script.exists():
-        raise UsageError(f"no benchmark {args.what!r}; allowed: model, design, scheduling, mujoco, loop, render")
+        raise UsageError(f"no benchmark {args.what!r}; allowed: {', '.join(allowed) or 'none (scripts/ not found)'}")
     sys.argv = [str(script)] + (["--json"] if args.json else [])
     runpy.run_path(str(script), run_name="__main__")
 
@@ -339,7 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_certify)
 
     sp = sub.add_parser("bench", help="run a benchmark script (numbers and ratios)")
-    sp.add_argument("what", help="model | design | scheduling | mujoco | loop | render")
+    sp.add_argument("what", help="model | design | scheduling | mujoco | render | sweep (scripts/bench_WHAT.py)")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=cmd_bench)
     return p

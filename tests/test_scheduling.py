@@ -198,3 +198,14 @@ def test_default_law_gains_continuous_with_bounded_rate():
     # Continuity: a four times finer grid finds rates within 10 % (a jump would grow 4x).
     assert fine["max_dF_per_rad"] < 1.1 * prof["max_dF_per_rad"]
     assert fine["max_dL_per_rad"] < 1.1 * prof["max_dL_per_rad"]
+
+
+def test_shared_eigenvalue_is_reported_by_the_strict_check():
+    # A_λ = A0 + B0 F0 − ... chosen so that A_λ and Ā_F share eigenvalues exactly: take the
+    # intermediate plant equal to the closed loop at the first design point.
+    rng = np.random.default_rng(21)
+    p0, p1 = random_point(rng, 0.0), random_point(rng, 1.0)
+    AF0 = p0.A + p0.B @ p0.F
+    sch = PaperScheduler([p0, p1], lambda th: (AF0, p0.B, p0.C))
+    with pytest.raises(SchedulingError, match="Eq. 32 has no unique solution at theta = 0.0000 deg"):
+        sch.transforms(0.0, strict=True)
