@@ -43,3 +43,16 @@ def test_bad_input_exits_2_with_one_line(args, needle):
     assert r.returncode == 2
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and needle in lines[0]
+
+
+def test_design_json_keys(capsys):
+    assert main(["design", "--grid", "12", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"theta2_deg", "gamma_min", "distance_from_first", "design_points_deg"} <= set(data)
+    assert len(data["gamma_min"]) == 12 and data["design_points_deg"][0] == -90.0
+
+
+def test_simulate_json(capsys):
+    assert main(["simulate", "--plant", "model8", "--controller", "ff", "--duration", "1.0", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert {"rms_tip_error_m", "max_tip_error_m", "stable", "plant", "controller"} <= set(m)
