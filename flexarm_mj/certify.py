@@ -30,7 +30,7 @@ import numpy as np
 import scipy.linalg as sla
 
 __all__ = ["RateCertificate", "closed_loop_matrix", "rate_certificate", "lyapunov_rate_certificate",
-           "schedule_profile", "certify_design"]
+           "schedule_profile", "certify_design", "lpv_response"]
 
 
 def closed_loop_matrix(plant, controller_ss) -> np.ndarray:
@@ -346,3 +346,40 @@ def certify_design(spec, schemes=("scheduled", "naive", "switching", "lti-65"), 
         fig.savefig(out / "gain_rates.png", dpi=110)
         plt.close(fig)
     return res
+
+
+def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: int = 401) -> list[dict]:
+    """Simulate the scheme's frozen closed loop ẋ = A(θ2) x as an LPV system while θ2 sweeps
+    the whole range back and forth at each constant |dθ2/dt| (triangle wave), from a unit
+    initial state; returns per rate the largest and the final ‖x‖ (the check of a rate
+    certificate against simulation: below a certified rate the state must decay)."""
+    from scipy.integrate import solve_ivp
+
+    from .controller import controller_state_space
+    from .design import ArmDesign
+    from .experiments import ControllerBank
+    from .linearize import frozen_matrices
+
+    d = ArmDesign(spec)
+    sch = ControllerBank(d).scheduler(scheme)
+    lo, hi = d.ref.theta2_range
+    grid = np.linspace(lo, hi, grid_points)
+    As = np.array([closed_loop_matrix(frozen_matrices(d.arm, t, spec.outputs, d.ref),
+                                      controller_state_space(*sch.controller(t), d._w, d.W2)) for t in grid])
+    span = hi - lo
+    n = As.shape[1]
+    x0 = np.ones(n) / math.sqrt(n)
+    out = []
+    for nu in rates:
+        def rhs(t, x, nu=nu):
+            s = (nu * t) % (2 * span)
+            th = lo + (s if s <= span else 2 * span - s)
+            i = min(max(int((th - lo) / span * (grid.size - 1)), 0), grid.size - 2)
+            w = (th - grid[i]) / (grid[i + 1] - grid[i])
+            return ((1 - w) * As[i] + w * As[i + 1]) @ x
+
+        sol = solve_ivp(rhs, (0, duration), x0, rtol=1e-7, atol=1e-10, t_eval=np.linspace(0, duration, 601),
+                        method="LSODA")
+        norms = np.linalg.norm(sol.y, axis=0)
+        out.append({"rate_rad_s": float(nu), "max_norm": float(norms.max()), "final_norm": float(norms[-1])})
+    return out

@@ -69,3 +69,16 @@ def test_arm_certificate_covers_the_default_move_and_simulation_agrees():
     res = certify_design(DesignSpec(), schemes=("scheduled",), grid_points=3, method="sdp", nu_max=10.0)
     nu = res["schemes"]["scheduled"]["max_rate_rad_s"]
     assert nu > res["move_rates_rad_s"]["4s"]
+
+
+def test_arm_lpv_loop_decays_at_the_move_rate_and_at_the_certified_rate():
+    """The default design's scheduled loop as an LPV system, θ2 swept back and forth: at the
+    4 s move's peak rate (0.68 rad/s) and at 7.8 rad/s, just under the SDP certificate
+    measured by `flexarm certify --method sdp --grid 3` (7.81 rad/s, README), the state
+    decays; above it (50 rad/s) it decays too: the certificate is sufficient, not necessary."""
+    from flexarm_mj.certify import lpv_response
+    from flexarm_mj.design import DesignSpec
+
+    res = lpv_response(DesignSpec(), "scheduled", [0.68, 7.8, 50.0], duration=20.0)
+    for r in res:
+        assert r["final_norm"] < 1e-4 and r["max_norm"] < 50
