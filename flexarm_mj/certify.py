@@ -267,8 +267,8 @@ def schedule_profile(bank, grid) -> dict:
     return out
 
 
-def certify_design(spec, schemes=("scheduled", "naive", "switching", "lti-65"), grid_points: int = 7,
-                   nu_max: float = 20.0, out=None, log=None, method: str = "lyapunov") -> dict:
+def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
+                   nu_max: float = 10.0, out=None, log=None, method: str = "sdp") -> dict:
     """Rate certificates (max |dθ2/dt|, rad/s) for each scheme of a design, beside the θ2
     rates of the 2, 4, 8, 16 s moves, and the gain-rate profile. Writes certify.json and
     gain_rates.png into ``out`` when given. method: "lyapunov" (fixed P, fast) or "sdp"

@@ -329,13 +329,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("certify", help="rate-bounded stability certificate and gain rates per scheme")
-    sp.add_argument("--schemes", default="scheduled,naive,switching,lti-65",
-                    help="comma-separated controllers (default: scheduled,naive,switching,lti-65)")
-    sp.add_argument("--grid", type=int, default=7, help="θ2 grid nodes besides the design points (>= 2)")
-    sp.add_argument("--nu-max", type=_positive("--nu-max"), default=20.0, help="upper end of the rate search, rad/s")
-    sp.add_argument("--method", choices=("lyapunov", "sdp"), default="lyapunov",
-                    help="lyapunov: fixed P(θ) from frozen Lyapunov equations (seconds); "
-                         "sdp: P(θ) optimised as an LMI with cvxpy (minutes per scheme)")
+    sp.add_argument("--schemes", default="scheduled,naive",
+                    help="comma-separated controllers (default: scheduled,naive)")
+    sp.add_argument("--grid", type=int, default=3, help="θ2 grid nodes besides the design points (>= 2)")
+    sp.add_argument("--nu-max", type=_positive("--nu-max"), default=10.0, help="upper end of the rate search, rad/s")
+    sp.add_argument("--method", choices=("sdp", "lyapunov"), default="sdp",
+                    help="sdp (default): P(θ) optimised as an LMI with cvxpy/Clarabel, about 15 minutes per "
+                         "scheme on 2 cores; lyapunov: P(θ) fixed by frozen Lyapunov equations, seconds, "
+                         "sound but very conservative")
     sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")
     common(sp)
     sp.set_defaults(func=cmd_certify)

@@ -3,7 +3,7 @@
     flexarm reproduce --out results
     flexarm sweep scripts/studies/motion.toml --out results/motion
     flexarm sweep scripts/studies/payload_stiffness.toml --out results/payload_stiffness
-    flexarm certify --out results/certify
+    flexarm certify --method lyapunov --schemes scheduled,naive,switching,lti-65 --out results/certify
     python scripts/readme_figures.py results
 """
 
