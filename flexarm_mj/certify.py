@@ -297,7 +297,7 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
         def a_of(th, sch=sch):
             th = min(max(th, lo), hi)
             plant = frozen_matrices(d.arm, th, spec.outputs, d.ref)
-            return closed_loop_matrix(plant, controller_state_space(*sch.controller(th), d._w, d.W2))
+            return closed_loop_matrix(plant, controller_state_space(*sch.controller(th), d.W1_matrices, d.W2))
 
         frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
         if not frozen_ok:
@@ -365,7 +365,7 @@ def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: 
     lo, hi = d.ref.theta2_range
     grid = np.linspace(lo, hi, grid_points)
     As = np.array([closed_loop_matrix(frozen_matrices(d.arm, t, spec.outputs, d.ref),
-                                      controller_state_space(*sch.controller(t), d._w, d.W2)) for t in grid])
+                                      controller_state_space(*sch.controller(t), d.W1_matrices, d.W2)) for t in grid])
     span = hi - lo
     n = As.shape[1]
     x0 = np.ones(n) / math.sqrt(n)

@@ -129,7 +129,8 @@ class ArmDesign:
         self.ref = ReferenceMotion(self.spec.params, self.spec.line)
         self.W1 = weight_ss(self.spec.weight)
         self.W2 = output_weight(self.spec.weight, self.spec.outputs)
-        self._w = tuple(np.asarray(m, dtype=float) for m in (self.W1.A, self.W1.B, self.W1.C, self.W1.D))
+        #: (A_w, B_w, C_w, D_w) of W1 as arrays, for the runtime controller and the certificates.
+        self.W1_matrices = tuple(np.asarray(m, dtype=float) for m in (self.W1.A, self.W1.B, self.W1.C, self.W1.D))
         lo, hi = self.ref.theta2_range
         pts = np.radians(self.spec.points_deg)
         # The paper's last point, "−36°", is its rounding of the path's end (−36.39°): a
@@ -157,7 +158,7 @@ class ArmDesign:
         Ap, Bp, Cp = frozen_matrices(self.arm, theta2, self.spec.outputs, self.ref)
         if self.W2 is not None:
             Cp = self.W2 @ Cp
-        Aw, Bw, Cw, Dw = self._w
+        Aw, Bw, Cw, Dw = self.W1_matrices
         n, nw = Ap.shape[0], Aw.shape[0]
         A = np.zeros((n + nw, n + nw))
         A[:n, :n] = Ap

@@ -96,7 +96,7 @@ class ControllerBank:
 
     def schedule(self, name: str) -> DiscreteSchedule:
         if name not in self._sched:
-            self._sched[name] = DiscreteSchedule(self.scheduler(name), self.design._w, self.control_dt,
+            self._sched[name] = DiscreteSchedule(self.scheduler(name), self.design.W1_matrices, self.control_dt,
                                                  table=self.table, W2=self.design.W2)
         return self._sched[name]
 

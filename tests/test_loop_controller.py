@@ -34,7 +34,7 @@ def test_substeps_refuse_non_integer_ratio():
 
 def test_controller_state_space_equals_w1_kinf(bank):
     syn = bank.design.synthesis(bank.design.points[0])
-    AK, BK, CK = controller_state_space(syn.A, syn.B, syn.C, syn.F, syn.L, bank.design._w)
+    AK, BK, CK = controller_state_space(syn.A, syn.B, syn.C, syn.F, syn.L, bank.design.W1_matrices)
     n = AK.shape[0]
     for w in (0.1, 2.0, 40.0):
         K = CK @ np.linalg.solve(1j * w * np.eye(n) - AK, BK)
@@ -69,7 +69,7 @@ def test_discrete_frozen_loop_keeps_continuous_decay(bank):
 
 def test_table_and_online_schedules_agree(bank):
     sch = bank.scheduler("scheduled")
-    online = DiscreteSchedule(sch, bank.design._w, 1e-3, table=0)
+    online = DiscreteSchedule(sch, bank.design.W1_matrices, 1e-3, table=0)
     table = bank.schedule("scheduled")
     th = math.radians(-71.3)
     for a, b in zip(online(th), table(th)):
