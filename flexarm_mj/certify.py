@@ -30,7 +30,24 @@ import numpy as np
 import scipy.linalg as sla
 
 __all__ = ["RateCertificate", "closed_loop_matrix", "rate_certificate", "lyapunov_rate_certificate",
-           "schedule_profile", "certify_design", "lpv_response"]
+           "schedule_profile", "certify_design", "lpv_response", "loop_family"]
+
+
+def loop_family(design, scheduler):
+    """θ2 (rad, clamped to the design's range) -> A of the frozen continuous loop of the
+    design model with the scheme's controller."""
+    from .controller import controller_state_space
+    from .linearize import frozen_matrices
+
+    lo, hi = design.ref.theta2_range
+
+    def a_of(th):
+        th = min(max(th, lo), hi)
+        plant = frozen_matrices(design.arm, th, design.spec.outputs, design.ref)
+        return closed_loop_matrix(plant, controller_state_space(*scheduler.controller(th), design.W1_matrices,
+                                                                design.W2))
+
+    return a_of
 
 
 def closed_loop_matrix(plant, controller_ss) -> np.ndarray:
@@ -275,10 +292,8 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
     (P optimised by cvxpy, tighter, minutes per scheme)."""
     import json
 
-    from .controller import controller_state_space
     from .design import ArmDesign
     from .experiments import ControllerBank
-    from .linearize import frozen_matrices
     from .trajectory import ReferenceMotion, TipLine
 
     d = ArmDesign(spec)
@@ -292,13 +307,7 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
         ref = ReferenceMotion(spec.params, TipLine(duration=T))
         res["move_rates_rad_s"][f"{T:g}s"] = float(np.abs(ref.sample(np.linspace(0, T, 2001))["theta_d"][:, 1]).max())
     for name in schemes:
-        sch = bank.scheduler(name)
-
-        def a_of(th, sch=sch):
-            th = min(max(th, lo), hi)
-            plant = frozen_matrices(d.arm, th, spec.outputs, d.ref)
-            return closed_loop_matrix(plant, controller_state_space(*sch.controller(th), d.W1_matrices, d.W2))
-
+        a_of = loop_family(d, bank.scheduler(name))
         frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
         if not frozen_ok:
             cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
@@ -355,17 +364,14 @@ def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: 
     certificate against simulation: below a certified rate the state must decay)."""
     from scipy.integrate import solve_ivp
 
-    from .controller import controller_state_space
     from .design import ArmDesign
     from .experiments import ControllerBank
-    from .linearize import frozen_matrices
 
     d = ArmDesign(spec)
-    sch = ControllerBank(d).scheduler(scheme)
+    a_of = loop_family(d, ControllerBank(d).scheduler(scheme))
     lo, hi = d.ref.theta2_range
     grid = np.linspace(lo, hi, grid_points)
-    As = np.array([closed_loop_matrix(frozen_matrices(d.arm, t, spec.outputs, d.ref),
-                                      controller_state_space(*sch.controller(t), d.W1_matrices, d.W2)) for t in grid])
+    As = np.array([a_of(t) for t in grid])
     span = hi - lo
     n = As.shape[1]
     x0 = np.ones(n) / math.sqrt(n)

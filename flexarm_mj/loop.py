@@ -114,6 +114,7 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
     rng = np.random.default_rng(opts.seed)
     noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
     has_q = hasattr(plant, "q")
+    has_nominal = hasattr(controller, "nominal")
     lim = None if opts.torque_limit is None else np.broadcast_to(np.asarray(opts.torque_limit, float), (2,))
     sat = 0
     window = max(1, int(round(opts.max_saturation_s / dt)))
@@ -146,7 +147,7 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
                 reason = (f"torque saturated in {100 * n_flag / window:.0f} % of the last "
                           f"{opts.max_saturation_s} s (limit cycle at the actuator limits)")
                 break
-        if hasattr(controller, "nominal"):
+        if has_nominal:
             e = float(np.hypot(*(s[:2] - controller.nominal(k)[1][:2])))
             if e > opts.max_tip_error:
                 diverged_at = k * dt
@@ -167,7 +168,7 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
             diverged_at, reason = exc.time, exc.reason
             break
     t = np.array(T)
-    nom = [controller.nominal(k) if hasattr(controller, "nominal") else None for k in range(len(T))]
+    nom = [controller.nominal(k) if has_nominal else None for k in range(len(T))]
     tip_ref = np.array([m[1][:2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
     theta_ref = np.array([m[2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
     return LoopResult(t=t, sensors=np.array(S).reshape(-1, 6), torque=np.array(U).reshape(-1, 2),

@@ -36,21 +36,19 @@ def _design_section(design: ArmDesign, robust: ArmDesign, out: Path, n_grid: int
     sel = design.select_points(grid)
     # γ_min for the other output choices (what moves it: README).
     alt = {}
+    sub_grid = grid[:: max(1, n_grid // 40)]  # the comparison curves on a coarser grid
     for outputs in ("tip", "joints", "both"):
         if outputs == design.spec.outputs:
             continue
-        arm = design.arm
         alt[f"γ_min, outputs = {outputs}"] = np.array(
-            [gamma_min(shape_plant(frozen_plant(arm, float(t), outputs, design.ref), design.W1)) for t in grid[:: max(1, n_grid // 40)]])
-    sub_grid = grid[:: max(1, n_grid // 40)]
+            [gamma_min(shape_plant(frozen_plant(design.arm, float(t), outputs, design.ref), design.W1)) for t in sub_grid])
     alt["γ_min, robust loop shape (this project)"] = robust.gamma_min_curve(sub_grid)
     th_typ = design.points[1] if len(design.points) > 1 else design.points[0]
     P_tip = frozen_plant(design.arm, th_typ, "tip", design.ref)
     plots.fig_loop_gains(P_tip, shape_plant(P_tip, design.W1), out / "fig2_loop_gains.png",
                          theta2_deg=math.degrees(th_typ))
-    sub = deg[:: max(1, n_grid // 40)]
     plots.fig_gamma_min(deg, gmin, out / "fig3_gamma_min.png", gamma=PAPER_GAMMA,
-                        extra={k: np.interp(deg, sub, v) for k, v in alt.items()})
+                        extra={k: np.interp(deg, np.degrees(sub_grid), v) for k, v in alt.items()})
     plots.fig_distance(deg, dist, 1.0 / gmin[0], out / "fig4_distance.png",
                        points_deg=np.degrees(design.points))
     syn = design.designs()

@@ -29,7 +29,7 @@ from ..beam import clamped_free_root
 from ..params import ArmParams, LinkParams, seed_params
 
 __all__ = ["DEFAULT_SEGMENTS", "SIM_DT", "TORQUE_LIMITS", "build_spec", "build_model", "model_xml",
-           "MODELS_DIR", "hinge_positions", "build_beam_spec", "rest_frequencies", "add_scene",
+           "MODELS_DIR", "hinge_positions", "build_beam_spec", "rest_frequencies", "joint_space_matrices", "add_scene",
            "build_scene_model", "scene_xml", "write_models", "CAMERA_POS"]
 
 DEFAULT_SEGMENTS = 10
@@ -177,19 +177,23 @@ def model_xml(params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS)
     return spec.to_xml()
 
 
-def rest_frequencies(model: mujoco.MjModel, qpos=None) -> np.ndarray:
-    """Undamped natural frequencies (rad/s) of a compiled hinge-chain model at rest at qpos,
-    from its joint-space mass matrix (mj_fullM) and joint stiffness; zero (rigid-body)
-    modes dropped. Sorted ascending."""
-    data = mujoco.MjData(model)
-    if qpos is not None:
-        data.qpos[:] = qpos
+def joint_space_matrices(model: mujoco.MjModel, data: mujoco.MjData):
+    """(M, K, D) of a hinge-chain model at data's configuration (mj_forward is run): the
+    joint-space mass matrix (mj_fullM), joint stiffness and joint damping, each (nv, nv)."""
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
-    K = np.zeros((model.nv, model.nv))
-    for j in range(model.njnt):
-        K[model.jnt_dofadr[j], model.jnt_dofadr[j]] = model.jnt_stiffness[j]
+    K = np.diag(model.jnt_stiffness[model.dof_jntid])
+    return M, K, np.diag(model.dof_damping)
+
+
+def rest_frequencies(model: mujoco.MjModel, qpos=None) -> np.ndarray:
+    """Undamped natural frequencies (rad/s) of a compiled hinge-chain model at rest at qpos;
+    zero (rigid-body) modes dropped. Sorted ascending."""
+    data = mujoco.MjData(model)
+    if qpos is not None:
+        data.qpos[:] = qpos
+    M, K, _ = joint_space_matrices(model, data)
     w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
     return np.sqrt(w2[w2 > 1e-9 * max(1.0, w2.max())])
 

@@ -14,7 +14,7 @@ import numpy as np
 from ..beam import mode_shape
 from ..params import ArmParams
 from .base import Plant, SimulationDiverged, substeps
-from .mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model
+from .mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model, joint_space_matrices
 
 __all__ = ["MujocoPlant", "hinge_angles_from_modes"]
 
@@ -125,12 +125,8 @@ class MujocoPlant(Plant):
     def linearization(self):
         """(A, B) of the hinge-chain model at rest at the current configuration:
         x = [qpos, qvel], inputs [u1, u2]; from mj_fullM, joint stiffness and damping."""
-        m, d = self.model, self.data
-        mujoco.mj_forward(m, d)
-        M = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, M)
-        K = np.diag(m.jnt_stiffness[m.dof_jntid])
-        D = np.diag(m.dof_damping)
+        m = self.model
+        M, K, D = joint_space_matrices(m, self.data)
         Bu = np.zeros((m.nv, 2))
         Bu[m.joint("theta1").dofadr[0], 0] = 1.0
         Bu[m.joint("theta2").dofadr[0], 1] = 1.0
