@@ -9,11 +9,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from _bench import report, timeit  # noqa: E402
 
-from flexarm_mj.arm import AssumedModesArm  # noqa: E402
-from flexarm_mj.linearize import frozen_plant  # noqa: E402
-from flexarm_mj.params import seed_params  # noqa: E402
-from flexarm_mj.simulate_open import simulate_open_loop  # noqa: E402
-from flexarm_mj.trajectory import ReferenceMotion  # noqa: E402
+from flexarm_mj.model.arm import AssumedModesArm  # noqa: E402
+from flexarm_mj.model.linearize import frozen_plant  # noqa: E402
+from flexarm_mj.model.params import seed_params  # noqa: E402
+from flexarm_mj.model.simulate_open import simulate_open_loop  # noqa: E402
+from flexarm_mj.model.trajectory import ReferenceMotion  # noqa: E402
 
 
 def main():

@@ -10,18 +10,19 @@ sys.path.insert(0, str(Path(__file__).parent))
 import mujoco  # noqa: E402
 from _bench import report  # noqa: E402
 
-from flexarm_mj.design import ArmDesign  # noqa: E402
-from flexarm_mj.experiments import ControllerBank, RunSpec, simulate  # noqa: E402
-from flexarm_mj.loop import run_loop  # noqa: E402
-from flexarm_mj.params import seed_params  # noqa: E402
+from flexarm_mj.controllers import controller_bank  # noqa: E402
+from flexarm_mj.design import DesignSpec  # noqa: E402
+from flexarm_mj.model.params import seed_params  # noqa: E402
 from flexarm_mj.plants.mujoco import MujocoPlant  # noqa: E402
+from flexarm_mj.protocols import BaseController  # noqa: E402
+from flexarm_mj.simulation.loop import run_loop  # noqa: E402
+from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
-class Zero:
-    def reset(self):
-        """No state."""
+class Zero(BaseController):
+    """The trivial controller: zero torque."""
 
-    def __call__(self, k, s):
+    def __call__(self, t, s):
         return np.zeros(2)
 
 
@@ -46,7 +47,7 @@ def loop_rtf(segments, seconds=5.0, repeat=3):
         plant = MujocoPlant(seed_params(), segments)
         plant.reset(np.array([0.0, -1.2, 0.0, 0.0]))
         t0 = time.perf_counter()
-        run_loop(plant, Zero(), seconds)
+        run_loop(plant, Zero(plant.control_dt), seconds)
         best = max(best, seconds / (time.perf_counter() - t0))
     return best
 
@@ -59,20 +60,20 @@ def main():
         rows += [(f"physics only, N = {N}: real-time factor", p, "x"),
                  (f"1 kHz loop, trivial controller, N = {N}: real-time factor", lo, "x")]
         ratios.append((f"loop overhead over physics, N = {N} (target < 1.30)", p / lo))
-    bank = ControllerBank(ArmDesign())
+    bank = controller_bank(DesignSpec())
     for plant in ("model8", "model12", "mujoco"):
         for ctrl in ("ff", "scheduled"):
             t0 = time.perf_counter()
-            r = simulate(RunSpec(plant=plant, controller=ctrl), bank)
+            r = simulate(RunSpec(plant=plant, controller=ctrl))
             wall = time.perf_counter() - t0
             rows.append((f"{plant} / {ctrl}: wall time of the run ({r.t[-1]:.2f} s simulated)", wall, "s"))
     # Controller cost per tick against the MuJoCo physics per tick (N = 10).
-    ctrl = bank.controller("scheduled")
+    ctrl = bank.feedback("scheduled")
     ctrl.reset()
     s = np.array([1.0, -1.0, 0.0, -1.5, 0.0, 0.0])
     t0 = time.perf_counter()
     for k in range(2000):
-        ctrl(k, s)
+        ctrl(k * 1e-3, s)
     t_ctrl = (time.perf_counter() - t0) / 2000
     t_phys = 1e-3 / physics_rtf(10)
     rows += [("scheduled controller per 1 kHz tick", t_ctrl * 1e6, "µs"),

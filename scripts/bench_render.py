@@ -9,13 +9,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _bench import report  # noqa: E402
 
 import flexarm_mj  # noqa: E402,F401
-from flexarm_mj.design import ArmDesign  # noqa: E402
-from flexarm_mj.experiments import ControllerBank, RunSpec, simulate  # noqa: E402
-from flexarm_mj.render import render_frames, write_video  # noqa: E402
+from flexarm_mj.output.render import render_frames, write_video  # noqa: E402
+from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
 def main():
-    r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0), ControllerBank(ArmDesign()))
+    r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
     t0 = time.perf_counter()
     frames = render_frames(r, fps=30, size=(640, 480))
     t_r = time.perf_counter() - t0

@@ -1,12 +1,12 @@
 """Check a rate certificate against simulation of the scheduled loop as an LPV system
-(flexarm_mj.certify.lpv_response): θ2 sweeps the range back and forth at each rate for 30 s.
+(flexarm_mj.analysis.certify.lpv_response): θ2 sweeps the range back and forth at each rate for 30 s.
 
     python scripts/lpv_rate_check.py [scheme] [rate ...]
 """
 
 import sys
 
-from flexarm_mj.certify import lpv_response
+from flexarm_mj.analysis.certify import lpv_response
 from flexarm_mj.design import DesignSpec
 
 

@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from flexarm_mj.arm import AssumedModesArm
-from flexarm_mj.params import LinkParams, seed_params
-from flexarm_mj.simulate_open import simulate_open_loop
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.params import LinkParams, seed_params
+from flexarm_mj.model.simulate_open import simulate_open_loop
 
 ARMS = {n: AssumedModesArm(seed_params(n)) for n in (1, 2, 3)}
 

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from flexarm_mj.beam import beam_frequencies, clamped_free_root, modal_data, modal_integrals_quadrature, mode_shape
-from flexarm_mj.params import LinkParams
+from flexarm_mj.model.beam import beam_frequencies, clamped_free_root, modal_data, modal_integrals_quadrature, mode_shape
+from flexarm_mj.model.params import LinkParams
 
 ROOTS = [1.87510407, 4.69409113, 7.85475744, 10.99554073]
 

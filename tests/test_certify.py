@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexarm_mj.certify import lyapunov_rate_certificate, rate_certificate
+from flexarm_mj.analysis.certify import lyapunov_rate_certificate, rate_certificate
 
 A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
 S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -63,7 +63,7 @@ def test_quadratically_stable_family_certifies_any_rate():
 
 @pytest.mark.heavy
 def test_arm_certificate_covers_the_default_move_and_simulation_agrees():
-    from flexarm_mj.certify import certify_design
+    from flexarm_mj.analysis.certify import certify_design
     from flexarm_mj.design import DesignSpec
 
     res = certify_design(DesignSpec(), schemes=("scheduled",), grid_points=3, method="sdp", nu_max=10.0)
@@ -76,7 +76,7 @@ def test_arm_lpv_loop_decays_at_the_move_rate_and_at_the_certified_rate():
     4 s move's peak rate (0.68 rad/s) and at 7.8 rad/s, just under the SDP certificate
     measured by `flexarm certify --method sdp --grid 3` (7.81 rad/s, README), the state
     decays; above it (50 rad/s) it decays too: the certificate is sufficient, not necessary."""
-    from flexarm_mj.certify import lpv_response
+    from flexarm_mj.analysis.certify import lpv_response
     from flexarm_mj.design import DesignSpec
 
     res = lpv_response(DesignSpec(), "scheduled", [0.68, 7.8, 50.0], duration=20.0)

@@ -4,11 +4,11 @@ import sys
 
 import pytest
 
-from flexarm_mj.cli import main
+from flexarm_mj.apps.cli import main
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "flexarm_mj.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", *args], capture_output=True, text=True)
 
 
 def test_help_lists_subcommands():
@@ -31,9 +31,9 @@ def test_plant_json(capsys):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["simulate", "--plant", "bogus"], "invalid choice"),
-    (["simulate", "--controller", "pid"], "invalid choice"),
-    (["simulate", "--duration", "-1"], "must be > 0"),
+    (["simulate", "--plant", "bogus"], "unknown plant 'bogus'; allowed: model8"),
+    (["simulate", "--controller", "pid"], "unknown controller 'pid'; allowed: ff"),
+    (["simulate", "--duration", "-1"], "--duration must be in [0.5, 60]"),
     (["reproduce", "--out", "/proc/forbidden/x"], "not writable"),
     (["plant", "--theta2", "10"], "outside the path's range"),
     (["render", "--size", "huge"], "WxH"),

@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from flexarm_mj.arm import AssumedModesArm
-from flexarm_mj.linearize import frozen_plant, linearize_along, nominal_state
-from flexarm_mj.params import seed_params
-from flexarm_mj.trajectory import ReferenceMotion
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.linearize import frozen_plant, linearize_along, nominal_state
+from flexarm_mj.model.params import seed_params
+from flexarm_mj.model.trajectory import ReferenceMotion
 
 
 @pytest.mark.parametrize("n", [1, 2])
@@ -36,7 +36,7 @@ def test_jacobians_match_finite_differences_along_motion(n):
 
 
 def test_linear_model_predicts_small_torque_perturbation():
-    from flexarm_mj.simulate_open import simulate_open_loop
+    from flexarm_mj.model.simulate_open import simulate_open_loop
 
     arm = AssumedModesArm(seed_params(1))
     ref = ReferenceMotion(arm.params)
@@ -47,7 +47,7 @@ def test_linear_model_predicts_small_torque_perturbation():
     base = simulate_open_loop(arm, ref.feedforward, T, q0, dt_out=1e-3, rtol=1e-11, atol=1e-13)
     pert = simulate_open_loop(arm, lambda t: ref.feedforward(t) + du(t), T, q0, dt_out=1e-3, rtol=1e-11, atol=1e-13)
     # Linearise about the base run (the actual nonlinear motion) and integrate δx.
-    from flexarm_mj.linearize import linearize
+    from flexarm_mj.model.linearize import linearize
 
     nq = arm.nq
     x = np.zeros(2 * nq)
@@ -77,7 +77,7 @@ def test_frozen_plant_poles_and_names():
 
 
 def test_crossover_calibration_near_one():
-    from flexarm_mj.linearize import crossover_frequency
+    from flexarm_mj.model.linearize import crossover_frequency
 
     arm = AssumedModesArm(seed_params())
     wc = crossover_frequency(frozen_plant(arm, math.radians(-65)), input_index=0)

@@ -5,13 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from flexarm_mj.controller import DiscreteSchedule, controller_state_space, discrete_frozen_radius, zoh
+from flexarm_mj.controllers import ControllerBank
+from flexarm_mj.controllers.runtime import DiscreteSchedule, controller_state_space, discrete_frozen_radius, zoh
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
-from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
-from flexarm_mj.loop import LoopOptions, run_loop
 from flexarm_mj.plants.analytic import AnalyticPlant
 from flexarm_mj.plants.base import substeps
 from flexarm_mj.robust import ncf_margin
+from flexarm_mj.simulation.loop import LoopOptions, run_loop
+from flexarm_mj.simulation.runs import RunSpec, simulate
 
 
 @pytest.fixture(scope="module")
@@ -84,21 +85,21 @@ FF_RMS_8 = 0.0519
 
 
 def test_scheduled_on_design_model_regression(bank):
-    m = simulate(RunSpec(plant="model8", controller="scheduled", design=paper_spec()), bank).metrics()
+    m = simulate(RunSpec(plant="model8", controller="scheduled", design=paper_spec())).metrics()
     assert m["stable"]
     assert abs(m["rms_tip_error_m"] - SCHEDULED_RMS_8) < 0.002
 
 
 def test_feedforward_reproducible(bank):
-    a = simulate(RunSpec(plant="model8", controller="ff", settle=0.0), bank).metrics()
-    b = simulate(RunSpec(plant="model8", controller="ff", settle=0.0), bank).metrics()
+    a = simulate(RunSpec(plant="model8", controller="ff", settle=0.0)).metrics()
+    b = simulate(RunSpec(plant="model8", controller="ff", settle=0.0)).metrics()
     assert a == b
-    full = simulate(RunSpec(plant="model8", controller="ff"), bank).metrics()
+    full = simulate(RunSpec(plant="model8", controller="ff")).metrics()
     assert abs(full["rms_tip_error_m"] - FF_RMS_8) < 0.001
 
 
 def test_divergence_reported_with_time(bank):
-    r = simulate(RunSpec(plant="model12", controller="lti-65", settle=0.0, design=paper_spec()), bank)
+    r = simulate(RunSpec(plant="model12", controller="lti-65", settle=0.0, design=paper_spec()))
     assert not r.stable and 0 < r.diverged_at < 1.0 and r.reason
     assert r.t[-1] <= r.diverged_at
 
@@ -109,23 +110,28 @@ def test_noise_delay_saturation_and_seed(bank):
     from dataclasses import replace
 
     spec = replace(spec, design=replace(spec.design, line=replace(spec.design.line, duration=0.5)))
-    a = simulate(spec, bank)
-    b = simulate(spec, bank)
+    a = simulate(spec)
+    b = simulate(spec)
     assert np.array_equal(a.torque, b.torque)
-    c = simulate(replace(spec, options=replace(opts, seed=5)), bank)
+    c = simulate(replace(spec, options=replace(opts, seed=5)))
     assert not np.array_equal(a.torque, c.torque)
     with pytest.raises(ValueError, match="delay"):
         LoopOptions(delay=2)
 
 
 def test_loop_with_trivial_controller_runs_on_analytic_plant():
-    from flexarm_mj.params import seed_params
+    from flexarm_mj.model.params import seed_params
 
     class Zero:
+        control_dt = 1e-3
+
         def reset(self):
             """No state."""
 
-        def __call__(self, k, s):
+        def metadata(self):
+            return {}
+
+        def __call__(self, t, s):
             return np.zeros(2)
 
     plant = AnalyticPlant(seed_params(), 1e-3)
@@ -136,8 +142,8 @@ def test_loop_with_trivial_controller_runs_on_analytic_plant():
 
 @pytest.mark.parametrize("plant", ["model8", "model12", "mujoco"])
 def test_robust_scheduled_stable_and_beats_feedforward(robust_bank, plant):
-    fb = simulate(RunSpec(plant=plant, controller="scheduled"), robust_bank).metrics()
-    ff = simulate(RunSpec(plant=plant, controller="ff"), robust_bank).metrics()
+    fb = simulate(RunSpec(plant=plant, controller="scheduled")).metrics()
+    ff = simulate(RunSpec(plant=plant, controller="ff")).metrics()
     assert fb["stable"] and fb["saturated_fraction"] == 0.0
     # Measured (README): 3.98 / 4.49 / 4.78 cm against 5.19 / 5.44 / 5.91 cm.
     assert fb["rms_tip_error_m"] < 0.9 * ff["rms_tip_error_m"]

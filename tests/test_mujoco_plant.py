@@ -6,13 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from flexarm_mj.arm import AssumedModesArm
-from flexarm_mj.linearize import frozen_plant
-from flexarm_mj.params import LinkParams, seed_params
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.linearize import frozen_plant
+from flexarm_mj.model.params import LinkParams, seed_params
+from flexarm_mj.model.trajectory import ReferenceMotion
 from flexarm_mj.plants.base import SimulationDiverged
 from flexarm_mj.plants.mjcf import MODELS_DIR, build_beam_spec, build_model, model_xml, rest_frequencies, scene_xml
 from flexarm_mj.plants.mujoco import MujocoPlant
-from flexarm_mj.trajectory import ReferenceMotion
 
 EB = np.array([10.742, 67.316, 188.49])  # Euler–Bernoulli clamped-free, seed link (DESIGN.md)
 
@@ -76,14 +76,13 @@ def test_linearization_matches_frozen_plant_below_second_mode():
 
 
 def test_analytic_model_predicts_mujoco_under_feedforward():
-    from flexarm_mj.design import ArmDesign, DesignSpec
-    from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
-    from flexarm_mj.trajectory import TipLine
+    from flexarm_mj.design import DesignSpec
+    from flexarm_mj.model.trajectory import TipLine
+    from flexarm_mj.simulation.runs import RunSpec, simulate
 
     spec = DesignSpec(line=TipLine(duration=8.0))
-    bank = ControllerBank(ArmDesign(spec))
-    r12 = simulate(RunSpec(plant="model12", controller="ff", settle=0.0, design=spec), bank)
-    rmj = simulate(RunSpec(plant="mujoco", controller="ff", settle=0.0, design=spec), bank)
+    r12 = simulate(RunSpec(plant="model12", controller="ff", settle=0.0, design=spec))
+    rmj = simulate(RunSpec(plant="mujoco", controller="ff", settle=0.0, design=spec))
     gap = np.linalg.norm(r12.tip - rmj.tip, axis=1)
     dev = r12.tip_error
     # Stated tolerance, 8 s move: the tip paths differ by < 5 % of the deviation the

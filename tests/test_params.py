@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from flexarm_mj.params import ArmParams, LinkParams, seed_params
+from flexarm_mj.model.params import ArmParams, LinkParams, seed_params
 
 
 def test_seed_params_link_data_from_paper():

@@ -4,16 +4,15 @@ import numpy as np
 import pytest
 
 import flexarm_mj  # noqa: F401  (selects the headless GL backend before mujoco is imported)
-from flexarm_mj.design import ArmDesign, DesignSpec
-from flexarm_mj.experiments import ControllerBank, RunSpec, simulate
-from flexarm_mj.render import render_frames, write_video
+from flexarm_mj.design import DesignSpec
+from flexarm_mj.output.render import render_frames, write_video
+from flexarm_mj.simulation.runs import RunSpec, simulate
 
 
 @pytest.fixture(scope="module")
 def run():
     spec = DesignSpec()
-    return simulate(RunSpec(plant="model8", controller="ff", settle=0.0, design=spec),
-                    ControllerBank(ArmDesign(spec)))
+    return simulate(RunSpec(plant="model8", controller="ff", settle=0.0, design=spec))
 
 
 def test_frames_not_blank_trace_moves_and_deterministic(run):

@@ -6,9 +6,9 @@ import scipy.linalg as sla
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from flexarm_mj.controllers.runtime import DiscreteSchedule
 from flexarm_mj.scheduling import (
     DesignPoint,
-    GainTable,
     NaiveScheduler,
     PaperScheduler,
     SchedulingError,
@@ -127,16 +127,18 @@ def test_gain_table_error_is_small_and_reported():
     p0 = random_point(rng, 0.0)
     p1 = DesignPoint(1.0, p0.A * 1.1, p0.B, p0.C, lqr_gain(p0.A * 1.1, p0.B), kalman_gain(p0.A * 1.1, p0.C))
     fam = lambda th: ((1 - th) * p0.A + th * p1.A, p0.B, p0.C)  # noqa: E731
-    tab = GainTable(PaperScheduler([p0, p1], fam), n=201)
-    err = tab.max_error()
-    assert err["F"] < 1e-3 and err["L"] < 1e-3
+    m = p0.B.shape[1]
+    identity = (np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m))
+    tab = DiscreteSchedule(PaperScheduler([p0, p1], fam), identity, 1e-3, table=201)
+    err = tab.table_error()
+    assert 0 < max(err.values()) < 1e-3
 
 
 # ------------------------------------------------------------------ on the arm
 @pytest.fixture(scope="module")
 def bank():
+    from flexarm_mj.controllers import ControllerBank
     from flexarm_mj.design import ArmDesign, paper_spec
-    from flexarm_mj.experiments import ControllerBank
 
     return ControllerBank(ArmDesign(paper_spec()))
 
@@ -171,8 +173,8 @@ def test_intermediate_margins_measured_for_every_scheme(bank):
 
 
 def test_robust_design_keeps_margin_between_design_points():
+    from flexarm_mj.controllers import ControllerBank
     from flexarm_mj.design import ArmDesign, DesignSpec
-    from flexarm_mj.experiments import ControllerBank
 
     bank = ControllerBank(ArmDesign(DesignSpec()))
     grid = np.radians(np.linspace(-90, -65, 11))
@@ -186,9 +188,9 @@ def test_default_law_gains_continuous_with_bounded_rate():
     rate. Measured by differences on grids of 271, 1081 and 4321 points: ‖dF/dθ2‖ ≤ 2.33 /rad
     and ‖dL/dθ2‖ → 895, 1050, 1108 /rad, converging to the one-sided derivative at −90°
     (≈ 1130 /rad, under 10 % of ‖L‖ per radian); the test states 1400 /rad."""
-    from flexarm_mj.certify import schedule_profile
+    from flexarm_mj.analysis.certify import schedule_profile
+    from flexarm_mj.controllers import ControllerBank
     from flexarm_mj.design import ArmDesign, DesignSpec
-    from flexarm_mj.experiments import ControllerBank
 
     bank = ControllerBank(ArmDesign(DesignSpec()))
     lo, hi = bank.design.ref.theta2_range

@@ -43,7 +43,7 @@ def test_missing_name_rejected():
 
 
 def test_perturbations_apply_once_to_nominal():
-    from flexarm_mj.params import seed_params
+    from flexarm_mj.model.params import seed_params
 
     p = perturbed_params({"EI1_pct": 20.0, "payload_mass": 0.5})
     assert p.link1.EI == pytest.approx(1.4 * 1.2) and p.payload_mass == 0.5
@@ -77,7 +77,7 @@ grid = [0.5]
 grid = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
 """)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "flexarm_mj.cli", "sweep", str(spec_path), "--out", str(out), "--workers", "1"]
+    cmd = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec_path), "--out", str(out), "--workers", "1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     runs = out / "runs.jsonl"
     deadline = time.time() + 120

@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from flexarm_mj.arm import AssumedModesArm
-from flexarm_mj.params import seed_params
-from flexarm_mj.rigid import RigidArm
-from flexarm_mj.trajectory import ReferenceMotion, TipLine, inverse_kinematics
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.params import seed_params
+from flexarm_mj.model.rigid import RigidArm
+from flexarm_mj.model.trajectory import ReferenceMotion, TipLine, inverse_kinematics
 
 REF = ReferenceMotion(seed_params())
 
@@ -85,7 +85,7 @@ def test_rigid_arm_follows_reference_under_feedforward():
 
 
 def test_flexible_arm_deviates_under_rigid_feedforward():
-    from flexarm_mj.simulate_open import simulate_open_loop
+    from flexarm_mj.model.simulate_open import simulate_open_loop
 
     arm = AssumedModesArm(seed_params())
     q0 = np.zeros(arm.nq)

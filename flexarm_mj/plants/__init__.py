@@ -1,6 +1,6 @@
 """Plants the fixed-rate loop can drive: the analytic assumed-modes arm and MuJoCo."""
 
-from .analytic import AnalyticPlant
-from .base import SENSOR_NAMES, Plant, SimulationDiverged
+from flexarm_mj.plants.analytic import AnalyticPlant
+from flexarm_mj.plants.base import SENSOR_NAMES, SENSOR_UNITS, Plant, SimulationDiverged, substeps
 
-__all__ = ["SENSOR_NAMES", "Plant", "SimulationDiverged", "AnalyticPlant"]
+__all__ = ["SENSOR_NAMES", "SENSOR_UNITS", "Plant", "SimulationDiverged", "AnalyticPlant", "substeps"]

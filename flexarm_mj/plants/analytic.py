@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..arm import AssumedModesArm
-from ..params import ArmParams
-from .base import Plant, SimulationDiverged, substeps
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.params import ArmParams
+from flexarm_mj.plants.base import Plant, SimulationDiverged, substeps
 
-__all__ = ["AnalyticPlant"]
+__all__ = ["AnalyticPlant", "make_analytic_plant"]
 
 #: Tip deflection beyond which the small-deflection model is meaningless, m.
 MAX_DEFLECTION_M = 0.5
@@ -34,10 +34,21 @@ class AnalyticPlant(Plant):
         self.reset(np.zeros(self.arm.nq))
 
     def reset(self, q0, qd0=None):
-        nq = self.arm.nq
-        self.q = np.array(q0, dtype=float).reshape(nq)
-        self.qd = np.zeros(nq) if qd0 is None else np.array(qd0, dtype=float).reshape(nq)
+        """Start at q0 = [θ1, θ2, η1 (n), η2 (n)] (rad, modal amplitudes) and rates qd0;
+        q0 may hold any number of modes per link: missing ones are 0, extra ones dropped."""
+        self.q = self._layout(q0)
+        self.qd = np.zeros(self.arm.nq) if qd0 is None else self._layout(qd0)
         self.time = 0.0
+
+    def _layout(self, v) -> np.ndarray:
+        v = np.asarray(v, dtype=float).ravel()
+        n, m = self.arm.n, max((v.size - 2) // 2, 0)
+        out = np.zeros(self.arm.nq)
+        out[:2] = v[:2]
+        k = min(n, m)
+        out[2:2 + k] = v[2:2 + k]
+        out[2 + n:2 + n + k] = v[2 + m:2 + m + k]
+        return out
 
     def sensors(self):
         return np.concatenate([self.arm.tip_position(self.q), self.q[:2], self.qd[:2]])
@@ -75,3 +86,11 @@ class AnalyticPlant(Plant):
         if r > MAX_RATE:
             j = int(np.argmax(np.abs(qd[:2]))) + 1
             raise SimulationDiverged(self.time, f"joint {j} rate {r:.3g} rad/s exceeds {MAX_RATE} rad/s")
+
+
+def make_analytic_plant(run, params: ArmParams) -> AnalyticPlant:
+    """Registry factory of ``modelN``: the assumed-modes arm with the run's number of modes
+    per link, stepped at the run's control period."""
+    from dataclasses import replace
+
+    return AnalyticPlant(replace(params, n_modes=run.plant.n_modes), run.control_dt)

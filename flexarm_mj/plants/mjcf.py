@@ -4,7 +4,7 @@ Each link of length l is cut into N segments, dl = l/N, in the midpoint ("rigid 
 element") layout: a rigid half-segment dl/2 fixed at the root, N bending hinges at
 x_i = (i + ½) dl, each with stiffness k = EI/dl, N − 1 full segments between them and a
 last half-segment dl/2 that carries the tip. The clamped beam's frequencies come out
-+0.23 %, +0.80 %, +1.30 % high at N = 10, second order in 1/N (DESIGN.md).
++0.23 %, +0.80 %, +1.30 % high at N = 10, second order in 1/N (tests/test_mujoco_plant.py).
 
 Damping: stiffness-proportional, c = β k with β = 2ζ/ω1 (ω1 the link's clamped-free first
 frequency): classical damping in hinge coordinates, so the first mode gets exactly ζ
@@ -25,22 +25,20 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..beam import clamped_free_root
-from ..params import ArmParams, LinkParams, seed_params
+from flexarm_mj.constants import DEFAULT_SEGMENTS, SIM_DT, TORQUE_LIMITS
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.beam import clamped_free_root
+from flexarm_mj.model.params import ArmParams, LinkParams, seed_params
 
 __all__ = ["DEFAULT_SEGMENTS", "SIM_DT", "TORQUE_LIMITS", "build_spec", "build_model", "model_xml",
            "MODELS_DIR", "hinge_positions", "build_beam_spec", "rest_frequencies", "joint_space_matrices", "add_scene",
            "build_scene_model", "scene_xml", "write_models", "CAMERA_POS"]
 
-DEFAULT_SEGMENTS = 10
-#: Physics timestep, s (see the module docstring).
-SIM_DT = 1e-4
-#: Actuator limits |u1|, |u2| in N m: far above the 0.6 N m the default move needs and
-#: the ~10 N m feedback transients, a direct-drive hub motor's range.
-TORQUE_LIMITS = (50.0, 20.0)
 #: Visual radius of the beam capsules, m (no collision, no mass).
 BEAM_RADIUS = 0.012
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: The generated MJCF files shipped with the package (the repository's top-level models/
+#: holds the same files, kept equal by a test).
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
 
 def hinge_positions(link: LinkParams, segments: int) -> np.ndarray:
@@ -129,9 +127,9 @@ def build_spec(params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS
     """MjSpec of the arm for any ArmParams and any N (segments per link, 2..100)."""
     params = params or seed_params()
     if not (isinstance(segments, int) and 2 <= segments <= 100):
-        raise ValueError(f"segments must be an integer in 2..100, got {segments!r}")
+        raise ParameterError(f"segments must be an integer in 2..100, got {segments!r}")
     if not 0 < sim_dt <= 1e-2:
-        raise ValueError(f"sim_dt must be in (0, 0.01] s, got {sim_dt!r}")
+        raise ParameterError(f"sim_dt must be in (0, 0.01] s, got {sim_dt!r}")
     spec = _empty_spec("flexarm", sim_dt)
     p = params
     z = p.damping_ratio

@@ -1,6 +1,6 @@
 """The MuJoCo hinge-chain arm as a fixed-rate plant.
 
-Control tick (DESIGN.md): the invariant is that ``mj_step1`` has run for the current
+Control tick: the invariant is that ``mj_step1`` has run for the current
 state, so position and velocity sensors are fresh at the sample instant. ``step(u)`` sets
 the torque, finishes that physics step with ``mj_step2``, runs the remaining n − 1 steps
 with ``mj_step`` and calls ``mj_step1`` again for the next sample.
@@ -11,12 +11,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..beam import mode_shape
-from ..params import ArmParams
-from .base import Plant, SimulationDiverged, substeps
-from .mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model, joint_space_matrices
+from flexarm_mj.model.beam import mode_shape
+from flexarm_mj.model.params import ArmParams
+from flexarm_mj.plants.base import Plant, SimulationDiverged, substeps
+from flexarm_mj.plants.mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model, joint_space_matrices
 
-__all__ = ["MujocoPlant", "hinge_angles_from_modes"]
+__all__ = ["MujocoPlant", "hinge_angles_from_modes", "make_mujoco_plant"]
 
 #: A hinge rate above this (rad/s) is taken as divergence: the bending hinges of a healthy
 #: run stay below ~10 rad/s, the joints below ~5 rad/s.
@@ -51,7 +51,7 @@ class MujocoPlant(Plant):
 
     def __init__(self, params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS,
                  control_dt: float = 1e-3, sim_dt: float = SIM_DT, model: mujoco.MjModel | None = None):
-        from ..params import seed_params
+        from flexarm_mj.model.params import seed_params
 
         self.params = params or seed_params()
         self.segments = segments
@@ -143,3 +143,9 @@ class MujocoPlant(Plant):
         jacp = np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, None, m.site("tip").id)
         return jacp[:2]
+
+
+def make_mujoco_plant(run, params: ArmParams) -> MujocoPlant:
+    """Registry factory of ``mujoco``: the hinge-chain arm with ``run.segments`` segments
+    per link, stepped at the run's control period."""
+    return MujocoPlant(params, segments=run.segments, control_dt=run.control_dt)

@@ -9,7 +9,7 @@ measure margins take ``sign=+1`` (positive feedback, this package) or ``sign=-1`
 (negative feedback u = −K y, MATLAB's ncfmargin).
 """
 
-from .ncf import (
+from flexarm_mj.robust.ncf import (
     NCFSynthesis,
     RiccatiError,
     gamma_min,
@@ -19,7 +19,7 @@ from .ncf import (
     right_ncf,
     shape_plant,
 )
-from .norms import (
+from flexarm_mj.robust.norms import (
     closed_loop_four_block,
     coprime_distance,
     epsilon_max_hankel,

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ncf import gamma_min
-from .norms import coprime_distance
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.robust.ncf import gamma_min
+from flexarm_mj.robust.norms import coprime_distance
 
 __all__ = ["DesignPointSelection", "select_design_points"]
 
@@ -49,11 +50,11 @@ def select_design_points(shaped_plant: Callable[[float], object], grid: Sequence
     """
     grid = np.asarray(grid, dtype=float)
     if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
-        raise ValueError("grid must be a strictly increasing 1-D sequence of at least 2 values")
+        raise ParameterError("grid must be a strictly increasing 1-D sequence of at least 2 values")
     if not delta_n >= 0:
-        raise ValueError(f"delta_n must be >= 0, got {delta_n!r}")
+        raise ParameterError(f"delta_n must be >= 0, got {delta_n!r}")
     if not 0 < safety <= 1:
-        raise ValueError(f"safety must be in (0, 1], got {safety!r}")
+        raise ParameterError(f"safety must be in (0, 1], got {safety!r}")
     plants = [shaped_plant(float(g)) for g in grid]
     points, eps = [float(grid[0])], []
     dist = np.zeros(grid.size)
@@ -63,7 +64,7 @@ def select_design_points(shaped_plant: Callable[[float], object], grid: Sequence
         eps.append(e)
         allowed = safety * (e - delta_n)
         if allowed <= 0:
-            raise ValueError(
+            raise ParameterError(
                 f"at the design point {grid[k]:.6g} the unmodelled-dynamics bound ||Delta_N|| = "
                 f"{delta_n:.4g} is not below epsilon_max = {e:.4g}: no neighbourhood is covered")
         nxt = None

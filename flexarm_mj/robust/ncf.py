@@ -14,11 +14,14 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.robust.linalg import spd_sqrt
+
 __all__ = ["RiccatiError", "left_ncf", "right_ncf", "normalized_coprime_factors",
-           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati", "shape_plant"]
+           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati", "shape_plant", "shape_matrices"]
 
 
-class RiccatiError(ArithmeticError):
+class RiccatiError(NumericalError):
     """A Riccati equation of the NCF problem has no stabilizing solution."""
 
 
@@ -37,7 +40,7 @@ def _as_ss(G):
 def _abcd(G):
     G = _as_ss(G)
     if G.isdtime(strict=True):
-        raise ValueError("only continuous-time systems are supported")
+        raise ParameterError("only continuous-time systems are supported")
     return (np.asarray(G.A, float), np.asarray(G.B, float), np.asarray(G.C, float),
             np.asarray(G.D, float))
 
@@ -55,11 +58,6 @@ def _pbh_fail(A, B, which: str, tol: float = 1e-9):
         if s[-1] < tol * scale:  # rank n fails: λ is uncontrollable / unobservable
             bad.append(lam)
     return bad
-
-
-def _sqrtm_spd(R):
-    w, V = np.linalg.eigh(0.5 * (R + R.T))
-    return (V * np.sqrt(w)) @ V.T, (V / np.sqrt(w)) @ V.T
 
 
 def _care(a, b, q, r, s=None, name=""):
@@ -89,20 +87,38 @@ def shape_plant(G, W1=None, W2=None) -> control.StateSpace:
     """
     A, B, C, D = _abcd(G)
     if np.any(D):
-        raise ValueError("shape_plant needs a strictly proper plant G (D = 0)")
+        raise ParameterError("shape_plant needs a strictly proper plant G (D = 0)")
     m, p = B.shape[1], C.shape[0]
-    A1, B1, C1, D1 = _abcd(_static(np.eye(m)) if W1 is None else W1)
-    A2, B2, C2, D2 = _abcd(_static(np.eye(p)) if W2 is None else W2)
+    w1 = _abcd(_static(np.eye(m)) if W1 is None else W1)
+    w2 = _abcd(_static(np.eye(p)) if W2 is None else W2)
+    As, Bs, Cs = shape_matrices((A, B, C), w1, w2)
+    return control.ss(As, Bs, Cs, np.zeros((Cs.shape[0], Bs.shape[1])))
+
+
+def shape_matrices(plant, W1, W2=None):
+    """(A, B, C) of W2 G W1 as arrays, states [G's, W1's, W2's], for a strictly proper
+    G = (A, B, C) and weights W1, W2 given as (A, B, C, D) arrays (W2 may be a static
+    (p, p) matrix or None: identity). The one implementation behind :func:`shape_plant`
+    and the per-tick shaped plant of the scheduler."""
+    A, B, C = plant
+    A1, B1, C1, D1 = W1
+    if W2 is None:
+        W2 = np.eye(C.shape[0])
+    if isinstance(W2, np.ndarray):
+        W2 = (np.zeros((0, 0)), np.zeros((0, W2.shape[1])), np.zeros((W2.shape[0], 0)), W2)
+    A2, B2, C2, D2 = W2
     n, n1, n2 = A.shape[0], A1.shape[0], A2.shape[0]
     # u -> W1 -> G -> W2: x' = A x + B (C1 x1 + D1 u), x1' = A1 x1 + B1 u, x2' = A2 x2 + B2 C x.
-    As = np.block([
-        [A, B @ C1, np.zeros((n, n2))],
-        [np.zeros((n1, n)), A1, np.zeros((n1, n2))],
-        [B2 @ C, np.zeros((n2, n1)), A2],
-    ])
+    As = np.zeros((n + n1 + n2, n + n1 + n2))
+    As[:n, :n] = A
+    As[:n, n:n + n1] = B @ C1
+    As[n:n + n1, n:n + n1] = A1
+    if n2:
+        As[n + n1:, :n] = B2 @ C
+        As[n + n1:, n + n1:] = A2
     Bs = np.vstack([B @ D1, B1, np.zeros((n2, B1.shape[1]))])
     Cs = np.hstack([D2 @ C, np.zeros((D2.shape[0], n1)), C2])
-    return control.ss(As, Bs, Cs, np.zeros((Cs.shape[0], Bs.shape[1])))
+    return As, Bs, Cs
 
 
 def ncf_riccati(G):
@@ -144,7 +160,7 @@ def left_ncf(G):
     A, B, C, D = _abcd(G)
     _, Z = ncf_riccati(G)
     R = np.eye(D.shape[0]) + D @ D.T
-    _, Rmh = _sqrtm_spd(R)
+    _, Rmh = spd_sqrt(R)
     H = -(B @ D.T + Z @ C.T) @ np.linalg.inv(R)
     Ah = A + H @ C
     N = control.ss(Ah, B + H @ D, Rmh @ C, Rmh @ D)
@@ -164,7 +180,7 @@ def right_ncf(G):
     A, B, C, D = _abcd(G)
     X, _ = ncf_riccati(G)
     S = np.eye(D.shape[1]) + D.T @ D
-    _, Smh = _sqrtm_spd(S)
+    _, Smh = spd_sqrt(S)
     F = -np.linalg.solve(S, D.T @ C + B.T @ X)
     Af = A + B @ F
     M = control.ss(Af, B @ Smh, F, Smh)
@@ -240,7 +256,7 @@ def ncf_synthesis(G, W1=None, W2=None, gamma: float | None = None, factor: float
     W1 = _static(np.eye(G.ninputs)) if W1 is None else _as_ss(W1)
     W2 = _static(np.eye(G.noutputs)) if W2 is None else _as_ss(W2)
     if np.any(np.asarray(G.D)):
-        raise ValueError("ncf_synthesis needs a strictly proper plant (D = 0) for the "
+        raise ParameterError("ncf_synthesis needs a strictly proper plant (D = 0) for the "
                          "observer form of Eq. 17; got a nonzero D")
     Gs = shape_plant(G, W1, W2)
     A, B, C, _ = _abcd(Gs)
@@ -248,10 +264,10 @@ def ncf_synthesis(G, W1=None, W2=None, gamma: float | None = None, factor: float
     gmin = float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)))
     if gamma is None:
         if not factor > 1.0:
-            raise ValueError(f"factor must be > 1 (γ = factor·γ_min), got {factor!r}")
+            raise ParameterError(f"factor must be > 1 (γ = factor·γ_min), got {factor!r}")
         gamma = factor * gmin
     elif not gamma > gmin:
-        raise ValueError(f"gamma = {gamma:.6g} must exceed gamma_min = {gmin:.6g} of the shaped plant")
+        raise ParameterError(f"gamma = {gamma:.6g} must exceed gamma_min = {gmin:.6g} of the shaped plant")
     n = A.shape[0]
     F = -B.T @ X
     W = (1.0 - gamma**2) * np.eye(n) + X @ Z  # W = I + (XZ − γ²I), Eq. 15

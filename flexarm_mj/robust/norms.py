@@ -19,7 +19,8 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
-from .ncf import _abcd, _as_ss, _care, left_ncf, right_ncf
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.robust.ncf import _abcd, _as_ss, _care, left_ncf, right_ncf
 
 __all__ = ["hinf_norm", "hankel_norm", "epsilon_max_hankel", "closed_loop_four_block",
            "ncf_margin", "coprime_distance", "gap_metric", "directed_gap", "nu_gap"]
@@ -48,7 +49,7 @@ def hankel_norm(G) -> float:
     if A.shape[0] == 0:
         return 0.0
     if np.max(np.linalg.eigvals(A).real) >= 0:
-        raise ValueError("hankel_norm needs a stable system (all poles in the open left half-plane)")
+        raise ParameterError("hankel_norm needs a stable system (all poles in the open left half-plane)")
     P, Q = _gramians(A, B, C)
     return float(np.sqrt(max(np.max(np.linalg.eigvals(P @ Q).real), 0.0)))
 
@@ -70,12 +71,12 @@ def closed_loop_four_block(P, K, sign: int = +1):
     P must be strictly proper.
     """
     if sign not in (1, -1):
-        raise ValueError(f"sign must be +1 (positive feedback) or -1 (negative feedback), got {sign!r}")
+        raise ParameterError(f"sign must be +1 (positive feedback) or -1 (negative feedback), got {sign!r}")
     Ap, Bp, Cp, Dp = _abcd(P)
     Ak, Bk, Ck, Dk = _abcd(K)
     Ck, Dk, Bk = sign * Ck, sign * Dk, Bk
     if np.any(Dp):
-        raise ValueError("closed_loop_four_block needs a strictly proper plant (D = 0)")
+        raise ParameterError("closed_loop_four_block needs a strictly proper plant (D = 0)")
     ny, nu = Cp.shape[0], Bp.shape[1]
     nk = Ak.shape[0]
     # y = Cp xp + dy; v = Ck xk + Dk y; u = v + du.

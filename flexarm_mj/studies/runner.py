@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .spec import StudySpec
+from flexarm_mj.studies.spec import StudySpec
 
-__all__ = ["Job", "expand_jobs", "run_job", "sweep", "perturbed_params"]
+__all__ = ["Job", "expand_jobs", "run_job", "run_spec", "design_spec", "sweep", "perturbed_params"]
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ def expand_jobs(spec: StudySpec) -> list[Job]:
 
 def perturbed_params(inputs: dict):
     """The evaluation plant's ArmParams: seed_params() changed once by the inputs."""
-    from ..params import seed_params
+    from flexarm_mj.model.params import seed_params
 
     p = seed_params()
     links = {1: p.link1, 2: p.link2}
@@ -76,49 +76,48 @@ def perturbed_params(inputs: dict):
     return replace(p, link1=links[1], link2=links[2], **direct)
 
 
-_BANKS: dict = {}
+def design_spec(design: dict, duration: float):
+    """The DesignSpec of a study's [design] table for a move of ``duration`` s (the
+    paper's γ with the seed weight unless γ is given)."""
+    from flexarm_mj.constants import PAPER_GAMMA
+    from flexarm_mj.design import DesignSpec
+    from flexarm_mj.model.trajectory import TipLine
+
+    d = dict(design)
+    if d.get("weight") == "seed" and "gamma" not in d:
+        d["gamma"] = PAPER_GAMMA
+    return DesignSpec(line=TipLine(duration=duration), **d)
 
 
-def _bank(design: dict, duration: float, control_dt: float):
-    """The controllers of a design, built once per worker process and reused."""
-    from ..design import PAPER_GAMMA, ArmDesign, DesignSpec
-    from ..experiments import ControllerBank
-    from ..trajectory import TipLine
+def run_spec(job: Job):
+    """The RunSpec of one job: the design from the study, the plant perturbed by the
+    job's inputs, sampled-data options from them."""
+    from flexarm_mj.constants import CONTROL_DT, DEFAULT_DURATION_S, DEFAULT_SEGMENTS, TORQUE_LIMITS
+    from flexarm_mj.simulation.loop import LoopOptions
+    from flexarm_mj.simulation.runs import RunSpec
 
-    key = (tuple(sorted(design.items())), duration, control_dt)
-    if key not in _BANKS:
-        d = dict(design)
-        if d.get("weight") == "seed" and "gamma" not in d:
-            d["gamma"] = PAPER_GAMMA
-        spec = DesignSpec(line=TipLine(duration=duration), **d)
-        _BANKS[key] = ControllerBank(ArmDesign(spec), control_dt)
-    return _BANKS[key]
+    x = job.inputs
+    dt = 1.0 / x["control_rate_hz"] if "control_rate_hz" in x else CONTROL_DT
+    noise = None
+    if "noise_tip_m" in x or "noise_joint_rad" in x:
+        nt, nj = x.get("noise_tip_m", 0.0), x.get("noise_joint_rad", 0.0)
+        noise = (nt, nt, nj, nj, 0.0, 0.0)
+    opts = LoopOptions(noise_std=noise, delay=int(x.get("delay", 0)), torque_limit=x.get("torque_limit", TORQUE_LIMITS),
+                       seed=job.seed)
+    return RunSpec(plant=job.plant, controller=job.controller,
+                   design=design_spec(job.design, float(x.get("duration", DEFAULT_DURATION_S))),
+                   plant_params=perturbed_params(x), control_dt=dt,
+                   segments=int(x.get("segments", DEFAULT_SEGMENTS)), options=opts)
 
 
 def run_job(job: Job) -> dict:
     """Run one job; returns its row (metrics, or the error that stopped it)."""
-    from ..experiments import RunSpec, simulate
-    from ..loop import LoopOptions
-    from ..plants.mjcf import TORQUE_LIMITS
-    from ..trajectory import DEFAULT_DURATION_S
+    from flexarm_mj.simulation.runs import simulate
 
     t0 = time.perf_counter()
-    x = job.inputs
-    row = {"id": job.id, "plant": job.plant, "controller": job.controller, "seed": job.seed, **x}
+    row = {"id": job.id, "plant": job.plant, "controller": job.controller, "seed": job.seed, **job.inputs}
     try:
-        dt = 1.0 / x["control_rate_hz"] if "control_rate_hz" in x else 1e-3
-        duration = float(x.get("duration", DEFAULT_DURATION_S))
-        bank = _bank(job.design, duration, dt)
-        noise = None
-        if "noise_tip_m" in x or "noise_joint_rad" in x:
-            nt, nj = x.get("noise_tip_m", 0.0), x.get("noise_joint_rad", 0.0)
-            noise = (nt, nt, nj, nj, 0.0, 0.0)
-        lim = x.get("torque_limit", TORQUE_LIMITS)
-        opts = LoopOptions(noise_std=noise, delay=int(x.get("delay", 0)), torque_limit=lim, seed=job.seed)
-        spec = RunSpec(plant=job.plant, controller=job.controller, design=bank.design.spec,
-                       plant_params=perturbed_params(x), control_dt=dt, segments=int(x.get("segments", 10)),
-                       options=opts)
-        res = simulate(spec, bank)
+        res = simulate(run_spec(job))
         row.update(res.metrics())
         row["error"] = res.reason or None
     except Exception as exc:  # recorded, never fatal for the sweep
@@ -220,7 +219,7 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
                     cluster.close()
     bar.close()
     ordered = [rows[j.id] for j in jobs if j.id in rows]
-    from .results import write_outputs
+    from flexarm_mj.studies.results import write_outputs
 
     write_outputs(ordered, spec, out)
     return ordered

@@ -27,7 +27,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..experiments import CONTROLLERS, PLANTS
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.registry import parse_controller, parse_plant
 
 __all__ = ["DIMENSIONS", "Dimension", "StudySpec", "load_spec"]
 
@@ -69,43 +70,43 @@ class Dimension:
     def __post_init__(self):
         where = f"dimensions.{self.name}"
         if self.name not in DIMENSIONS:
-            raise ValueError(f"{where}: unknown parameter {self.name!r}; allowed: {sorted(DIMENSIONS)}")
+            raise ParameterError(f"{where}: unknown parameter {self.name!r}; allowed: {sorted(DIMENSIONS)}")
         lo, hi, _ = DIMENSIONS[self.name]
         if (self.grid is None) == (self.dist is None):
-            raise ValueError(f"{where}: give either 'grid' or 'dist'")
+            raise ParameterError(f"{where}: give either 'grid' or 'dist'")
         if self.grid is not None:
             if len(self.grid) == 0:
-                raise ValueError(f"{where}.grid must not be empty")
+                raise ParameterError(f"{where}.grid must not be empty")
             for v in self.grid:
                 self._check(v, lo, hi, f"{where}.grid")
         else:
             if self.dist == "uniform":
                 if self.low is None or self.high is None:
-                    raise ValueError(f"{where}: uniform needs 'low' and 'high'")
+                    raise ParameterError(f"{where}: uniform needs 'low' and 'high'")
                 if not self.low <= self.high:
-                    raise ValueError(f"{where}: negative range, low = {self.low} > high = {self.high}")
+                    raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
                 self._check(self.low, lo, hi, f"{where}.low")
                 self._check(self.high, lo, hi, f"{where}.high")
             elif self.dist == "normal":
                 if self.mean is None or self.std is None:
-                    raise ValueError(f"{where}: normal needs 'mean' and 'std'")
+                    raise ParameterError(f"{where}: normal needs 'mean' and 'std'")
                 if not self.std >= 0:
-                    raise ValueError(f"{where}.std must be >= 0, got {self.std}")
+                    raise ParameterError(f"{where}.std must be >= 0, got {self.std}")
                 self._check(self.mean, lo, hi, f"{where}.mean")
             else:
-                raise ValueError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
+                raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
             if self.name in _INTEGER:
-                raise ValueError(f"{where}: {self.name} takes a grid of integers, not a distribution")
+                raise ParameterError(f"{where}: {self.name} takes a grid of integers, not a distribution")
 
     def _check(self, v, lo, hi, where):
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-            raise ValueError(f"{where}: {v!r} is not a finite number")
+            raise ParameterError(f"{where}: {v!r} is not a finite number")
         if not lo <= v <= hi:
-            raise ValueError(f"{where}: {v} is outside the allowed range [{lo}, {hi}] ({DIMENSIONS[self.name][2]})")
+            raise ParameterError(f"{where}: {v} is outside the allowed range [{lo}, {hi}] ({DIMENSIONS[self.name][2]})")
         if self.name in _INTEGER and int(v) != v:
-            raise ValueError(f"{where}: {v} must be an integer")
+            raise ParameterError(f"{where}: {v} must be an integer")
         if self.name == "control_rate_hz" and abs(1e4 / v - round(1e4 / v)) > 1e-9:
-            raise ValueError(f"{where}: {v} Hz is not an integer divisor of the 10 kHz physics rate")
+            raise ParameterError(f"{where}: {v} Hz is not an integer divisor of the 10 kHz physics rate")
 
     def draw(self, rng):
         lo, hi, _ = DIMENSIONS[self.name]
@@ -128,41 +129,44 @@ class StudySpec:
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
-            raise ValueError("name: required, a non-empty string")
-        for p in self.plants:
-            if p not in PLANTS:
-                raise ValueError(f"plants: unknown plant {p!r}; allowed: {PLANTS}")
-        for c in self.controllers:
-            if c not in CONTROLLERS:
-                raise ValueError(f"controllers: unknown controller {c!r}; allowed: {CONTROLLERS}")
+            raise ParameterError("name: required, a non-empty string")
+        for what, parse, items in (("plants", parse_plant, self.plants), ("controllers", parse_controller,
+                                                                          self.controllers)):
+            for x in items:
+                try:
+                    parse(x)
+                except ParameterError as exc:
+                    raise ParameterError(f"{what}: {exc}") from None
+        object.__setattr__(self, "plants", tuple(str(parse_plant(p)) for p in self.plants))
+        object.__setattr__(self, "controllers", tuple(str(parse_controller(c)) for c in self.controllers))
         if not self.plants or not self.controllers:
-            raise ValueError("plants and controllers must not be empty")
+            raise ParameterError("plants and controllers must not be empty")
         if not isinstance(self.samples, int) or self.samples < 0:
-            raise ValueError(f"samples must be an integer >= 0, got {self.samples!r}")
+            raise ParameterError(f"samples must be an integer >= 0, got {self.samples!r}")
         if self.samples and not any(d.dist for d in self.dimensions):
-            raise ValueError("samples > 0 needs at least one dimension with a 'dist'")
+            raise ParameterError("samples > 0 needs at least one dimension with a 'dist'")
         if not self.samples and any(d.dist for d in self.dimensions):
-            raise ValueError("a dimension with 'dist' needs samples > 0")
+            raise ParameterError("a dimension with 'dist' needs samples > 0")
         allowed = {"weight", "outputs", "gamma", "factor"}
         unknown = set(self.design) - allowed
         if unknown:
-            raise ValueError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+            raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
 
     @classmethod
     def from_dict(cls, data: dict) -> "StudySpec":
         known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design"}
         unknown = set(data) - known
         if unknown:
-            raise ValueError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+            raise ParameterError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
         if "name" not in data:
-            raise ValueError("name: missing required field")
+            raise ParameterError("name: missing required field")
         dims = []
         for name, d in (data.get("dimensions") or {}).items():
             if not isinstance(d, dict):
-                raise ValueError(f"dimensions.{name} must be a table with 'grid' or 'dist'")
+                raise ParameterError(f"dimensions.{name} must be a table with 'grid' or 'dist'")
             extra = set(d) - {"grid", "dist", "low", "high", "mean", "std"}
             if extra:
-                raise ValueError(f"dimensions.{name}: unknown field(s) {sorted(extra)}")
+                raise ParameterError(f"dimensions.{name}: unknown field(s) {sorted(extra)}")
             dims.append(Dimension(name=name, grid=tuple(d["grid"]) if "grid" in d else None,
                                   **{k: d[k] for k in ("dist", "low", "high", "mean", "std") if k in d}))
         return cls(name=data["name"], plants=tuple(data.get("plants", cls.plants)),
@@ -185,7 +189,7 @@ def load_spec(path) -> StudySpec:
     try:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
-        raise ValueError(f"study spec {str(path)!r} does not exist") from None
+        raise ParameterError(f"study spec {str(path)!r} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"study spec {str(path)!r} is not valid TOML: {exc}") from None
+        raise ParameterError(f"study spec {str(path)!r} is not valid TOML: {exc}") from None
     return StudySpec.from_dict(data)

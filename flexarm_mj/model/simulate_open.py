@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .arm import AssumedModesArm
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.arm import AssumedModesArm
 
 __all__ = ["OpenLoopResult", "simulate_open_loop"]
 
@@ -51,7 +52,7 @@ def simulate_open_loop(
             with the time where it happened.
     """
     if not t_final > 0:
-        raise ValueError(f"t_final must be > 0 s, got {t_final!r}")
+        raise ParameterError(f"t_final must be > 0 s, got {t_final!r}")
     nq = arm.nq
     q0 = np.zeros(nq) if q0 is None else np.asarray(q0, dtype=float)
     qd0 = np.zeros(nq) if qd0 is None else np.asarray(qd0, dtype=float)

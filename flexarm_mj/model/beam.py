@@ -19,7 +19,8 @@ from functools import cache
 import numpy as np
 from scipy.optimize import brentq
 
-from .params import LinkParams
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.params import LinkParams
 
 __all__ = [
     "clamped_free_root", "mode_shape", "ModalData", "modal_data",
@@ -36,7 +37,7 @@ def _char(b: float) -> float:
 def clamped_free_root(j: int) -> float:
     """β_j l, the j-th positive root of cos β cosh β = −1 (j = 1, 2, ...), to ~1e-14."""
     if j < 1:
-        raise ValueError(f"mode index j must be >= 1, got {j}")
+        raise ParameterError(f"mode index j must be >= 1, got {j}")
     # cos β + sech β is monotone on each ((j-1)π, jπ) and changes sign there exactly once.
     lo, hi = max((j - 1) * math.pi, 1.0), j * math.pi
     return brentq(_char, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
@@ -58,7 +59,7 @@ def mode_shape(j: int, x, length: float = 1.0, derivative: int = 0):
         array of the same shape as x.
     """
     if derivative not in (0, 1, 2):
-        raise ValueError(f"derivative must be 0, 1 or 2, got {derivative}")
+        raise ParameterError(f"derivative must be 0, 1 or 2, got {derivative}")
     bl = clamped_free_root(j)
     b = bl / length
     s = _sigma(bl)

@@ -22,9 +22,11 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-from .linearize import OUTPUTS
-from .scheduling import Scheduler
-from .trajectory import ReferenceMotion
+from flexarm_mj.constants import GAIN_TABLE_POINTS, OUTPUTS, SCHEDULE_ON
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.trajectory import ReferenceMotion
+from flexarm_mj.robust.linalg import closed_loop_matrix
+from flexarm_mj.scheduling import Scheduler
 
 __all__ = ["controller_state_space", "zoh", "DiscreteSchedule", "FeedForward", "FeedbackController",
            "discrete_frozen_radius"]
@@ -61,50 +63,80 @@ def controller_state_space(A, B, C, F, L, weight, W2=None):
 
 
 class DiscreteSchedule:
-    """θ2 -> (Φ, Γ, C_K) of the discretised controller, online or from a table.
+    """θ2 -> (Φ, Γ, C_K) of the discretised controller, online or from the gain table.
+
+    This is the one gain table of the package: the runtime controller reads it every tick.
+    θ2 is clamped to the scheduler's :class:`~flexarm_mj.scheduling.SchedulingDomain`
+    before either path, so the exact and the tabulated evaluation see the same θ2.
 
     Args:
         scheduler: any Scheduler (the paper's law, naive, switching, LTI).
         weight: W1 matrices (A_w, B_w, C_w, D_w).  W2: static output weight or None.
         dt: control period, s.
-        table: number of θ2 grid points for a precomputed table with linear
-            interpolation (0: evaluate the scheduler and expm every call).
+        table: number of θ2 grid points of the table, linearly interpolated (0: evaluate
+            the scheduler and the matrix exponential at every call, exactly).
     """
 
-    def __init__(self, scheduler: Scheduler, weight, dt: float, table: int = 401, W2=None):
+    def __init__(self, scheduler: Scheduler, weight, dt: float, table: int = GAIN_TABLE_POINTS, W2=None):
+        if isinstance(table, bool) or not isinstance(table, (int, np.integer)) or (table != 0 and table < 2):
+            raise ParameterError(f"table must be 0 (exact) or an integer >= 2 grid points, got {table!r}")
         self.scheduler = scheduler
         self.weight = weight
         self.W2 = W2
         self.dt = float(dt)
         self.name = scheduler.name
-        self.theta_range = scheduler.theta_range
+        self.domain = scheduler.domain
+        self.table = int(table)
         self._grid = None
         if table:
-            lo, hi = self.theta_range
-            self._grid = np.linspace(lo, hi, table) if hi > lo else np.array([lo, lo + 1e-9])
+            self._grid = self.domain.grid(int(table))
             mats = [self.exact(float(t)) for t in self._grid]
             self._tab = [np.array([m[i] for m in mats]) for i in range(3)]
+        self._nz = self.exact(self.domain.lo)[0].shape[0]
 
     def exact(self, theta2: float):
-        AK, BK, CK = controller_state_space(*self.scheduler.controller(theta2), self.weight, self.W2)
+        """(Φ, Γ, C_K) at θ2 (rad, clamped to the domain) from the scheduler and expm."""
+        AK, BK, CK = controller_state_space(*self.scheduler.controller(self.domain.clamp(theta2)),
+                                            self.weight, self.W2)
         Phi, Gam = zoh(AK, BK, self.dt)
         return Phi, Gam, CK
 
     def __call__(self, theta2: float):
+        """(Φ, Γ, C_K) at θ2 (rad): from the table when there is one, else exact."""
         if self._grid is None:
             return self.exact(theta2)
         g = self._grid
-        theta2 = min(max(theta2, g[0]), g[-1])
+        theta2 = self.domain.clamp(theta2)
         i = int(min(np.searchsorted(g, theta2, side="right") - 1, g.size - 2))
         w = (theta2 - g[i]) / (g[i + 1] - g[i])
         return tuple((1 - w) * s[i] + w * s[i + 1] for s in self._tab)
 
     def n_states(self) -> int:
-        return self.exact(self.theta_range[0])[0].shape[0]
+        """Controller order n_z (states of the shaped-plant observer plus W1)."""
+        return self._nz
+
+    def table_error(self, probes: int | None = None) -> dict:
+        """Worst relative error ‖X_table − X_exact‖₂/‖X_exact‖₂ of Φ, Γ and C_K between the
+        table's nodes (at every midpoint, or at ``probes`` evenly spread midpoints). Zeros
+        for the exact path."""
+        if self._grid is None:
+            return {"Phi": 0.0, "Gamma": 0.0, "C_K": 0.0}
+        mids = 0.5 * (self._grid[:-1] + self._grid[1:])
+        if probes is not None and probes < mids.size:
+            mids = mids[np.linspace(0, mids.size - 1, probes).round().astype(int)]
+        worst = [0.0, 0.0, 0.0]
+        for t in mids:
+            for i, (a, b) in enumerate(zip(self(float(t)), self.exact(float(t)))):
+                worst[i] = max(worst[i], float(np.linalg.norm(a - b, 2) / max(np.linalg.norm(b, 2), 1e-300)))
+        return {"Phi": worst[0], "Gamma": worst[1], "C_K": worst[2]}
 
 
 class FeedForward:
-    """u = u_n(t): the rigid inverse-dynamics torque alone (controller ``ff``)."""
+    """u = u_n(t): the rigid inverse-dynamics torque alone (controller ``ff``).
+
+    A :class:`~flexarm_mj.protocols.Controller`: called with t (s, a multiple of
+    ``control_dt``) and the sensors (6,), returns u_n(t) (2,) N m.
+    """
 
     name = "ff"
 
@@ -112,15 +144,19 @@ class FeedForward:
 
     def __init__(self, ref: ReferenceMotion, dt: float):
         self.ref = ref
-        self.dt = float(dt)
+        self.control_dt = float(dt)
         self._blocks: dict[int, tuple] = {}
+
+    def metadata(self) -> dict:
+        """Name of the scheme."""
+        return {"scheme": self.name}
 
     def nominal(self, k: int):
         """(u_n, y_n = [tip, θ], θ_n) at tick k (t = k·dt), from vectorised blocks."""
         b, i = divmod(k, self._BLOCK)
         blk = self._blocks.get(b)
         if blk is None:
-            S = self.ref.sample((b * self._BLOCK + np.arange(self._BLOCK)) * self.dt)
+            S = self.ref.sample((b * self._BLOCK + np.arange(self._BLOCK)) * self.control_dt)
             blk = (S["u"], np.hstack([S["tip"], S["theta"]]), S["theta"])
             self._blocks[b] = blk
         return blk[0][i], blk[1][i], blk[2][i]
@@ -128,8 +164,13 @@ class FeedForward:
     def reset(self):
         """Feed-forward has no state to reset."""
 
-    def __call__(self, k: int, sensors: np.ndarray) -> np.ndarray:
-        return self.nominal(k)[0]
+    def tick(self, t: float) -> int:
+        """The tick index k of time t = k·control_dt."""
+        return int(round(t / self.control_dt))
+
+    def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
+        """u_n(t), (2,) N m."""
+        return self.nominal(self.tick(t))[0]
 
 
 class FeedbackController(FeedForward):
@@ -147,9 +188,9 @@ class FeedbackController(FeedForward):
                  schedule_on: str = "measured"):
         super().__init__(ref, schedule.dt)
         if outputs not in OUTPUTS:
-            raise ValueError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
-        if schedule_on not in ("measured", "nominal"):
-            raise ValueError(f"schedule_on must be 'measured' or 'nominal', got {schedule_on!r}")
+            raise ParameterError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
+        if schedule_on not in SCHEDULE_ON:
+            raise ParameterError(f"schedule_on must be one of {SCHEDULE_ON}, got {schedule_on!r}")
         self.schedule = schedule
         self.name = schedule.name
         self.outputs = outputs
@@ -159,10 +200,17 @@ class FeedbackController(FeedForward):
         self.last_theta2 = math.nan
 
     def reset(self):
+        """Controller state back to zero."""
         self.z = np.zeros_like(self.z)
 
-    def __call__(self, k: int, sensors: np.ndarray) -> np.ndarray:
-        u_n, y_n, th_n = self.nominal(k)
+    def metadata(self) -> dict:
+        """Scheme, outputs, what θ2 is scheduled on, table size and controller order."""
+        return {"scheme": self.name, "outputs": self.outputs, "schedule_on": self.schedule_on,
+                "table": self.schedule.table, "n_states": int(self.z.size)}
+
+    def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
+        """u_n(t) + δu, (2,) N m, from the sensors (6,) at time t (s)."""
+        u_n, y_n, th_n = self.nominal(self.tick(t))
         meas = np.asarray(sensors, dtype=float)[:4]
         dy = meas[self._idx] - y_n[self._idx]
         theta2 = meas[3] if self.schedule_on == "measured" else th_n[1]
@@ -178,8 +226,7 @@ def discrete_frozen_radius(plant_matrices, schedule: DiscreteSchedule, theta2: f
     by ZOH at the control period, with the discretised controller. < 1 means stable."""
     A, B, C = plant_matrices
     Ad, Bd = zoh(A, B, schedule.dt)
-    Phi, Gam, CK = schedule(theta2)
-    Acl = np.block([[Ad, Bd @ CK], [Gam @ C, Phi]])
+    Acl = closed_loop_matrix((Ad, Bd, C), schedule(theta2))
     return float(np.max(np.abs(np.linalg.eigvals(Acl))))
 
 

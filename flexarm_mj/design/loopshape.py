@@ -9,22 +9,22 @@ from dataclasses import dataclass, field, replace
 import control
 import numpy as np
 
-from .arm import AssumedModesArm
-from .linearize import OUTPUTS, frozen_matrices, frozen_plant
-from .params import ArmParams, seed_params
-from .robust import NCFSynthesis, coprime_distance, gamma_min, ncf_synthesis, shape_plant
-from .robust.design_points import DesignPointSelection, select_design_points
-from .trajectory import ReferenceMotion, TipLine
+from flexarm_mj.constants import OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.linearize import frozen_matrices, frozen_plant
+from flexarm_mj.model.params import ArmParams, seed_params
+from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+from flexarm_mj.robust import NCFSynthesis, coprime_distance, gamma_min, ncf_synthesis, shape_plant
+from flexarm_mj.robust.design_points import DesignPointSelection, select_design_points
+from flexarm_mj.robust.ncf import shape_matrices
+from flexarm_mj.scheduling.domain import SchedulingDomain
 
 __all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "weight_ss", "output_weight", "ArmDesign",
            "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS"]
 
-#: The paper's design points (Sec. VII), deg.
-PAPER_POINTS_DEG = (-90.0, -65.0, -36.0)
 #: Design points this close (deg) outside the θ2 range snap to its end.
 SNAP_DEG = 0.5
-#: The paper's γ (Sec. VII).
-PAPER_GAMMA = 4.6
 
 
 def seed_weight() -> control.TransferFunction:
@@ -37,7 +37,7 @@ def robust_weight() -> control.TransferFunction:
     """W_r = 5 (s + 1)/s · 10/(s + 10): integral action, crossover near the first flexible
     mode, and roll-off a decade below the second modes (48-52 rad/s), where W_s is flat.
 
-    Chosen by a two-stage screening (scripts/screen_weights.py) of PI + first-order roll-off
+    Chosen by a two-stage screening (its numbers are in the README) of PI + first-order roll-off
     shapes k (s + z)/s · ω_r/(s + ω_r), k ∈ {3, 5, 10, 20}, z ∈ {0.3, 1, 3} rad/s,
     ω_r ∈ {10, 20} rad/s, joint-output weight 0.1 or 0.3: first frozen stability of the
     8-state design on the 12-state model and on the MuJoCo linearization at the three design
@@ -48,7 +48,7 @@ def robust_weight() -> control.TransferFunction:
 
 
 #: Named precompensators (per input) and their output weights on [X_p, Y_p, θ1, θ2].
-WEIGHTS = {
+WEIGHTS = {  # keys: constants.WEIGHT_NAMES (a test keeps them equal)
     "seed": (seed_weight, None),
     "robust": (robust_weight, (1.0, 1.0, 0.3, 0.3)),
     "none": (None, None),
@@ -61,7 +61,7 @@ def weight_ss(name: str = "seed", n_inputs: int = 2) -> control.StateSpace:
     name: "seed" (Eq. 41), "robust" (:func:`robust_weight`) or "none" (identity).
     """
     if name not in WEIGHTS:
-        raise ValueError(f"weight must be one of {tuple(WEIGHTS)}, got {name!r}")
+        raise ParameterError(f"weight must be one of {tuple(WEIGHTS)}, got {name!r}")
     make = WEIGHTS[name][0]
     if make is None:
         return control.ss(np.zeros((0, 0)), np.zeros((0, n_inputs)), np.zeros((n_inputs, 0)),
@@ -106,12 +106,24 @@ class DesignSpec:
     line: TipLine = field(default_factory=TipLine)
 
     def __post_init__(self):
+        try:  # a tuple of floats, so that equal specs hash alike (designs are cached by spec)
+            object.__setattr__(self, "points_deg", tuple(float(p) for p in self.points_deg))
+        except (TypeError, ValueError):
+            raise ParameterError(f"DesignSpec.points_deg must be a sequence of angles in deg, "
+                                 f"got {self.points_deg!r}") from None
+        if not isinstance(self.params, ArmParams):
+            raise ParameterError(f"DesignSpec.params must be an ArmParams, got {type(self.params).__name__}")
+        if self.gamma is not None and not (isinstance(self.gamma, (int, float)) and self.gamma > 1):
+            raise ParameterError(f"DesignSpec.gamma must be a number > 1 (it bounds γ_min >= 1) or None, "
+                                 f"got {self.gamma!r}")
+        if not (isinstance(self.factor, (int, float)) and self.factor > 1):
+            raise ParameterError(f"DesignSpec.factor (γ/γ_min) must be > 1, got {self.factor!r}")
         if self.outputs not in OUTPUTS:
-            raise ValueError(f"DesignSpec.outputs must be one of {OUTPUTS}, got {self.outputs!r}")
+            raise ParameterError(f"DesignSpec.outputs must be one of {OUTPUTS}, got {self.outputs!r}")
         if self.weight not in WEIGHTS:
-            raise ValueError(f"DesignSpec.weight must be one of {tuple(WEIGHTS)}, got {self.weight!r}")
+            raise ParameterError(f"DesignSpec.weight must be one of {tuple(WEIGHTS)}, got {self.weight!r}")
         if len(self.points_deg) < 1 or any(np.diff(self.points_deg) <= 0):
-            raise ValueError(f"DesignSpec.points_deg must be increasing, got {self.points_deg!r}")
+            raise ParameterError(f"DesignSpec.points_deg must be increasing, got {self.points_deg!r}")
 
 
 def paper_spec(**changes) -> DesignSpec:
@@ -138,10 +150,12 @@ class ArmDesign:
         snapped = []
         for p in pts:
             if not lo - math.radians(SNAP_DEG) <= p <= hi + math.radians(SNAP_DEG):
-                raise ValueError(f"design point {math.degrees(p):.3f} deg is outside the path's "
+                raise ParameterError(f"design point {math.degrees(p):.3f} deg is outside the path's "
                                  f"theta2 range [{math.degrees(lo):.3f}, {math.degrees(hi):.3f}] deg")
             snapped.append(float(min(max(p, lo), hi)))
         self.points = tuple(snapped)
+        #: The θ2 range the controllers are scheduled over (first to last design point).
+        self.domain = SchedulingDomain.of_points(self.points)
         self._syn: dict[float, NCFSynthesis] = {}
 
     def plant(self, theta2: float) -> control.StateSpace:
@@ -155,16 +169,8 @@ class ArmDesign:
     def shaped_matrices(self, theta2: float):
         """(A, B, C) of :meth:`shaped` as numpy arrays, without building StateSpace objects
         (the scheduler calls this every control tick)."""
-        Ap, Bp, Cp = frozen_matrices(self.arm, theta2, self.spec.outputs, self.ref)
-        if self.W2 is not None:
-            Cp = self.W2 @ Cp
-        Aw, Bw, Cw, Dw = self.W1_matrices
-        n, nw = Ap.shape[0], Aw.shape[0]
-        A = np.zeros((n + nw, n + nw))
-        A[:n, :n] = Ap
-        A[:n, n:] = Bp @ Cw
-        A[n:, n:] = Aw
-        return A, np.vstack([Bp @ Dw, Bw]), np.hstack([Cp, np.zeros((Cp.shape[0], nw))])
+        plant = frozen_matrices(self.arm, theta2, self.spec.outputs, self.ref)
+        return shape_matrices(plant, self.W1_matrices, self.W2)
 
     def synthesis(self, theta2: float) -> NCFSynthesis:
         """NCF design at θ2 (cached): γ = spec.gamma, or factor·γ_min when that is None or

@@ -12,14 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .loop import LoopResult
-from .params import ArmParams, seed_params
+from flexarm_mj.errors import ParameterError, RenderError
+from flexarm_mj.model.params import ArmParams, seed_params
+from flexarm_mj.simulation.loop import LoopResult
 
 __all__ = ["RenderError", "make_renderer", "render_frames", "render_result", "write_video"]
-
-
-class RenderError(RuntimeError):
-    """No OpenGL context could be made for offscreen rendering."""
 
 
 def make_renderer(model, width: int, height: int):
@@ -63,8 +60,8 @@ class _Scene:
     def __init__(self, params: ArmParams, segments: int, width: int, height: int):
         import mujoco
 
-        from .plants.mjcf import build_scene_model
-        from .plants.mujoco import MujocoPlant
+        from flexarm_mj.plants.mjcf import build_scene_model
+        from flexarm_mj.plants.mujoco import MujocoPlant
 
         self.model = build_scene_model(params, segments)
         self.data = mujoco.MjData(self.model)
@@ -104,7 +101,7 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
     model's kinematics (hinge angles on the modal deflection); MuJoCo runs use their qpos.
     """
     if result.q is None:
-        raise ValueError("the run has no recorded configuration (LoopResult.q is None)")
+        raise ParameterError("the run has no recorded configuration (LoopResult.q is None)")
     params = params or seed_params()
     w, h = size
     sc = _Scene(params, segments, w, h)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import ArmParams
+from flexarm_mj.model.params import ArmParams
 
 __all__ = ["RigidArm"]
 

@@ -13,14 +13,19 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
 
+from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.robust.linalg import closed_loop_matrix, spd_sqrt
+from flexarm_mj.scheduling.domain import SchedulingDomain
+
 __all__ = [
     "SchedulingError", "spd_sqrt", "lyapunov_similarity", "theorem1_interpolation",
     "DesignPoint", "Scheduler", "PaperScheduler", "NaiveScheduler", "SwitchingScheduler",
-    "LTIScheduler", "GainTable", "frozen_closed_loop", "spectral_abscissa", "FrozenReport",
+    "LTIScheduler", "Transforms", "frozen_closed_loop", "spectral_abscissa", "FrozenReport",
     "frozen_stability_report",
 ]
 
@@ -29,18 +34,8 @@ __all__ = [
 COND_LIMIT = 1e10
 
 
-class SchedulingError(ArithmeticError):
+class SchedulingError(NumericalError):
     """Eq. 32 or 35 has no unique solution, or T_F / T_L is singular or badly conditioned."""
-
-
-def spd_sqrt(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(P^{1/2}, P^{-1/2}) of a symmetric positive definite matrix by eigendecomposition
-    of its symmetric part (rounding can make P slightly non-symmetric)."""
-    w, V = np.linalg.eigh(0.5 * (P + P.T))
-    if w[0] <= 0:
-        raise SchedulingError(f"matrix is not positive definite (smallest eigenvalue {w[0]:.3g})")
-    r = np.sqrt(w)
-    return (V * r) @ V.T, (V / r) @ V.T
 
 
 def _lyap(A: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -94,23 +89,26 @@ class Scheduler(ABC):
 
     def __init__(self, points: Sequence[DesignPoint], family: PlantFamily):
         if len(points) < 1:
-            raise ValueError("at least one design point is needed")
+            raise ParameterError("at least one design point is needed")
         th = [p.theta for p in points]
         if any(b <= a for a, b in zip(th, th[1:])):
-            raise ValueError(f"design points must have increasing theta, got {th}")
+            raise ParameterError(f"design points must have increasing theta, got {th}")
         self.points = tuple(points)
         self.family = family
         self.thetas = np.array(th)
         self._theta_list = [float(t) for t in th]
+        #: θ range of the design points; every evaluation clamps θ here.
+        self.domain = SchedulingDomain.of_points(th)
 
     @property
     def theta_range(self) -> tuple[float, float]:
-        return float(self.thetas[0]), float(self.thetas[-1])
+        """(lo, hi) of :attr:`domain`, rad."""
+        return self.domain.lo, self.domain.hi
 
     def locate(self, theta: float) -> tuple[int, float]:
-        """(k, λ): the interval [θ_k, θ_k+1] holding θ (clamped to the range) and λ in it."""
+        """(k, λ): the interval [θ_k, θ_k+1] holding θ (clamped to the domain) and λ in it."""
         th = self._theta_list
-        theta = min(max(float(theta), th[0]), th[-1])
+        theta = self.domain.clamp(theta)
         if len(th) == 1:
             return 0, 0.0
         k = min(max(bisect.bisect_right(th, theta) - 1, 0), len(th) - 2)
@@ -122,7 +120,9 @@ class Scheduler(ABC):
         """(F, L) at θ, shapes (m, n), (n, p)."""
 
     def controller(self, theta: float):
-        """(A, B, C, F, L) of the observer-based controller used at θ (Eq. 38)."""
+        """(A, B, C, F, L) of the observer-based controller used at θ (Eq. 38), θ clamped
+        to the domain."""
+        theta = self.domain.clamp(theta)
         A, B, C = self.family(theta)
         F, L = self.gains(theta)
         return A, B, C, F, L
@@ -134,15 +134,17 @@ class LTIScheduler(Scheduler):
     def __init__(self, points, family, index: int = 0):
         super().__init__(points, family)
         if not -len(points) <= index < len(points):
-            raise ValueError(f"index must be in 0..{len(points) - 1}, got {index}")
+            raise ParameterError(f"index must be in 0..{len(points) - 1}, got {index}")
         self.index = index % len(points)
         self.name = f"lti-{abs(round(math.degrees(points[self.index].theta)))}"
 
     def gains(self, theta):
+        """The design point's (F, L), whatever θ."""
         p = self.points[self.index]
         return p.F, p.L
 
     def controller(self, theta):
+        """The design point's (A, B, C, F, L), whatever θ."""
         p = self.points[self.index]
         return p.A, p.B, p.C, p.F, p.L
 
@@ -153,13 +155,15 @@ class SwitchingScheduler(Scheduler):
     name = "switching"
 
     def _nearest(self, theta):
-        return self.points[int(np.argmin(np.abs(self.thetas - theta)))]
+        return self.points[int(np.argmin(np.abs(self.thetas - self.domain.clamp(theta))))]
 
     def gains(self, theta):
+        """The nearest design point's (F, L)."""
         p = self._nearest(theta)
         return p.F, p.L
 
     def controller(self, theta):
+        """The nearest design point's (A, B, C, F, L)."""
         p = self._nearest(theta)
         return p.A, p.B, p.C, p.F, p.L
 
@@ -170,6 +174,7 @@ class NaiveScheduler(Scheduler):
     name = "naive"
 
     def gains(self, theta):
+        """(1 − λ) F_k + λ F_k+1 and the same for L."""
         k, lam = self.locate(theta)
         if len(self.points) == 1:
             return self.points[0].F, self.points[0].L
@@ -206,7 +211,7 @@ class PaperScheduler(Scheduler):
         n = points[0].A.shape[0]
         self.Q = np.eye(n) if Q is None else np.asarray(Q, dtype=float)
         if self.Q.shape != (n, n) or np.linalg.eigvalsh(0.5 * (self.Q + self.Q.T))[0] <= 0:
-            raise ValueError(f"Q must be a symmetric positive definite ({n}, {n}) matrix")
+            raise ParameterError(f"Q must be a symmetric positive definite ({n}, {n}) matrix")
         self.cond_limit = cond_limit
         self._intervals = []
         for p0, p1 in zip(self.points, self.points[1:]):
@@ -218,7 +223,6 @@ class PaperScheduler(Scheduler):
                 TF1=TF1, TF1inv_AF1_TF1=np.linalg.solve(TF1, AF1 @ TF1), F1_TF1=p1.F @ TF1,
                 TL1=TL1, TL1inv_AL1_TL1=np.linalg.solve(TL1, AL1 @ TL1),
                 TL1inv_L1=np.linalg.solve(TL1, p1.L)))
-        self.last_conditions = (1.0, 1.0)
 
     def interpolants(self, theta: float):
         """(k, λ, Ā_F, F̄, Ā_L, L̄) at θ."""
@@ -233,14 +237,16 @@ class PaperScheduler(Scheduler):
         Lb = (1 - lam) * p0.L + lam * iv.TL1inv_L1
         return k, lam, AFb, Fb, ALb, Lb
 
-    def transforms(self, theta: float, A=None, B=None, C=None, strict: bool = True):
-        """(T_F, T_L⁻¹, F_λ, L_λ) at θ from Eqs. 32 and 35.
+    def transforms(self, theta: float, A=None, B=None, C=None, strict: bool = True) -> "Transforms":
+        """:class:`Transforms` (T_F, T_L⁻¹, F_λ, L_λ and the condition numbers of T_F and
+        T_L) at θ (rad, clamped to the domain) from Eqs. 32 and 35.
 
         strict: also check that the Sylvester equations have unique solutions (eigenvalue
         separation of A_λ from Ā_F and from Ā_L); the runtime path skips this and relies on
         the condition numbers of T_F and T_L, which blow up as the separation closes.
         Raises SchedulingError naming the point and the condition number.
         """
+        theta = self.domain.clamp(theta)
         if A is None:
             A, B, C = self.family(theta)
         k, lam, AFb, Fb, ALb, Lb = self.interpolants(theta)
@@ -262,7 +268,6 @@ class PaperScheduler(Scheduler):
         TF = U @ (X1 / sc1) @ V.T
         Y = Wm @ (X2 / sc2) @ U.T
         (cF, luF), (cY, luY) = _cond1(TF), _cond1(Y)
-        self.last_conditions = (cF, cY)
         for c, name, eq, info in ((cF, "T_F", "32", info1), (cY, "T_L", "35", info2)):
             if info > 0:  # LAPACK: A and B have (nearly) common eigenvalues; perturbed values used
                 raise SchedulingError(f"Eq. {eq} has no unique solution at {where}: its matrices share "
@@ -272,15 +277,31 @@ class PaperScheduler(Scheduler):
                                       f"{where}: cond({name}) = {c:.3g} > {self.cond_limit:.3g}")
         F = _DGETRS(*luF, Fb.T, trans=1)[0].T  # F̄ T_F⁻¹ (solve T_Fᵀ Fᵀ = F̄ᵀ with T_F's LU)
         L = _DGETRS(*luY, Lb)[0]  # T_L L̄ with T_L = Y⁻¹
-        return TF, Y, F, L
+        return Transforms(TF, Y, F, L, cF, cY)
 
     def gains(self, theta, A=None, B=None, C=None):
-        return self.transforms(theta, A, B, C, strict=False)[2:]
+        """(F_λ, L_λ) at θ (Eqs. 39-40)."""
+        tr = self.transforms(theta, A, B, C, strict=False)
+        return tr.F, tr.L
 
     def controller(self, theta):
+        """(A, B, C, F_λ, L_λ) at θ, clamped to the domain."""
+        theta = self.domain.clamp(theta)
         A, B, C = self.family(theta)
         F, L = self.gains(theta, A, B, C)
         return A, B, C, F, L
+
+
+class Transforms(NamedTuple):
+    """What Eqs. 32 and 35 give at one θ: T_F (n, n), T_L⁻¹ (n, n), F_λ (m, n),
+    L_λ (n, p), and the 1-norm condition numbers of T_F and T_L."""
+
+    T_F: np.ndarray
+    T_L_inv: np.ndarray
+    F: np.ndarray
+    L: np.ndarray
+    cond_TF: float
+    cond_TL: float
 
 
 _DGEES = sla.lapack.get_lapack_funcs("gees", dtype=np.float64)
@@ -323,61 +344,13 @@ def frozen_closed_loop(plant: tuple, controller: tuple) -> np.ndarray:
     (Ac, Bc, Cc, F, L): x' = A x + B F x̂, x̂' = (Ac + Bc F + L Cc) x̂ − L C x. Shape (2n, 2n).
     With the controller's (Ac, Bc, Cc) equal to the plant's this is Eq. 37 up to the
     similarity (x, x̂) -> (x, x − x̂)."""
-    A, B, C = plant
     Ac, Bc, Cc, F, L = controller
-    return np.block([[A, B @ F], [-L @ C, Ac + Bc @ F + L @ Cc]])
+    return closed_loop_matrix(plant, (Ac + Bc @ F + L @ Cc, -L, F))
 
 
 def spectral_abscissa(A: np.ndarray) -> float:
     """max Re λ(A), 1/s."""
     return float(np.max(np.linalg.eigvals(A).real))
-
-
-class GainTable:
-    """Precomputed F(θ), L(θ), A(θ), B(θ), C(θ) on a θ grid, linearly interpolated.
-
-    The online laws solve two Sylvester equations per evaluation; the table costs two
-    array interpolations. ``max_error`` reports the worst relative interpolation error of
-    F and L measured at the grid's midpoints against the exact scheduler.
-    """
-
-    def __init__(self, scheduler: Scheduler, n: int = 401):
-        lo, hi = scheduler.theta_range
-        self.grid = np.linspace(lo, hi, n)
-        mats = [scheduler.controller(float(t)) for t in self.grid]
-        self._stack = [np.array([m[i] for m in mats]) for i in range(5)]
-        self.scheduler = scheduler
-        self.name = scheduler.name
-
-    @property
-    def theta_range(self):
-        return float(self.grid[0]), float(self.grid[-1])
-
-    def _interp(self, theta):
-        g = self.grid
-        theta = min(max(theta, g[0]), g[-1])
-        i = int(min(np.searchsorted(g, theta, side="right") - 1, g.size - 2))
-        w = (theta - g[i]) / (g[i + 1] - g[i])
-        return i, w
-
-    def controller(self, theta: float):
-        i, w = self._interp(theta)
-        return tuple((1 - w) * s[i] + w * s[i + 1] for s in self._stack)
-
-    def gains(self, theta: float):
-        A, B, C, F, L = self.controller(theta)
-        return F, L
-
-    def max_error(self) -> dict:
-        """Worst relative error ‖X_table − X_exact‖/‖X_exact‖ for F and L at grid midpoints."""
-        mids = 0.5 * (self.grid[:-1] + self.grid[1:])
-        eF = eL = 0.0
-        for t in mids:
-            F, L = self.gains(float(t))
-            Fx, Lx = self.scheduler.gains(float(t))
-            eF = max(eF, np.linalg.norm(F - Fx) / np.linalg.norm(Fx))
-            eL = max(eL, np.linalg.norm(L - Lx) / np.linalg.norm(Lx))
-        return {"F": float(eF), "L": float(eL)}
 
 
 @dataclass(frozen=True)
@@ -432,7 +405,7 @@ def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | No
     plants: θ -> (A, B, C) of the shaped frozen plant the loop is closed around (default:
     the scheduler's own family: the design model).
     """
-    from .robust import ncf_margin
+    from flexarm_mj.robust import ncf_margin
 
     plants = plants or scheduler.family
     grid = np.asarray(grid, dtype=float)
@@ -444,7 +417,12 @@ def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | No
     for th in grid:
         th = float(th)
         plant = plants(th)
-        ctrl = scheduler.controller(th)
+        if is_paper:  # the law's own plant, gains and the conditioning of its transforms
+            own = scheduler.family(scheduler.domain.clamp(th))
+            tr = scheduler.transforms(th, *own, strict=False)
+            ctrl = (*own, tr.F, tr.L)
+        else:
+            ctrl = scheduler.controller(th)
         Acl = frozen_closed_loop(plant, ctrl)
         ab.append(spectral_abscissa(Acl))
         if margins:
@@ -460,8 +438,8 @@ def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | No
             PF, PL = P_F0[k], P_L0[k]
             ly.append(max(np.linalg.eigvalsh(AFb.T @ PF + PF @ AFb)[-1],
                           np.linalg.eigvalsh(ALb.T @ PL + PL @ ALb)[-1]))
-            cf.append(scheduler.last_conditions[0])
-            cl.append(scheduler.last_conditions[1])
+            cf.append(tr.cond_TF)
+            cl.append(tr.cond_TL)
     arr = lambda v: np.array(v) if v else None  # noqa: E731
     return FrozenReport(name=scheduler.name, theta=grid, abscissa=np.array(ab), margin=arr(mg),
                         lyapunov=arr(ly), cond_TF=arr(cf), cond_TL=arr(cl))

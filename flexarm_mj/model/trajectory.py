@@ -18,14 +18,13 @@ from functools import cached_property
 import numpy as np
 from scipy.special import erf
 
-from .params import ArmParams
-from .rigid import RigidArm
+from flexarm_mj.constants import DEFAULT_DURATION_S
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.params import ArmParams
+from flexarm_mj.model.rigid import RigidArm
 
 __all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S"]
 
-#: Default move duration, s. The paper does not give it; 4 s keeps the Gaussian profile's
-#: peak tip speed (0.55 m/s) well below what excites the ~3 rad/s first mode.
-DEFAULT_DURATION_S = 4.0
 #: Default σ/T of the Gaussian speed profile: ±3σ spans the move.
 DEFAULT_WIDTH = 1.0 / 6.0
 
@@ -33,7 +32,7 @@ DEFAULT_WIDTH = 1.0 / 6.0
 def _finite_point(name, p):
     p = np.asarray(p, dtype=float)
     if p.shape != (2,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"TipLine.{name} must be a finite (x, y) point in m, got {p!r}")
+        raise ParameterError(f"TipLine.{name} must be a finite (x, y) point in m, got {p!r}")
     return p
 
 
@@ -53,13 +52,14 @@ class TipLine:
     width: float = DEFAULT_WIDTH
 
     def __post_init__(self):
-        _finite_point("start", self.start)
-        _finite_point("end", self.end)
+        # tuples of floats, so that equal lines hash alike (designs are cached by spec)
+        object.__setattr__(self, "start", tuple(float(v) for v in _finite_point("start", self.start)))
+        object.__setattr__(self, "end", tuple(float(v) for v in _finite_point("end", self.end)))
         if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
                 and self.duration > 0):
-            raise ValueError(f"TipLine.duration must be > 0 s, got {self.duration!r}")
+            raise ParameterError(f"TipLine.duration must be > 0 s, got {self.duration!r}")
         if not (isinstance(self.width, (int, float)) and 0.05 <= self.width <= 1.0):
-            raise ValueError(f"TipLine.width (σ/T) must be in [0.05, 1], got {self.width!r}")
+            raise ParameterError(f"TipLine.width (σ/T) must be in [0.05, 1], got {self.width!r}")
 
     @property
     def p0(self):
@@ -102,7 +102,7 @@ def inverse_kinematics(p, l1: float, l2: float) -> np.ndarray:
     r2 = x * x + y * y
     c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     if not -1.0 < c2 < 1.0:
-        raise ValueError(
+        raise ParameterError(
             f"tip point ({x:.6g}, {y:.6g}) m is at distance {math.sqrt(r2):.6g} m from the base; "
             f"reachable without a singularity is |l1 - l2| < r < l1 + l2 = {l1 + l2:.6g} m")
     t2 = -math.acos(c2)
@@ -133,10 +133,10 @@ class ReferenceMotion:
                 inverse_kinematics(pt, l1, l2)
             except ValueError as exc:
                 which = {0.0: "start", 1.0: "end"}.get(s, f"s = {s:.4f} of the line")
-                raise ValueError(f"the tip line does not stay in the workspace at its {which}: {exc}") from None
+                raise ParameterError(f"the tip line does not stay in the workspace at its {which}: {exc}") from None
             r = float(np.hypot(*pt))
             if r >= l1 + l2 - 1e-9 or r <= abs(l1 - l2) + 1e-9:
-                raise ValueError(f"the tip line passes through the singular configuration at {pt}")
+                raise ParameterError(f"the tip line passes through the singular configuration at {pt}")
 
     @cached_property
     def rigid(self) -> RigidArm:
@@ -229,7 +229,7 @@ class ReferenceMotion:
         lo, hi = self.theta2_range
         tol = 1e-12
         if not (lo - tol <= theta2 <= hi + tol):
-            raise ValueError(
+            raise ParameterError(
                 f"theta2 = {math.degrees(theta2):.4f} deg is outside the path's range "
                 f"[{math.degrees(lo):.4f}, {math.degrees(hi):.4f}] deg")
         l1, l2 = self.rigid.l1, self.rigid.l2

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen"]
+__all__ = ["fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen", "fig_gain_rates"]
 
 
 def _save(fig, path) -> Path:
@@ -113,3 +113,22 @@ def fig_frozen(reports: dict, path, points_deg=()):
 
 
 
+
+
+def fig_gain_rates(profile: dict, path):
+    """‖dF/dθ2‖, ‖dL/dθ2‖ (1/rad) per scheme along θ2 (deg), and cond(T_F), cond(T_L) of the
+    paper's law; ``profile`` is :func:`flexarm_mj.analysis.certify.schedule_profile`'s."""
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for k, v in profile.items():
+        th = np.array(v["theta_deg"])[1:]
+        axes[0].semilogy(th, v["dF"], label=k)
+        axes[1].semilogy(th, v["dL"], label=k)
+        if v.get("cond_TF"):
+            axes[2].semilogy(v["theta_deg"], v["cond_TF"], label=f"cond T_F ({k})")
+            axes[2].semilogy(v["theta_deg"], v["cond_TL"], label=f"cond T_L ({k})")
+    for ax, lab in zip(axes, ("‖dF/dθ2‖ (1/rad)", "‖dL/dθ2‖ (1/rad)", "condition number (paper's law)")):
+        ax.set_xlabel("θ2 (deg)")
+        ax.set_ylabel(lab)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    return _save(fig, path)

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from .beam import ModalData, modal_data
-from .params import ArmParams
+from flexarm_mj.model.beam import ModalData, modal_data
+from flexarm_mj.model.params import ArmParams
 
 __all__ = ["AssumedModesArm"]
 
@@ -287,7 +287,7 @@ class AssumedModesArm:
 
     def link_shape(self, q, link: int, x) -> np.ndarray:
         """Base-frame positions of points x (m, shape (k,)) along link 1 or 2, shape (k, 2)."""
-        from .beam import mode_shape
+        from flexarm_mj.model.beam import mode_shape
 
         q = np.asarray(q, dtype=float)
         x = np.asarray(x, dtype=float)

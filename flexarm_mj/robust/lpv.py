@@ -1,4 +1,6 @@
-"""Rate-bounded stability certificate of a scheduled loop (beyond the paper).
+"""Rate-bounded stability certificates of linear parameter-varying loops ẋ = A(θ) x.
+
+Generic: the functions take any family θ -> A(θ) and know nothing of the arm.
 
 The frozen loops ẋ = A(θ) x of a scheme are stable at every θ; the moving arm sweeps θ2
 at a rate. With a parameter-dependent Lyapunov function V = xᵀ P(θ) x, P piecewise linear
@@ -29,33 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["RateCertificate", "closed_loop_matrix", "rate_certificate", "lyapunov_rate_certificate",
-           "schedule_profile", "certify_design", "lpv_response", "loop_family"]
-
-
-def loop_family(design, scheduler):
-    """θ2 (rad, clamped to the design's range) -> A of the frozen continuous loop of the
-    design model with the scheme's controller."""
-    from .controller import controller_state_space
-    from .linearize import frozen_matrices
-
-    lo, hi = design.ref.theta2_range
-
-    def a_of(th):
-        th = min(max(th, lo), hi)
-        plant = frozen_matrices(design.arm, th, design.spec.outputs, design.ref)
-        return closed_loop_matrix(plant, controller_state_space(*scheduler.controller(th), design.W1_matrices,
-                                                                design.W2))
-
-    return a_of
-
-
-def closed_loop_matrix(plant, controller_ss) -> np.ndarray:
-    """A of the continuous frozen loop: plant (A, B, C) with controller (A_K, B_K, C_K)
-    in positive feedback (δu = K δy)."""
-    A, B, C = plant
-    AK, BK, CK = controller_ss
-    return np.block([[A, B @ CK], [BK @ C, AK]])
+__all__ = ["RateCertificate", "rate_certificate", "lyapunov_rate_certificate"]
 
 
 @dataclass(frozen=True)
@@ -258,134 +234,3 @@ def _dense_check(a_of_theta, grid, P, nu, S, Si) -> float:
                 M = A.T @ Pt + Pt @ A + sgn * nu * D
                 worst = max(worst, float(np.linalg.eigvalsh(0.5 * (M + M.T))[-1]))
     return worst
-
-
-def schedule_profile(bank, grid) -> dict:
-    """Along θ2, per scheme: ‖dF/dθ2‖ and ‖dL/dθ2‖ (per rad, by differences on the grid:
-    a jump shows as a large value) and, for the paper's law, cond(T_F) and cond(T_L)."""
-    out = {}
-    for name in ("scheduled", "naive", "switching"):
-        sch = bank.scheduler(name)
-        F, L, cF, cL = [], [], [], []
-        for th in grid:
-            f, l = sch.gains(float(th))
-            F.append(f)
-            L.append(l)
-            if name == "scheduled":
-                cF.append(sch.last_conditions[0])
-                cL.append(sch.last_conditions[1])
-        dth = np.diff(grid)
-        dF = np.array([np.linalg.norm(b - a) for a, b in zip(F, F[1:])]) / dth
-        dL = np.array([np.linalg.norm(b - a) for a, b in zip(L, L[1:])]) / dth
-        out[name] = {"theta_deg": np.degrees(grid).tolist(), "dF": dF.tolist(), "dL": dL.tolist(),
-                     "max_dF_per_rad": float(dF.max()), "max_dL_per_rad": float(dL.max()),
-                     "max_rel_dL_per_rad": float(np.max(dL / np.array([np.linalg.norm(x) for x in L[:-1]]))),
-                     "cond_TF": cF or None, "cond_TL": cL or None}
-    return out
-
-
-def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
-                   nu_max: float = 10.0, out=None, log=None, method: str = "sdp") -> dict:
-    """Rate certificates (max |dθ2/dt|, rad/s) for each scheme of a design, beside the θ2
-    rates of the 2, 4, 8, 16 s moves, and the gain-rate profile. Writes certify.json and
-    gain_rates.png into ``out`` when given. method: "lyapunov" (fixed P, fast) or "sdp"
-    (P optimised by cvxpy, tighter, minutes per scheme)."""
-    import json
-
-    from .design import ArmDesign
-    from .experiments import ControllerBank
-    from .trajectory import ReferenceMotion, TipLine
-
-    d = ArmDesign(spec)
-    bank = ControllerBank(d)
-    lo, hi = d.ref.theta2_range
-    grid = np.unique(np.concatenate([np.linspace(lo, hi, grid_points), d.points,
-                                     0.5 * (np.array(d.points[:-1]) + np.array(d.points[1:]))]))
-    res = {"design": {"weight": spec.weight, "outputs": spec.outputs, "gamma": spec.gamma}, "schemes": {},
-           "move_rates_rad_s": {}}
-    for T in (2.0, 4.0, 8.0, 16.0):
-        ref = ReferenceMotion(spec.params, TipLine(duration=T))
-        res["move_rates_rad_s"][f"{T:g}s"] = float(np.abs(ref.sample(np.linspace(0, T, 2001))["theta_d"][:, 1]).max())
-    for name in schemes:
-        a_of = loop_family(d, bank.scheduler(name))
-        frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
-        if not frozen_ok:
-            cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
-        else:
-            if method == "sdp":
-                cert = rate_certificate(a_of, grid, name, nu_max=nu_max)
-            else:
-                cert = lyapunov_rate_certificate(a_of, np.unique(np.concatenate([grid, np.linspace(lo, hi, 33)])), name)
-        res["schemes"][name] = {**cert.to_dict(), "frozen_stable": frozen_ok}
-        if log:
-            rate = "any rate (quadratic)" if cert.quadratic else f"{cert.max_rate_rad_s:.3g} rad/s"
-            log(f"{name:10s} frozen-stable {frozen_ok}; certified |dθ2/dt| ≤ {rate} "
-                f"(dense check {cert.dense_check:.3g}, {cert.wall_s:.0f} s, {cert.solver})")
-    prof = schedule_profile(bank, np.linspace(lo, hi, 271))
-    res["profile"] = {k: {kk: vv for kk, vv in v.items() if not isinstance(vv, list)} for k, v in prof.items()}
-    if log:
-        log("move θ2 rates: " + ", ".join(f"{k} {v:.3f} rad/s" for k, v in res["move_rates_rad_s"].items()))
-        for k, v in res["profile"].items():
-            log(f"{k:10s} max ‖dF/dθ2‖ {v['max_dF_per_rad']:.3g} /rad, max ‖dL/dθ2‖ {v['max_dL_per_rad']:.3g} /rad")
-    res["max_rate_rad_s"] = {k: v["max_rate_rad_s"] for k, v in res["schemes"].items()}
-    if out is not None:
-        from pathlib import Path
-
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        out = Path(out)
-        (out / "certify.json").write_text(json.dumps(res, indent=1, default=float))
-        fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-        for k, v in prof.items():
-            th = np.array(v["theta_deg"])[1:]
-            axes[0].semilogy(th, v["dF"], label=k)
-            axes[1].semilogy(th, v["dL"], label=k)
-        c = prof["scheduled"]
-        axes[2].semilogy(c["theta_deg"], c["cond_TF"], label="cond T_F")
-        axes[2].semilogy(c["theta_deg"], c["cond_TL"], label="cond T_L")
-        for ax, lab in zip(axes, ("‖dF/dθ2‖ (1/rad)", "‖dL/dθ2‖ (1/rad)", "condition number (paper's law)")):
-            ax.set_xlabel("θ2 (deg)")
-            ax.set_ylabel(lab)
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "gain_rates.png", dpi=110)
-        plt.close(fig)
-    return res
-
-
-def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: int = 401) -> list[dict]:
-    """Simulate the scheme's frozen closed loop ẋ = A(θ2) x as an LPV system while θ2 sweeps
-    the whole range back and forth at each constant |dθ2/dt| (triangle wave), from a unit
-    initial state; returns per rate the largest and the final ‖x‖ (the check of a rate
-    certificate against simulation: below a certified rate the state must decay)."""
-    from scipy.integrate import solve_ivp
-
-    from .design import ArmDesign
-    from .experiments import ControllerBank
-
-    d = ArmDesign(spec)
-    a_of = loop_family(d, ControllerBank(d).scheduler(scheme))
-    lo, hi = d.ref.theta2_range
-    grid = np.linspace(lo, hi, grid_points)
-    As = np.array([a_of(t) for t in grid])
-    span = hi - lo
-    n = As.shape[1]
-    x0 = np.ones(n) / math.sqrt(n)
-    out = []
-    for nu in rates:
-        def rhs(t, x, nu=nu):
-            s = (nu * t) % (2 * span)
-            th = lo + (s if s <= span else 2 * span - s)
-            i = min(max(int((th - lo) / span * (grid.size - 1)), 0), grid.size - 2)
-            w = (th - grid[i]) / (grid[i + 1] - grid[i])
-            return ((1 - w) * As[i] + w * As[i + 1]) @ x
-
-        sol = solve_ivp(rhs, (0, duration), x0, rtol=1e-7, atol=1e-10, t_eval=np.linspace(0, duration, 601),
-                        method="LSODA")
-        norms = np.linalg.norm(sol.y, axis=0)
-        out.append({"rate_rad_s": float(nu), "max_norm": float(norms.max()), "final_norm": float(norms[-1])})
-    return out

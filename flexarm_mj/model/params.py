@@ -9,7 +9,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-__all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES"]
+from flexarm_mj.errors import ParameterError
+
+__all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
+           "load_params_file"]
 
 #: Largest number of assumed modes per link the model supports.
 MAX_MODES = 4
@@ -17,21 +20,21 @@ MAX_MODES = 4
 
 def _check_finite(obj, name: str, value: float) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        raise ValueError(f"{type(obj).__name__}.{name} must be a finite number, got {value!r}")
+        raise ParameterError(f"{type(obj).__name__}.{name} must be a finite number, got {value!r}")
 
 
 def _check_positive(obj, name: str) -> None:
     value = getattr(obj, name)
     _check_finite(obj, name, value)
     if value <= 0:
-        raise ValueError(f"{type(obj).__name__}.{name} must be > 0 (allowed range (0, inf)), got {value!r}")
+        raise ParameterError(f"{type(obj).__name__}.{name} must be > 0 (allowed range (0, inf)), got {value!r}")
 
 
 def _check_nonnegative(obj, name: str) -> None:
     value = getattr(obj, name)
     _check_finite(obj, name, value)
     if value < 0:
-        raise ValueError(f"{type(obj).__name__}.{name} must be >= 0 (allowed range [0, inf)), got {value!r}")
+        raise ParameterError(f"{type(obj).__name__}.{name} must be >= 0 (allowed range [0, inf)), got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -96,15 +99,15 @@ class ArmParams:
     def __post_init__(self) -> None:
         for name in ("link1", "link2"):
             if not isinstance(getattr(self, name), LinkParams):
-                raise ValueError(f"ArmParams.{name} must be a LinkParams, got {getattr(self, name)!r}")
+                raise ParameterError(f"ArmParams.{name} must be a LinkParams, got {getattr(self, name)!r}")
         for name in ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia",
                      "payload_mass", "payload_inertia", "damping_ratio"):
             _check_nonnegative(self, name)
         if self.damping_ratio >= 1.0:
-            raise ValueError(f"ArmParams.damping_ratio must be in [0, 1), got {self.damping_ratio!r}")
+            raise ParameterError(f"ArmParams.damping_ratio must be in [0, 1), got {self.damping_ratio!r}")
         n = self.n_modes
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_MODES:
-            raise ValueError(f"ArmParams.n_modes must be an integer in 1..{MAX_MODES}, got {n!r}")
+            raise ParameterError(f"ArmParams.n_modes must be an integer in 1..{MAX_MODES}, got {n!r}")
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
@@ -121,17 +124,80 @@ class ArmParams:
             out[f.name] = {g.name: getattr(v, g.name) for g in fields(v)} if isinstance(v, LinkParams) else v
         return out
 
+    def with_overrides(self, overrides: dict) -> "ArmParams":
+        """A copy with fields replaced by name: ``{"payload_mass": 0.5, "link1.EI": 2.0}``
+        (a link field as ``link1.NAME`` / ``link2.NAME``, or a nested ``{"link1": {...}}``).
+        Every value is validated; an unknown name is a ParameterError listing the names."""
+        flat: dict = {}
+        for key, value in overrides.items():
+            if key in ("link1", "link2") and isinstance(value, dict):
+                flat.update({f"{key}.{k}": v for k, v in value.items()})
+            else:
+                flat[key] = value
+        links = {"link1": {}, "link2": {}}
+        top = {}
+        for key, value in flat.items():
+            head, _, sub = key.partition(".")
+            if head in links and sub:
+                if sub not in LINK_FIELDS:
+                    raise ParameterError(f"unknown arm parameter {key!r}; allowed: {', '.join(param_names())}")
+                links[head][sub] = value
+            elif key in ARM_FIELDS:
+                top[key] = value
+            else:
+                raise ParameterError(f"unknown arm parameter {key!r}; allowed: {', '.join(param_names())}")
+        for name, ch in links.items():
+            if ch:
+                top[name] = replace(getattr(self, name), **ch)
+        return replace(self, **top)
+
     @classmethod
     def from_dict(cls, data: dict) -> "ArmParams":
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:
-            raise ValueError(f"unknown ArmParams field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+            raise ParameterError(f"unknown ArmParams field(s) {sorted(unknown)}; allowed: {sorted(known)}")
         kwargs = dict(data)
         for name in ("link1", "link2"):
             if name in kwargs and isinstance(kwargs[name], dict):
                 kwargs[name] = LinkParams(**kwargs[name])
         return cls(**kwargs)
+
+
+#: Scalar fields of ArmParams settable by name (the links are set as link1.NAME, link2.NAME).
+ARM_FIELDS = ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia", "payload_mass", "payload_inertia",
+              "damping_ratio", "n_modes")
+#: Fields of each LinkParams.
+LINK_FIELDS = ("length", "EI", "rho", "area")
+
+
+def param_names() -> tuple[str, ...]:
+    """Every name :meth:`ArmParams.with_overrides` accepts."""
+    return ARM_FIELDS + tuple(f"link{i}.{f}" for i in (1, 2) for f in LINK_FIELDS)
+
+
+def load_params_file(path, base: ArmParams | None = None) -> ArmParams:
+    """ArmParams from a TOML file of overrides on ``base`` (default seed_params()):
+    top-level names as in :func:`param_names`, links as ``[link1]`` tables or dotted
+    keys. Errors name the file and the field."""
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ParameterError(f"parameter file {str(p)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ParameterError(f"parameter file {str(p)!r} is a directory, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"parameter file {str(p)!r} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {str(p)!r} is not valid TOML: {exc}") from None
+    try:
+        return (base or seed_params()).with_overrides(data)
+    except ParameterError as exc:
+        raise ParameterError(f"{p.name}: {exc}") from None
 
 
 def seed_params(n_modes: int = 1, **changes) -> ArmParams:

@@ -20,14 +20,15 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from .arm import AssumedModesArm
-from .trajectory import ReferenceMotion
+from flexarm_mj.constants import OUTPUTS
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.trajectory import ReferenceMotion
 
 __all__ = ["OUTPUTS", "Linearization", "linearize", "linearize_along", "nominal_state", "frozen_plant", "frozen_matrices",
            "output_matrix", "state_names", "crossover_frequency"]
 
 #: Output sets of the frozen plant: the paper's tip position, the joint encoders, or both.
-OUTPUTS = ("tip", "joints", "both")
 _FD_STEP = 1e-5  # central-difference step for the second derivative of M in ∂C/∂q
 
 
@@ -39,7 +40,7 @@ def state_names(arm: AssumedModesArm) -> list[str]:
 
 def _check_outputs(outputs: str) -> None:
     if outputs not in OUTPUTS:
-        raise ValueError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
+        raise ParameterError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
 
 
 def output_names(outputs: str) -> list[str]:

@@ -12,13 +12,18 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import plots
-from .arm import AssumedModesArm
-from .design import PAPER_GAMMA, ArmDesign, DesignSpec, paper_spec
-from .experiments import CONTROLLERS, PLANTS, ControllerBank, RunSpec, simulate
-from .linearize import frozen_plant
-from .robust import gamma_min, shape_plant
-from .scheduling import frozen_stability_report
+from flexarm_mj import constants
+from flexarm_mj.constants import PAPER_GAMMA
+from flexarm_mj.controllers.builtin import ControllerBank, controller_bank
+from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.linearize import frozen_plant
+from flexarm_mj.model.params import ArmParams
+from flexarm_mj.output import plots
+from flexarm_mj.registry import controller_names, feedback_names, plant_names
+from flexarm_mj.robust import gamma_min, shape_plant
+from flexarm_mj.scheduling import frozen_stability_report
+from flexarm_mj.simulation.runs import RunSpec, simulate
 
 __all__ = ["reproduce", "SUMMARY_FIELDS"]
 
@@ -70,11 +75,17 @@ def _design_section(design: ArmDesign, robust: ArmDesign, out: Path, n_grid: int
     return info
 
 
+def figure_schemes(points_deg) -> tuple[str, ...]:
+    """What the tracking figures show: feed-forward, the paper's law, naive interpolation
+    and the LTI controller at the middle design point (``lti-65`` for the paper's)."""
+    mid = [n for n in controller_names(points_deg) if n.startswith("lti-")][len(points_deg) // 2]
+    return ("ff", "scheduled", "naive", mid)
+
+
 def _frozen_section(bank: ControllerBank, out: Path, n_grid: int, log, tag: str) -> dict:
-    lo, hi = bank.design.ref.theta2_range
-    grid = np.linspace(lo, hi, n_grid)
+    grid = bank.design.domain.grid(n_grid)
     reports = {}
-    for name in ("scheduled", "naive", "switching", "lti-90", "lti-65", "lti-36"):
+    for name in feedback_names(bank.design.spec.points_deg):
         reports[name] = frozen_stability_report(bank.scheduler(name), grid)
     plots.fig_frozen(reports, out / f"frozen_certificates_{tag}.png", points_deg=np.degrees(bank.design.points))
     table = {n: {"stable_everywhere": r.stable, "max_abscissa": float(r.abscissa.max()),
@@ -88,7 +99,7 @@ def _frozen_section(bank: ControllerBank, out: Path, n_grid: int, log, tag: str)
     return table
 
 
-def _runs_section(banks: dict, out: Path, plants, controllers, resume: bool, log, quick: bool = False):
+def _runs_section(specs: dict, out: Path, plants, resume: bool, log, quick: bool = False, plant_params=None):
     """Every (design, plant, controller) run; each row is appended to runs.jsonl as it
     finishes, and --resume reuses the rows found there."""
     rows_path = out / "runs.jsonl"
@@ -103,20 +114,19 @@ def _runs_section(banks: dict, out: Path, plants, controllers, resume: bool, log
     results = {}
     rows = []
     # --quick runs the paper's design with the schemes its figures show only.
-    quick_paper = ("ff", "lti-65", "naive", "scheduled")
-    jobs = [(d, p, c) for d in banks for p in plants for c in controllers
-            if not (quick and d == "paper" and c not in quick_paper)]
+    shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
+    jobs = [(d, p, c) for d, sp in specs.items() for p in plants for c in controller_names(sp.points_deg)
+            if not (quick and d == "paper" and c not in shown[d])]
     with open(rows_path, "a") as fh:
         for key in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
             tag, plant, ctrl = key
             # Figures need the time histories: rerun what they show even when resuming.
-            need_hist = ctrl in ("ff", "scheduled", "naive", "lti-65")
+            need_hist = ctrl in shown[tag]
             if key in done and not need_hist:
                 rows.append(done[key])
                 continue
-            bank = banks[tag]
             t0 = time.perf_counter()
-            res = simulate(RunSpec(plant=plant, controller=ctrl, design=bank.design.spec), bank)
+            res = simulate(RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params))
             m = res.metrics()
             row = {"design": tag, "plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0,
                    "reason": res.reason}
@@ -126,10 +136,9 @@ def _runs_section(banks: dict, out: Path, plants, controllers, resume: bool, log
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
     figs = (("model8", "fig5_design_model"), ("model12", "fig6_evaluation_model"), ("mujoco", "fig7_mujoco"))
-    for tag in banks:
+    for tag in specs:
         for plant, fig in figs:
-            sel = {c: results[(tag, plant, c)] for c in ("ff", "scheduled", "naive", "lti-65")
-                   if (tag, plant, c) in results}
+            sel = {c: results[(tag, plant, c)] for c in shown[tag] if (tag, plant, c) in results}
             if sel:
                 plots.fig_tracking(sel, out / f"{fig}_{tag}.png", title=f"{tag} design, plant {plant}")
     with open(out / "summary.csv", "w", newline="") as fh:
@@ -155,8 +164,10 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
         return (f"{100 * r['rms_tip_error_m']:.2f} cm" if r["stable"]
                 else f"diverged {r['diverged_at_s']:.2f} s")
 
-    plants = sorted({r["plant"] for r in rows}, key=PLANTS.index)
-    ctrls = sorted({r["controller"] for r in rows}, key=CONTROLLERS.index)
+    order_p = plant_names()
+    order_c = controller_names(next(iter(specs.values())).points_deg)
+    plants = sorted({r["plant"] for r in rows}, key=lambda p: order_p.index(p) if p in order_p else len(order_p))
+    ctrls = sorted({r["controller"] for r in rows}, key=lambda c: order_c.index(c) if c in order_c else len(order_c))
     g = design_info["gamma_min_at_paper_points"]
     lines = ["# flexarm reproduce: the seed paper's Sec. VII, measured", "",
              f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.",
@@ -194,44 +205,50 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
         lines += ["", "Smallest frozen NCF margin between design points: "
                   + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + "."]
     spec = next(iter(specs.values()))
-    lines += ["", "## Assumptions", "", "Arm parameters (seed link data + this project's choices):", "",
+    lines += ["", "## Assumptions", "", "Arm parameters (seed link data + this project's choices, or --param / --params):", "",
               "```json", json.dumps(asdict(spec.params), indent=1), "```", ""]
     for tag, sp in specs.items():
         lines.append(f"- {tag}: outputs `{sp.outputs}`, weight `{sp.weight}`, points {list(sp.points_deg)} deg, "
                      f"γ = {sp.gamma if sp.gamma is not None else f'{sp.factor}·γ_min'}")
+    lim = constants.TORQUE_LIMITS
     lines += [f"- move {spec.line.duration} s from {spec.line.start} to {spec.line.end}, Gaussian speed σ/T = "
-              f"{spec.line.width:.3f}, then {1.0} s of settling; control at 1 kHz with zero-order hold; scheduled on the "
-              "measured θ2; torque limits ±50 / ±20 N m on every plant.", ""]
+              f"{spec.line.width:.3f}, then {constants.SETTLE_S:g} s of settling; control every "
+              f"{constants.CONTROL_DT * 1e3:g} ms ({1 / constants.CONTROL_DT:g} Hz) with zero-order hold; MuJoCo physics "
+              f"step {constants.SIM_DT:g} s; scheduled on the measured θ2 with a {constants.GAIN_TABLE_POINTS}-point gain "
+              f"table; torque limits ±{lim[0]:g} / ±{lim[1]:g} N m on every plant; the paper's γ = {PAPER_GAMMA}.", ""]
     (out / "report.md").write_text("\n".join(lines))
 
 
 def reproduce(out: str | Path = "results", quick: bool = False, resume: bool = False,
-              video: bool = True, log=print) -> dict:
+              video: bool = True, log=print, params: ArmParams | None = None,
+              plant_params: ArmParams | None = None) -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
-    quick: coarser grids (CI, about a minute)."""
+
+    quick: coarser grids (CI, about a minute). params: the design model's arm (default
+    seed_params()); plant_params: the evaluation plants' arm (default: params)."""
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    specs = {"paper": paper_spec(), "robust": DesignSpec()}
-    designs = {k: ArmDesign(v) for k, v in specs.items()}
+    base = {} if params is None else {"params": params}
+    specs = {"paper": paper_spec(**base), "robust": DesignSpec(**base)}
+    designs = {k: controller_bank(v).design for k, v in specs.items()}
     arm_info = AssumedModesArm(specs["paper"].params)
     log(f"arm: flexible frequencies at θ2 = −65°: "
         f"{np.round(arm_info.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
     design_info = _design_section(designs["paper"], designs["robust"], out, 60 if quick else 200, log)
-    banks = {k: ControllerBank(d) for k, d in designs.items()}
-    frozen = {k: _frozen_section(b, out, 60 if quick else 500, log, k) for k, b in banks.items()}
+    frozen = {k: _frozen_section(controller_bank(sp), out, 60 if quick else 500, log, k) for k, sp in specs.items()}
     (out / "frozen.json").write_text(json.dumps(frozen, indent=1))
-    rows, results = _runs_section(banks, out, PLANTS, CONTROLLERS, resume, log, quick)
+    rows, results = _runs_section(specs, out, plant_names(), resume, log, quick, plant_params)
     if video:
         try:
-            from .render import render_result
+            from flexarm_mj.output.render import render_result
 
             res = results.get(("robust", "mujoco", "scheduled"))
             if res is not None:
                 from PIL import Image
 
-                from .render import render_frames
+                from flexarm_mj.output.render import render_frames
 
                 still = render_frames(res, params=specs["robust"].params, size=(640, 480), times=[3.0],
                                       caption="robust design, scheduled, MuJoCo")[0]

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .plants.base import Plant, SimulationDiverged
+from flexarm_mj.constants import MAX_TIP_ERROR_M
+from flexarm_mj.errors import ParameterError, SimulationDiverged
+from flexarm_mj.protocols import Controller, Plant
 
 __all__ = ["LoopOptions", "LoopResult", "run_loop"]
 
@@ -30,23 +33,23 @@ class LoopOptions:
     noise_std: tuple | None = None
     delay: int = 0
     torque_limit: float | tuple | None = None
-    max_tip_error: float = 0.5
+    max_tip_error: float = MAX_TIP_ERROR_M
     max_saturation_s: float = 0.5
     seed: int = 0
 
     def __post_init__(self):
         if self.delay not in (0, 1):
-            raise ValueError(f"LoopOptions.delay must be 0 or 1 samples, got {self.delay!r}")
+            raise ParameterError(f"LoopOptions.delay must be 0 or 1 samples, got {self.delay!r}")
         if self.torque_limit is not None:
             lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (2,))
             if not np.all(lim > 0):
-                raise ValueError(f"LoopOptions.torque_limit must be > 0 N m, got {self.torque_limit!r}")
+                raise ParameterError(f"LoopOptions.torque_limit must be > 0 N m, got {self.torque_limit!r}")
         if not self.max_tip_error > 0:
-            raise ValueError(f"LoopOptions.max_tip_error must be > 0 m, got {self.max_tip_error!r}")
+            raise ParameterError(f"LoopOptions.max_tip_error must be > 0 m, got {self.max_tip_error!r}")
         if self.noise_std is not None:
             ns = np.asarray(self.noise_std, dtype=float)
             if ns.shape != (6,) or np.any(ns < 0) or not np.all(np.isfinite(ns)):
-                raise ValueError("LoopOptions.noise_std must be 6 non-negative numbers (one per sensor)")
+                raise ParameterError("LoopOptions.noise_std must be 6 non-negative numbers (one per sensor)")
 
 
 @dataclass
@@ -97,42 +100,64 @@ class LoopResult:
         }
 
 
-def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions | None = None,
-             raise_on_divergence: bool = False) -> LoopResult:
+def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=None,
+             options: LoopOptions | None = None, raise_on_divergence: bool = False) -> LoopResult:
     """Run ``controller`` on ``plant`` every plant.control_dt for t_final seconds.
 
-    The controller is called as controller(k, sensors) -> torque (2,) at tick k (t = k·dt),
-    with the torque held until the next tick. A divergence ends the run: the result keeps
-    what was logged up to it and records when and why (or re-raises with
-    raise_on_divergence).
+    At tick k (t = k·dt) the loop reads ``plant.sensors()`` (6,), applies noise and delay,
+    calls ``controller(t, seen)`` -> torque (2,) N m, saturates it and holds it for one
+    period (``plant.step``). A divergence ends the run: the result keeps what was logged
+    up to it and records when and why (or re-raises with raise_on_divergence).
+
+    Args:
+        plant: a :class:`~flexarm_mj.protocols.Plant`.  controller: a
+            :class:`~flexarm_mj.protocols.Controller` with the plant's control period.
+        t_final: s, > 0.
+        reference: anything with ``sample(t) -> {"tip": (T, 2) m, "theta": (T, 2) rad}``
+            (a ReferenceMotion), logged beside the run and used for the tip-error limit;
+            None: no reference (tip_ref and theta_ref are zeros, no tip-error limit).
+    Raises:
+        ParameterError before the first tick when the controller or plant does not
+        implement its protocol, or when their control periods differ.
     """
-    if not t_final > 0:
-        raise ValueError(f"t_final must be > 0 s, got {t_final!r}")
+    _check_protocols(plant, controller)
+    if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
+        raise ParameterError(f"t_final must be a finite number > 0 s, got {t_final!r}")
     opts = options or LoopOptions()
     dt = plant.control_dt
     n = int(round(t_final / dt))
     rng = np.random.default_rng(opts.seed)
     noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
-    has_q = hasattr(plant, "q")
-    has_nominal = hasattr(controller, "nominal")
+    times = np.arange(n + 1) * dt
+    if reference is not None:
+        ref = reference.sample(times)
+        tip_ref, theta_ref = np.asarray(ref["tip"], float), np.asarray(ref["theta"], float)
+        rx, ry = tip_ref[:, 0].tolist(), tip_ref[:, 1].tolist()
+    else:
+        tip_ref = theta_ref = np.zeros((n + 1, 2))
+        rx = ry = None
     lim = None if opts.torque_limit is None else np.broadcast_to(np.asarray(opts.torque_limit, float), (2,))
     sat = 0
     window = max(1, int(round(opts.max_saturation_s / dt)))
     flags = [False] * window  # saturation of the last `window` ticks, and their count
     n_flag = 0
     l1, l2 = (None, None) if lim is None else (float(lim[0]), float(lim[1]))
-    T, S, U, Q = [], [], [], []
+    max_err = opts.max_tip_error
+    S, U, Q = [], [], []
     prev = None
     diverged_at, reason = None, ""
     controller.reset()
     for k in range(n + 1):
+        t = k * dt
         s = plant.sensors()
         seen = s if noise is None else s + noise * rng.standard_normal(6)
         if opts.delay:
             seen, prev = (seen if prev is None else prev), seen
-        u = np.asarray(controller(k, seen), dtype=float)
-        if not np.all(np.isfinite(u)):
-            diverged_at, reason = k * dt, "controller returned a non-finite torque"
+        u = np.asarray(controller(t, seen), dtype=float)
+        if u.shape != (2,) or not np.all(np.isfinite(u)):
+            diverged_at = t
+            reason = (f"controller returned a torque of shape {u.shape}, not (2,)" if u.shape != (2,)
+                      else "controller returned a non-finite torque")
             break
         if lim is not None:
             u0, u1 = float(u[0]), float(u[1])
@@ -143,21 +168,19 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
             if is_sat:
                 u = np.array([min(max(u0, -l1), l1), min(max(u1, -l2), l2)])
             if k >= window and n_flag > 0.8 * window:
-                diverged_at = k * dt
+                diverged_at = t
                 reason = (f"torque saturated in {100 * n_flag / window:.0f} % of the last "
                           f"{opts.max_saturation_s} s (limit cycle at the actuator limits)")
                 break
-        if has_nominal:
-            e = float(np.hypot(*(s[:2] - controller.nominal(k)[1][:2])))
-            if e > opts.max_tip_error:
-                diverged_at = k * dt
-                reason = f"tip error {e:.3g} m exceeds max_tip_error = {opts.max_tip_error} m"
+        if rx is not None:
+            e = math.hypot(s[0] - rx[k], s[1] - ry[k])
+            if e > max_err:
+                diverged_at = t
+                reason = f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m"
                 break
-        T.append(k * dt)
         S.append(s)
         U.append(u)
-        if has_q:
-            Q.append(plant.q)  # plants hand out a fresh array (analytic: rebound each step; MuJoCo: a copy)
+        Q.append(plant.q)  # plants hand out a fresh array (analytic: rebound each step; MuJoCo: a copy)
         if k == n:
             break
         try:
@@ -167,11 +190,27 @@ def run_loop(plant: Plant, controller, t_final: float, *, options: LoopOptions |
                 raise
             diverged_at, reason = exc.time, exc.reason
             break
-    t = np.array(T)
-    nom = [controller.nominal(k) if has_nominal else None for k in range(len(T))]
-    tip_ref = np.array([m[1][:2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
-    theta_ref = np.array([m[2] for m in nom]) if nom and nom[0] is not None else np.zeros((len(T), 2))
-    return LoopResult(t=t, sensors=np.array(S).reshape(-1, 6), torque=np.array(U).reshape(-1, 2),
-                      tip_ref=tip_ref.reshape(-1, 2), theta_ref=theta_ref.reshape(-1, 2),
-                      q=np.array(Q) if has_q and Q else None, diverged_at=diverged_at, reason=reason,
-                      meta={"saturated_ticks": sat})
+    T = len(S)
+    meta = {"saturated_ticks": sat, "plant": getattr(plant, "name", type(plant).__name__)}
+    meta.update(controller.metadata() or {})
+    return LoopResult(t=times[:T], sensors=np.array(S).reshape(-1, 6), torque=np.array(U).reshape(-1, 2),
+                      tip_ref=tip_ref[:T], theta_ref=theta_ref[:T], q=np.array(Q) if Q else None,
+                      diverged_at=diverged_at, reason=reason, meta=meta)
+
+
+_REQUIRED = {"plant": (Plant, ("name", "control_dt", "time", "q", "reset", "sensors", "step")),
+             "controller": (Controller, ("control_dt", "reset", "__call__", "metadata"))}
+
+
+def _check_protocols(plant, controller) -> None:
+    """Refuse, before any tick, what the loop cannot drive."""
+    for what, obj in (("plant", plant), ("controller", controller)):
+        proto, members = _REQUIRED[what]
+        missing = [m for m in members if not hasattr(obj, m)]
+        if missing:
+            raise ParameterError(f"{what} {type(obj).__name__} does not implement the {proto.__name__} protocol "
+                                 f"(missing: {', '.join(missing)}); see flexarm_mj.protocols")
+    pc, cc = float(plant.control_dt), float(controller.control_dt)
+    if abs(pc - cc) > 1e-12 * max(pc, cc):
+        raise ParameterError(f"controller control_dt = {cc:g} s differs from the plant's control_dt = {pc:g} s: "
+                             "build both from one RunSpec (or at the same period)")

@@ -1,0 +1,1 @@
+"""Analyses of designed schemes on the arm: rate certificates, gain rates."""

@@ -1,0 +1,163 @@
+"""Rate certificates and gain rates of the arm's scheduled loops (beyond the paper).
+
+The generic LPV tool (LMIs on a piecewise-linear P(θ), bisection on the rate, the
+a-posteriori check between nodes) is :mod:`flexarm_mj.robust.lpv`; this module builds the
+arm's frozen loop family for each scheme, runs it, and compares with the moves' θ2 rates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from flexarm_mj.constants import CERTIFY_METHODS
+from flexarm_mj.robust.linalg import closed_loop_matrix
+from flexarm_mj.robust.lpv import RateCertificate, lyapunov_rate_certificate, rate_certificate
+
+__all__ = ["RateCertificate", "rate_certificate", "lyapunov_rate_certificate", "schedule_profile", "certify_design",
+           "lpv_response", "loop_family", "CERTIFY_METHODS"]
+
+
+
+def loop_family(design, scheduler):
+    """θ2 (rad, clamped to the design's scheduling domain) -> A of the frozen continuous
+    loop of the design model with the scheme's controller, (n + n_K, n + n_K)."""
+    from flexarm_mj.controllers.runtime import controller_state_space
+    from flexarm_mj.model.linearize import frozen_matrices
+
+    def a_of(th):
+        th = design.domain.clamp(th)
+        plant = frozen_matrices(design.arm, th, design.spec.outputs, design.ref)
+        return closed_loop_matrix(plant, controller_state_space(*scheduler.controller(th), design.W1_matrices,
+                                                                design.W2))
+
+    return a_of
+
+
+def schedule_profile(bank, grid) -> dict:
+    """Along θ2 (grid, rad), per scheme whose gains vary with θ2: ‖dF/dθ2‖ and ‖dL/dθ2‖
+    (per rad, by differences on the grid: a jump shows as a large value) and, for the
+    paper's law, the 1-norm cond(T_F) and cond(T_L)."""
+    from flexarm_mj.registry import scheduling_names
+    from flexarm_mj.scheduling import PaperScheduler
+
+    out = {}
+    for name in scheduling_names():
+        sch = bank.scheduler(name)
+        F, L, cF, cL = [], [], [], []
+        for th in grid:
+            if isinstance(sch, PaperScheduler):
+                tr = sch.transforms(float(th), strict=False)
+                f, l_ = tr.F, tr.L
+                cF.append(tr.cond_TF)
+                cL.append(tr.cond_TL)
+            else:
+                f, l_ = sch.gains(float(th))
+            F.append(f)
+            L.append(l_)
+        dth = np.diff(grid)
+        dF = np.array([np.linalg.norm(b - a) for a, b in zip(F, F[1:])]) / dth
+        dL = np.array([np.linalg.norm(b - a) for a, b in zip(L, L[1:])]) / dth
+        out[name] = {"theta_deg": np.degrees(grid).tolist(), "dF": dF.tolist(), "dL": dL.tolist(),
+                     "max_dF_per_rad": float(dF.max()), "max_dL_per_rad": float(dL.max()),
+                     "max_rel_dL_per_rad": float(np.max(dL / np.array([np.linalg.norm(x) for x in L[:-1]]))),
+                     "cond_TF": cF or None, "cond_TL": cL or None}
+    return out
+
+
+def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
+                   nu_max: float = 10.0, out=None, log=None, method: str = "sdp") -> dict:
+    """Rate certificates (max |dθ2/dt|, rad/s) for each scheme of a design, beside the θ2
+    rates of the 2, 4, 8, 16 s moves, and the gain-rate profile. Writes certify.json and
+    gain_rates.png into ``out`` when given. method: "lyapunov" (fixed P, fast) or "sdp"
+    (P optimised by cvxpy, tighter, minutes per scheme)."""
+    import json
+
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.errors import ParameterError
+    from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+    from flexarm_mj.registry import parse_controller
+
+    if method not in CERTIFY_METHODS:
+        raise ParameterError(f"method must be one of {CERTIFY_METHODS}, got {method!r}")
+    if isinstance(grid_points, bool) or not isinstance(grid_points, int) or grid_points < 2:
+        raise ParameterError(f"grid_points must be an integer >= 2, got {grid_points!r}")
+    schemes = tuple(str(parse_controller(s)) for s in schemes)
+    bank = controller_bank(spec)
+    d = bank.design
+    for name in schemes:
+        bank.scheduler(name)  # every scheme exists on this design, before any work
+    lo, hi = d.domain.lo, d.domain.hi
+    grid = np.unique(np.concatenate([d.domain.grid(grid_points), d.points,
+                                     0.5 * (np.array(d.points[:-1]) + np.array(d.points[1:]))]))
+    res = {"design": {"weight": spec.weight, "outputs": spec.outputs, "gamma": spec.gamma}, "schemes": {},
+           "move_rates_rad_s": {}}
+    for T in (2.0, 4.0, 8.0, 16.0):
+        ref = ReferenceMotion(spec.params, TipLine(duration=T))
+        res["move_rates_rad_s"][f"{T:g}s"] = float(np.abs(ref.sample(np.linspace(0, T, 2001))["theta_d"][:, 1]).max())
+    for name in schemes:
+        a_of = loop_family(d, bank.scheduler(name))
+        frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
+        if not frozen_ok:
+            cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
+        else:
+            if method == "sdp":
+                cert = rate_certificate(a_of, grid, name, nu_max=nu_max)
+            else:
+                cert = lyapunov_rate_certificate(a_of, np.unique(np.concatenate([grid, np.linspace(lo, hi, 33)])), name)
+        res["schemes"][name] = {**cert.to_dict(), "frozen_stable": frozen_ok}
+        if log:
+            rate = "any rate (quadratic)" if cert.quadratic else f"{cert.max_rate_rad_s:.3g} rad/s"
+            log(f"{name:10s} frozen-stable {frozen_ok}; certified |dθ2/dt| ≤ {rate} "
+                f"(dense check {cert.dense_check:.3g}, {cert.wall_s:.0f} s, {cert.solver})")
+    prof = schedule_profile(bank, np.linspace(lo, hi, 271))
+    res["profile"] = {k: {kk: vv for kk, vv in v.items() if not isinstance(vv, list)} for k, v in prof.items()}
+    if log:
+        log("move θ2 rates: " + ", ".join(f"{k} {v:.3f} rad/s" for k, v in res["move_rates_rad_s"].items()))
+        for k, v in res["profile"].items():
+            log(f"{k:10s} max ‖dF/dθ2‖ {v['max_dF_per_rad']:.3g} /rad, max ‖dL/dθ2‖ {v['max_dL_per_rad']:.3g} /rad")
+    res["max_rate_rad_s"] = {k: v["max_rate_rad_s"] for k, v in res["schemes"].items()}
+    if out is not None:
+        from pathlib import Path
+
+        from flexarm_mj.output.plots import fig_gain_rates
+
+        out = Path(out)
+        (out / "certify.json").write_text(json.dumps(res, indent=1, default=float))
+        fig_gain_rates(prof, out / "gain_rates.png")
+    return res
+
+
+def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: int = 401) -> list[dict]:
+    """Simulate the scheme's frozen closed loop ẋ = A(θ2) x as an LPV system while θ2 sweeps
+    the whole range back and forth at each constant |dθ2/dt| (triangle wave), from a unit
+    initial state; returns per rate the largest and the final ‖x‖ (the check of a rate
+    certificate against simulation: below a certified rate the state must decay)."""
+    from scipy.integrate import solve_ivp
+
+    from flexarm_mj.controllers.builtin import controller_bank
+
+    bank = controller_bank(spec)
+    d = bank.design
+    a_of = loop_family(d, bank.scheduler(scheme))
+    lo, hi = d.domain.lo, d.domain.hi
+    grid = np.linspace(lo, hi, grid_points)
+    As = np.array([a_of(t) for t in grid])
+    span = hi - lo
+    n = As.shape[1]
+    x0 = np.ones(n) / math.sqrt(n)
+    out = []
+    for nu in rates:
+        def rhs(t, x, nu=nu):
+            s = (nu * t) % (2 * span)
+            th = lo + (s if s <= span else 2 * span - s)
+            i = min(max(int((th - lo) / span * (grid.size - 1)), 0), grid.size - 2)
+            w = (th - grid[i]) / (grid[i + 1] - grid[i])
+            return ((1 - w) * As[i] + w * As[i + 1]) @ x
+
+        sol = solve_ivp(rhs, (0, duration), x0, rtol=1e-7, atol=1e-10, t_eval=np.linspace(0, duration, 601),
+                        method="LSODA")
+        norms = np.linalg.norm(sol.y, axis=0)
+        out.append({"rate_rad_s": float(nu), "max_norm": float(norms.max()), "final_norm": float(norms[-1])})
+    return out

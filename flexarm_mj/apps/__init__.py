@@ -1,0 +1,1 @@
+"""Command-line applications: ``flexarm`` and ``flexarm reproduce``."""

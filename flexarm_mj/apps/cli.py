@@ -1,0 +1,536 @@
+"""The ``flexarm`` command line: thin subcommands over the library.
+
+Every subcommand takes ``--json`` for machine-readable output where it prints numbers.
+Bad input (any :class:`~flexarm_mj.errors.FlexarmError`) exits with status 2 and one line
+saying what was wrong and what is allowed; anything else is a bug and keeps its traceback.
+
+Building the parser imports only the registry and the constants, so ``flexarm --help``
+does not load scipy, python-control or MuJoCo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+from flexarm_mj import __version__, constants
+from flexarm_mj.errors import FlexarmError, ParameterError
+from flexarm_mj.registry import controller_names, plant_names
+
+__all__ = ["main", "build_parser", "UsageError"]
+
+
+class UsageError(ParameterError):
+    """Bad command-line input: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
+        # argparse reads "-6.5e1" as an option; accept every float notation as a value.
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf$|^-nan$")
+
+    def error(self, message):  # one line, status 2 (argparse prints usage + message)
+        raise UsageError(message)
+
+
+def _number(name, lo=-math.inf, hi=math.inf, *, lo_open=False, integer=False):
+    """An argparse type: a finite number (or integer) in [lo, hi] ((lo, hi] with lo_open)."""
+    def conv(s):
+        try:
+            v = int(s) if integer else float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be {'an integer' if integer else 'a number'}, "
+                                             f"got {s!r}") from None
+        ok = math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi
+        if not ok:
+            rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+            raise argparse.ArgumentTypeError(f"{name} must be in {rng}, got {s}")
+        return v
+    return conv
+
+
+def _controller(s):
+    from flexarm_mj.registry import parse_controller
+
+    try:
+        return parse_controller(s)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _plant(s):
+    from flexarm_mj.registry import parse_plant
+
+    try:
+        return parse_plant(s)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _assignment(s):
+    name, eq, value = s.partition("=")
+    if not eq or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {s!r}")
+    try:
+        v = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name.strip()}: value must be a number, got {value!r}") from None
+    return name.strip(), (int(v) if name.strip() == "n_modes" and v == int(v) else v)
+
+
+def _deg_in_range(value: float, ref) -> float:
+    lo, hi = (math.degrees(x) for x in ref.theta2_range)
+    if not lo - 1e-9 <= value <= hi + 1e-9:
+        raise UsageError(f"--theta2 {value:g} deg is outside the path's range [{lo:.2f}, {hi:.2f}] deg")
+    return math.radians(value)
+
+
+def _clean(x):
+    """JSON-safe: NaN and ±inf become null (JSON has no NaN), numpy scalars plain numbers."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _emit(args, data: dict, text: str) -> None:
+    print(json.dumps(_clean(data), indent=1, allow_nan=False) if args.json else text)
+
+
+def _outdir(path: str) -> Path:
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = p / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageError(f"output folder {path!r} is not writable ({exc.strerror}); choose a writable --out") from None
+    return p
+
+
+def _params(args, *, n_modes: int | None = None):
+    """(design-model params, evaluation-plant params or None) from --params, --param and
+    --plant-param, validated by ArmParams."""
+    from dataclasses import replace
+
+    from flexarm_mj.model.params import load_params_file, seed_params
+
+    base = seed_params() if n_modes is None else seed_params(n_modes)
+    if getattr(args, "params", None):
+        base = load_params_file(args.params, base)
+    try:
+        base = base.with_overrides(dict(getattr(args, "param", None) or []))
+    except ParameterError as exc:
+        raise UsageError(f"--param: {exc}") from None
+    if n_modes is not None:
+        base = replace(base, n_modes=n_modes)
+    plant = None
+    if getattr(args, "plant_param", None):
+        try:
+            plant = base.with_overrides(dict(args.plant_param))
+        except ParameterError as exc:
+            raise UsageError(f"--plant-param: {exc}") from None
+    return base, plant
+
+
+def _design_spec(args, params=None):
+    from flexarm_mj.design import DesignSpec
+
+    weight = getattr(args, "weight", "robust") or "robust"
+    gamma = getattr(args, "gamma", None)
+    if gamma is None and weight == "seed":
+        gamma = constants.PAPER_GAMMA
+    kw = {} if params is None else {"params": params}
+    return DesignSpec(outputs=getattr(args, "outputs", "both") or "both", weight=weight, gamma=gamma, **kw)
+
+
+def _run_spec(args, controller, params, plant_params):
+    from dataclasses import replace
+
+    from flexarm_mj.model.trajectory import TipLine
+    from flexarm_mj.simulation.runs import RunSpec
+
+    design = replace(_design_spec(args, params), line=TipLine(duration=args.duration))
+    return RunSpec(plant=args.plant, controller=controller, design=design, plant_params=plant_params,
+                   schedule_on=args.schedule_on, segments=args.segments, table=args.table, settle=args.settle)
+
+
+# ------------------------------------------------------------------------ subcommands
+def cmd_modes(args):
+    import numpy as np
+
+    from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.model.beam import beam_frequencies
+    from flexarm_mj.model.trajectory import ReferenceMotion
+
+    p, _ = _params(args, n_modes=args.n_modes)
+    ref = ReferenceMotion(p)
+    th = _deg_in_range(args.theta2, ref)
+    th1, th2 = ref.configuration_at_theta2(th)
+    beam = beam_frequencies(p.link1, max(3, args.n_modes)).tolist()
+    if args.plant == "mujoco":
+        from flexarm_mj.plants.mjcf import build_model, rest_frequencies
+
+        m = build_model(p, args.segments)
+        q = np.zeros(m.nq)
+        q[m.joint("theta1").qposadr[0]], q[m.joint("theta2").qposadr[0]] = th1, th2
+        arm_w = rest_frequencies(m, q)[: 2 * max(args.n_modes, 2)].tolist()
+        what = f"MuJoCo arm, {args.segments} segments per link"
+    else:
+        arm_w = AssumedModesArm(p).natural_frequencies(th2, th1).tolist()
+        what = f"assumed-modes arm, {args.n_modes} mode(s) per link"
+    data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": arm_w, "theta2_deg": args.theta2,
+            "plant": args.plant, "n_modes": args.n_modes, "params": p.to_dict(), "version": __version__}
+    text = (f"clamped-free beam (link 1): {', '.join(f'{w:.3f}' for w in beam)} rad/s\n"
+            f"{what} at θ2 = {args.theta2:g}°: {', '.join(f'{w:.3f}' for w in arm_w)} rad/s")
+    _emit(args, data, text)
+
+
+def cmd_plant(args):
+    import numpy as np
+
+    from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.model.linearize import crossover_frequency, frozen_plant
+    from flexarm_mj.model.trajectory import ReferenceMotion
+
+    p, _ = _params(args, n_modes=args.n_modes)
+    ref = ReferenceMotion(p)
+    P = frozen_plant(AssumedModesArm(p), _deg_in_range(args.theta2, ref), args.outputs, ref)
+    poles = P.poles()
+    zeros = P.zeros() if P.noutputs == P.ninputs else np.array([])
+    wc = crossover_frequency(P, input_index=0)
+    cx = lambda z: [[float(v.real), float(v.imag)] for v in z]  # noqa: E731
+    data = {"poles": cx(poles), "zeros": cx(zeros), "crossover_rad_s": wc, "outputs": args.outputs,
+            "theta2_deg": args.theta2, "params": p.to_dict(), "version": __version__}
+    text = (f"P(θ2 = {args.theta2:g}°), outputs {args.outputs}, {P.nstates} states\n"
+            f"poles: {np.array2string(poles, precision=3)}\nzeros: {np.array2string(zeros, precision=3)}\n"
+            f"crossover u1 → outputs: {wc:.3f} rad/s")
+    _emit(args, data, text)
+
+
+def cmd_design(args):
+    import numpy as np
+
+    from flexarm_mj.controllers.builtin import arm_design
+
+    out = _outdir(args.out) if args.out else None
+    params, _ = _params(args)
+    d = arm_design(_design_spec(args, params))
+    grid = d.theta2_grid(args.grid)
+    g = d.gamma_min_curve(grid)
+    dist = d.distance_curve(grid)
+    sel = d.select_points(grid, delta_n=args.delta_n)
+    syn = d.designs()
+    data = {"theta2_deg": np.degrees(grid).tolist(), "gamma_min": g.tolist(),
+            "distance_from_first": dist.tolist(), "design_points_deg": np.degrees(sel.points).tolist(),
+            "paper_points_deg": np.degrees(d.points).tolist(),
+            "controllers": [{"theta2_deg": math.degrees(p), "gamma": s.gamma, "gamma_min": s.gamma_min,
+                             "F": s.F.tolist(), "L": s.L.tolist()} for p, s in zip(d.points, syn)],
+            "params": params.to_dict(), "version": __version__}
+    if out is not None:
+        (out / "design.json").write_text(json.dumps(_clean(data), indent=1, allow_nan=False))
+    text = (f"γ_min over θ2 ∈ [{np.degrees(grid[0]):.1f}, {np.degrees(grid[-1]):.1f}]°: "
+            f"{g.min():.3f} .. {g.max():.3f} (outputs {d.spec.outputs})\n"
+            f"design points by Eq. {'25' if args.delta_n else '20'}: "
+            f"{', '.join(f'{x:.1f}' for x in np.degrees(sel.points))} deg\n"
+            + "\n".join(f"K at {math.degrees(p):.1f}°: γ = {s.gamma:.3f} (γ_min {s.gamma_min:.3f}), "
+                        f"‖F‖ = {np.linalg.norm(s.F):.3g}, ‖L‖ = {np.linalg.norm(s.L):.3g}"
+                        for p, s in zip(d.points, syn)))
+    _emit(args, data, text)
+
+
+def cmd_simulate(args):
+    import numpy as np
+
+    from flexarm_mj.protocols import SENSOR_NAMES, SENSOR_UNITS
+    from flexarm_mj.simulation.runs import simulate
+
+    out = _outdir(args.out) if args.out else None
+    params, plant_params = _params(args)
+    spec = _run_spec(args, args.controller, params, plant_params)
+    res = simulate(spec)
+    m = res.metrics()
+    m.update({"plant": str(spec.plant), "controller": str(spec.controller), "reason": res.reason or None,
+              "run": spec.to_dict(), "version": __version__, "command": " ".join(["flexarm", *sys.argv[1:]])})
+    if out is not None:
+        np.savez(out / f"run_{spec.plant}_{spec.controller}.npz", t=res.t, sensors=res.sensors,
+                 torque=res.torque, tip_ref=res.tip_ref, theta_ref=res.theta_ref,
+                 sensor_names=np.array(SENSOR_NAMES), sensor_units=np.array(SENSOR_UNITS),
+                 units=np.array(json.dumps({"t": "s", "torque": "N m", "tip_ref": "m", "theta_ref": "rad"})),
+                 run=np.array(json.dumps(_clean(m))))
+    status = "stable" if m["stable"] else f"DIVERGED at {m['diverged_at_s']:.3f} s ({res.reason})"
+    text = (f"{spec.plant} / {spec.controller}: tip RMS {m['rms_tip_error_m'] * 100:.2f} cm, "
+            f"max {m['max_tip_error_m'] * 100:.2f} cm, final {m['final_tip_error_m'] * 100:.2f} cm, "
+            f"peak torque {m['peak_torque_Nm']:.2f} N m, {status}")
+    _emit(args, m, text)
+
+
+def cmd_reproduce(args):
+    from flexarm_mj.apps.reproduce import reproduce
+
+    out = _outdir(args.out)
+    params, plant_params = _params(args)
+    res = reproduce(out, quick=args.quick, resume=args.resume, video=not args.no_video,
+                    log=(lambda *a: None) if args.json else print, params=params, plant_params=plant_params)
+    if args.json:
+        print(json.dumps(_clean(res["runs"]), indent=1, allow_nan=False))
+
+
+def _video_path(path: str) -> Path:
+    p = Path(path)
+    if not p.name.lower().endswith((".mp4", ".gif")):
+        raise UsageError(f"--out must be a file ending in .mp4 or .gif, got {path!r}")
+    if p.is_dir():
+        raise UsageError(f"--out {path!r} is a directory; give a file name ending in .mp4 or .gif")
+    _outdir(str(p.parent))
+    return p
+
+
+def cmd_render(args):
+    from flexarm_mj.output.render import render_result
+    from flexarm_mj.simulation.runs import simulate
+
+    try:
+        w, h = (int(x) for x in args.size.lower().split("x"))
+        if not (16 <= w <= 1920 and 16 <= h <= 1080):
+            raise ValueError
+    except ValueError:
+        raise UsageError(f"--size must be WxH with 16 <= W <= 1920 and 16 <= H <= 1080, got {args.size!r}") from None
+    path = _video_path(args.out)
+    params, plant_params = _params(args)
+    spec = _run_spec(args, args.controller, params, plant_params)
+    other_spec = _run_spec(args, args.compare, params, plant_params) if args.compare else None
+    res = simulate(spec)
+    other = simulate(other_spec) if other_spec else None
+    path = render_result(res, path, params=spec.evaluation_params, segments=spec.segments, fps=args.fps, size=(w, h),
+                         other=other, labels=(str(spec.controller), str(args.compare or "")),
+                         log=None if args.json else print)
+    if args.json:
+        print(json.dumps({"video": str(path), "fps": args.fps, "size": [w, h], "version": __version__}))
+
+
+def cmd_sweep(args):
+    from flexarm_mj.studies import load_spec, sweep
+    from flexarm_mj.studies.results import summarize
+
+    spec = load_spec(args.spec)  # validated before any run starts
+    out = _outdir(args.out)
+    rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                 progress=not args.json)
+    summ = summarize(rows)
+    if args.json:
+        print(json.dumps(_clean(summ), indent=1, allow_nan=False))
+    else:
+        for r in summ:
+            print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {100 * r['stable_fraction']:5.1f} %  "
+                  f"median {100 * r['median_rms_tip_error_m']:.2f} cm  p95 {100 * r['p95_rms_tip_error_m']:.2f} cm")
+        print(f"wrote {out}/runs.jsonl, runs.csv, summary.csv and plots")
+
+
+def cmd_certify(args):
+    from flexarm_mj.analysis.certify import certify_design
+
+    out = _outdir(args.out) if args.out else None
+    params, _ = _params(args)
+    res = certify_design(_design_spec(args, params), schemes=tuple(s for s in args.schemes.split(",") if s),
+                         grid_points=args.grid, nu_max=args.nu_max, out=out, log=None if args.json else print,
+                         method=args.method)
+    if args.json:
+        print(json.dumps(_clean(res), indent=1, allow_nan=False))
+
+
+def _scripts_dir() -> Path | None:
+    """scripts/ of the source checkout: beside the package (editable install) or in the
+    current folder."""
+    for cand in (Path(__file__).resolve().parents[2] / "scripts", Path.cwd() / "scripts"):
+        if any(cand.glob("bench_*.py")):
+            return cand
+    return None
+
+
+def cmd_bench(args):
+    import runpy
+
+    scripts = _scripts_dir()
+    if scripts is None:
+        raise UsageError("flexarm bench runs the benchmark scripts of a source checkout (scripts/bench_*.py); "
+                         "run it from the repository's top folder")
+    allowed = sorted(p.stem[len("bench_"):] for p in scripts.glob("bench_*.py"))
+    script = scripts / f"bench_{args.what}.py"
+    if not script.exists():
+        raise UsageError(f"no benchmark {args.what!r}; allowed: {', '.join(allowed)}")
+    sys.argv = [str(script)] + (["--json"] if args.json else [])
+    runpy.run_path(str(script), run_name="__main__")
+
+
+# ------------------------------------------------------------------------------ parser
+def build_parser() -> argparse.ArgumentParser:
+    """The ``flexarm`` parser. Imports the registry and the constants only."""
+    c = constants
+    p = _Parser(prog="flexarm", description="Gain-scheduled H∞ control of a two-link flexible arm "
+                                            "(analytic design model, MuJoCo evaluation plant).")
+    p.add_argument("--version", action="version", version=f"flexarm_mj {__version__}")
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    ctrl_help = "controller: " + ", ".join(controller_names()) + " (lti-DEG at any design point)"
+    plant_help = "plant: " + ", ".join(plant_names()) + " (modelN: assumed modes, N = 4 + 4·modes states)"
+
+    def add_json(sp):
+        sp.add_argument("--json", action="store_true", help="print machine-readable JSON")
+
+    def add_params(sp, plant=False):
+        sp.add_argument("--param", action="append", type=_assignment, metavar="NAME=VALUE", default=None,
+                        help="set an arm parameter of the design model (repeatable), e.g. payload_mass=0.5 or "
+                             "link1.EI=2; names: see flexarm_mj.model.params.param_names()")
+        sp.add_argument("--params", metavar="FILE.toml", default=None,
+                        help="arm parameters from a TOML file (top-level names, [link1]/[link2] tables); "
+                             "--param overrides it")
+        if plant:
+            sp.add_argument("--plant-param", action="append", type=_assignment, metavar="NAME=VALUE", default=None,
+                            help="perturb the evaluation plant only (repeatable): the design keeps --param/--params")
+
+    def add_design(sp):
+        sp.add_argument("--outputs", choices=c.OUTPUTS, default="both",
+                        help="measured outputs of the design: both = tip + joint encoders")
+        sp.add_argument("--weight", choices=c.WEIGHT_NAMES, default="robust",
+                        help="loop shape: robust = this project's 5(s+1)/s·10/(s+10) per input with joint outputs "
+                             f"weighted 0.3; seed = the paper's (s+1e5)/(s+100) (Eq. 41) at γ = {c.PAPER_GAMMA}")
+        sp.add_argument("--gamma", type=_number("--gamma", 1.0, lo_open=True), default=None,
+                        help=f"absolute γ (> 1; default: {c.PAPER_GAMMA} with --weight seed, else 1.1·γ_min)")
+
+    def add_run(sp, plant_default):
+        sp.add_argument("--plant", type=_plant, default=plant_default, help=plant_help)
+        sp.add_argument("--controller", type=_controller, default="scheduled", help=ctrl_help)
+        sp.add_argument("--duration", type=_number("--duration", 0.5, 60.0), default=c.DEFAULT_DURATION_S,
+                        help="move duration, s, in [0.5, 60]")
+        sp.add_argument("--settle", type=_number("--settle", 0.0, 60.0), default=c.SETTLE_S,
+                        help="time after the move, s, in [0, 60]")
+        sp.add_argument("--schedule-on", choices=c.SCHEDULE_ON, default="measured",
+                        help="θ2 for the gains: measured (elbow encoder) or nominal (reference)")
+        sp.add_argument("--segments", type=int, choices=range(2, 101), default=c.DEFAULT_SEGMENTS,
+                        metavar="{2..100}", help="MuJoCo segments per link")
+        sp.add_argument("--table", type=_number("--table", 0, 100_000, integer=True), default=c.GAIN_TABLE_POINTS,
+                        help="gain-table points over the scheduling domain (0: exact gains every tick)")
+
+    sp = sub.add_parser("modes", help="beam and arm natural frequencies")
+    sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=2, metavar="{1..4}",
+                    help="assumed modes per link")
+    sp.add_argument("--theta2", type=float, default=-65.0, help="elbow angle, deg (inside the path's range)")
+    sp.add_argument("--plant", choices=("model", "mujoco"), default="model",
+                    help="model: assumed modes; mujoco: the hinge chains")
+    sp.add_argument("--segments", type=int, choices=range(2, 101), default=c.DEFAULT_SEGMENTS, metavar="{2..100}",
+                    help="MuJoCo segments per link")
+    add_params(sp)
+    add_json(sp)
+    sp.set_defaults(func=cmd_modes)
+
+    sp = sub.add_parser("plant", help="poles, zeros and crossover of the frozen plant P(θ2)")
+    sp.add_argument("--theta2", type=float, default=-65.0, help="elbow angle, deg (inside the path's range)")
+    sp.add_argument("--outputs", choices=c.OUTPUTS, default="tip",
+                    help="outputs of P (tip: the paper's Fig. 2a, u1 → tip)")
+    sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=1, metavar="{1..4}",
+                    help="assumed modes per link (1: the 8-state design model)")
+    add_params(sp)
+    add_json(sp)
+    sp.set_defaults(func=cmd_plant)
+
+    sp = sub.add_parser("design", help="γ_min and distance curves, design points, controllers")
+    sp.add_argument("--grid", type=_number("--grid", 2, 10_000, integer=True), default=200,
+                    help="θ2 grid points, in [2, 10000]")
+    sp.add_argument("--delta-n", type=_number("--delta-n", 0.0, 1.0), default=0.0,
+                    help="unmodelled-dynamics bound ‖Δ_N‖∞ (Eq. 25), in [0, 1]")
+    sp.add_argument("--out", default=None, help="folder to save design.json in")
+    add_design(sp)
+    add_params(sp)
+    add_json(sp)
+    sp.set_defaults(func=cmd_design)
+
+    sp = sub.add_parser("simulate", help="one closed-loop run")
+    add_run(sp, "model8")
+    sp.add_argument("--out", default=None, help="folder to save the time history (.npz) in")
+    add_design(sp)
+    add_params(sp, plant=True)
+    add_json(sp)
+    sp.set_defaults(func=cmd_simulate)
+
+    sp = sub.add_parser("reproduce", help="the paper's Sec. VII end to end: figures, tables, report, video")
+    sp.add_argument("--out", default="results", help="results folder")
+    sp.add_argument("--quick", action="store_true", help="coarser grids, fewer runs of the paper design (CI)")
+    sp.add_argument("--resume", action="store_true", help="reuse finished runs in OUT/runs.jsonl")
+    sp.add_argument("--no-video", action="store_true", help="skip the video and the still")
+    add_params(sp, plant=True)
+    add_json(sp)
+    sp.set_defaults(func=cmd_reproduce)
+
+    sp = sub.add_parser("render", help="offscreen video of a closed-loop run")
+    add_run(sp, "mujoco")
+    sp.add_argument("--compare", type=_controller, default=None, help="second controller, side by side")
+    sp.add_argument("--out", default="flexarm.mp4", help="FILE.mp4 (H.264) or FILE.gif")
+    sp.add_argument("--fps", type=int, choices=range(1, 121), default=30, metavar="{1..120}", help="frames per second")
+    sp.add_argument("--size", default="640x480", help="WxH pixels")
+    add_design(sp)
+    add_params(sp, plant=True)
+    add_json(sp)
+    sp.set_defaults(func=cmd_render)
+
+    sp = sub.add_parser("sweep", help="a model-mismatch study on Dask (resumable)")
+    sp.add_argument("spec", help="study spec (TOML), e.g. scripts/studies/payload_stiffness.toml")
+    sp.add_argument("--out", required=True, help="results folder")
+    sp.add_argument("--workers", type=_number("--workers", 1, 256, integer=True), default=2,
+                    help="local worker processes (1: serial, no Dask)")
+    sp.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    sp.add_argument("--resume", action="store_true", help="redo only the runs missing from OUT/runs.jsonl")
+    add_json(sp)
+    sp.set_defaults(func=cmd_sweep)
+
+    sp = sub.add_parser("certify", help="rate-bounded stability certificate and gain rates per scheme")
+    sp.add_argument("--schemes", default="scheduled,naive", help="comma-separated controllers")
+    sp.add_argument("--grid", type=_number("--grid", 2, 1000, integer=True), default=3,
+                    help="θ2 grid nodes besides the design points and their midpoints, in [2, 1000]")
+    sp.add_argument("--nu-max", type=_number("--nu-max", 0.0, 1e6, lo_open=True), default=10.0,
+                    help="upper end of the rate search, rad/s")
+    sp.add_argument("--method", choices=c.CERTIFY_METHODS, default="sdp",
+                    help="sdp: P(θ) optimised as an LMI with cvxpy/Clarabel, about 15 minutes per scheme on 2 cores; "
+                         "lyapunov: P(θ) fixed by frozen Lyapunov equations, seconds, sound but very conservative")
+    sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")
+    add_design(sp)
+    add_params(sp)
+    add_json(sp)
+    sp.set_defaults(func=cmd_certify)
+
+    sp = sub.add_parser("bench", help="run a benchmark script of the source checkout (numbers and ratios)")
+    sp.add_argument("what", help="model | design | scheduling | mujoco | render | sweep | cli (scripts/bench_WHAT.py)")
+    add_json(sp)
+    sp.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv=None) -> int:
+    """Run ``flexarm`` with argv (default sys.argv[1:]); returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        args.func(args)
+    except FlexarmError as exc:  # bad input or a named failure: one line
+        print(f"flexarm: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _entry() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

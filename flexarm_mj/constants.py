@@ -1,0 +1,45 @@
+"""The numbers every run shares, in one place (no imports: the CLI reads them for its help).
+
+Reports print these values from here; a run description (:class:`~flexarm_mj.RunSpec`)
+takes its defaults from here.
+"""
+
+#: MuJoCo physics step, s (implicitfast; the hinge chains' fastest bending modes at N = 20
+#: stay far inside its stability region).
+SIM_DT = 1e-4
+#: Control period, s (1 kHz, zero-order hold).
+CONTROL_DT = 1e-3
+#: Actuator limits |u1|, |u2|, N m, on every plant alike: far above the 0.6 N m the default
+#: move needs and the ~10 N m feedback transients, a direct-drive hub motor's range.
+TORQUE_LIMITS = (50.0, 20.0)
+#: Time a run continues after the move ends, s.
+SETTLE_S = 1.0
+#: The paper's γ (Sec. VII).
+PAPER_GAMMA = 4.6
+#: The paper's design points θ2 (Sec. VII), deg. "−36°" is the paper's rounding of the
+#: path's end (−36.39°), to which it snaps.
+PAPER_POINTS_DEG = (-90.0, -65.0, -36.0)
+#: Default move duration, s. The paper does not give it; 4 s keeps the Gaussian profile's
+#: peak tip speed (0.55 m/s) well below what excites the ~3 rad/s first mode.
+DEFAULT_DURATION_S = 4.0
+#: Size of the gain table of the runtime controller over the scheduling domain (0: exact
+#: online evaluation every tick).
+GAIN_TABLE_POINTS = 401
+#: MuJoCo bending segments per link.
+DEFAULT_SEGMENTS = 10
+#: What a scheduled controller reads θ2 from: the elbow encoder, or the reference.
+SCHEDULE_ON = ("measured", "nominal")
+#: Measured outputs a design can use: tip [X_p, Y_p] (m), joints [θ1, θ2] (rad), or both.
+OUTPUTS = ("tip", "joints", "both")
+#: Named loop shapes (precompensator W1, and W2 where it has one): the paper's W_s of
+#: Eq. 41, this project's robust shape, or none (identity).
+WEIGHT_NAMES = ("seed", "robust", "none")
+#: Rate-certificate methods: an SDP over P(θ) (cvxpy/Clarabel), or P(θ) fixed by frozen
+#: Lyapunov equations.
+CERTIFY_METHODS = ("sdp", "lyapunov")
+#: Largest tip error, m, before a run is stopped as diverged.
+MAX_TIP_ERROR_M = 0.5
+
+__all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
+           "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
+           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS"]

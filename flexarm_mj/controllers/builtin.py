@@ -1,0 +1,136 @@
+"""The built-in controllers, built from a run description, and the caches that share their
+designs between runs.
+
+A controller factory (built-in or yours, see :mod:`flexarm_mj.registry`) receives a
+:class:`ControllerContext`: the typed controller name, the design, the control period, the
+gain-table size and what θ2 is scheduled on. Designs and banks of discretised controllers
+are cached under exactly the values they depend on (the :class:`DesignSpec`; the design,
+the control period and the table size), so two runs can never disagree about them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+from flexarm_mj.constants import CONTROL_DT, GAIN_TABLE_POINTS
+from flexarm_mj.controllers.runtime import DiscreteSchedule, FeedbackController, FeedForward
+from flexarm_mj.design import ArmDesign, DesignSpec
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.registry import ControllerSpec, parse_controller
+from flexarm_mj.scheduling import (
+    DesignPoint,
+    LTIScheduler,
+    NaiveScheduler,
+    PaperScheduler,
+    Scheduler,
+    SwitchingScheduler,
+)
+
+__all__ = ["ControllerContext", "ControllerBank", "arm_design", "controller_bank", "make_feedforward",
+           "make_feedback"]
+
+# The law behind each built-in feedback kind of the registry.
+_LAWS = {"scheduled": PaperScheduler, "naive": NaiveScheduler, "switching": SwitchingScheduler}
+
+
+@lru_cache(maxsize=16)
+def arm_design(spec: DesignSpec) -> ArmDesign:
+    """The :class:`ArmDesign` of a spec, built once per process and shared."""
+    return ArmDesign(spec)
+
+
+@lru_cache(maxsize=32)
+def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
+                    table: int = GAIN_TABLE_POINTS) -> ControllerBank:
+    """The :class:`ControllerBank` of a design at a control period (s) and table size,
+    built once per process and shared."""
+    return ControllerBank(arm_design(design), control_dt, table)
+
+
+class ControllerBank:
+    """Every built-in scheme of one design, discretised at one control period, built once.
+
+    Args:
+        design: the ArmDesign.  control_dt: s.  table: gain-table points (0: exact).
+    """
+
+    def __init__(self, design: ArmDesign, control_dt: float = CONTROL_DT, table: int = GAIN_TABLE_POINTS):
+        if not (isinstance(control_dt, (int, float)) and control_dt > 0):
+            raise ParameterError(f"control_dt must be > 0 s, got {control_dt!r}")
+        self.design = design
+        self.control_dt = float(control_dt)
+        self.table = table
+        self.points = [DesignPoint.from_synthesis(p, design.synthesis(p)) for p in design.points]
+        self._sched: dict[str, DiscreteSchedule] = {}
+
+    def scheduler(self, controller: ControllerSpec | str) -> Scheduler:
+        """The scheduling law of a built-in feedback scheme (``scheduled``, ``naive``,
+        ``switching``, ``lti-DEG``) on this design."""
+        spec = parse_controller(controller)
+        fam = self.design.shaped_matrices
+        if spec.kind == "lti":
+            return LTIScheduler(self.points, fam, spec.point_index(self.design.spec.points_deg))
+        if spec.kind not in _LAWS:
+            raise ParameterError(f"controller {spec!s} is not a built-in scheduling scheme; "
+                                 f"allowed: {', '.join(sorted(_LAWS))}, lti-DEG")
+        return _LAWS[spec.kind](self.points, fam)
+
+    def schedule(self, controller: ControllerSpec | str) -> DiscreteSchedule:
+        """The discretised controller of a scheme (its gain table), built once."""
+        key = str(parse_controller(controller))
+        if key not in self._sched:
+            self._sched[key] = DiscreteSchedule(self.scheduler(key), self.design.W1_matrices, self.control_dt,
+                                                table=self.table, W2=self.design.W2)
+        return self._sched[key]
+
+    def feedback(self, controller: ControllerSpec | str, schedule_on: str = "measured") -> FeedbackController:
+        """A fresh runtime controller of the scheme (its own state, the shared table)."""
+        return FeedbackController(self.design.ref, self.schedule(controller), self.design.spec.outputs, schedule_on)
+
+    def feedforward(self) -> FeedForward:
+        """The rigid feed-forward alone."""
+        return FeedForward(self.design.ref, self.control_dt)
+
+
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a controller factory is given.
+
+    Attributes:
+        controller: the typed name being built.  design: the design spec (model, loop
+            shape, points, γ, the reference line).  control_dt: s.  table: gain-table
+            points (0: exact).  schedule_on: "measured" or "nominal".
+    """
+
+    controller: ControllerSpec
+    design: DesignSpec
+    control_dt: float = CONTROL_DT
+    table: int = GAIN_TABLE_POINTS
+    schedule_on: str = "measured"
+
+    def arm_design(self) -> ArmDesign:
+        """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""
+        return arm_design(self.design)
+
+    def bank(self) -> ControllerBank:
+        """The (cached) bank of built-in schemes at this control period and table."""
+        return controller_bank(self.design, self.control_dt, self.table)
+
+    @property
+    def reference(self):
+        """The reference motion (:class:`~flexarm_mj.model.trajectory.ReferenceMotion`):
+        ``sample(t)`` gives tip, joint angles, rates, accelerations and the rigid
+        feed-forward torque at times t (s)."""
+        return self.arm_design().ref
+
+
+def make_feedforward(ctx: ControllerContext) -> FeedForward:
+    """Factory of ``ff``."""
+    return FeedForward(ctx.reference, ctx.control_dt)
+
+
+def make_feedback(ctx: ControllerContext) -> FeedbackController:
+    """Factory of every built-in feedback scheme: the bank's controller for ctx.controller."""
+    return ctx.bank().feedback(ctx.controller, ctx.schedule_on)
+

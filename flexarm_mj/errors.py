@@ -1,0 +1,44 @@
+"""The package's exceptions: one hierarchy under :class:`FlexarmError`.
+
+The ``flexarm`` command line turns every :class:`FlexarmError` into exit status 2 and one
+line; anything else is a bug and keeps its traceback. Each class also derives from the
+built-in exception a Python user would catch for the same situation (``ValueError`` for
+bad input, ``ArithmeticError`` for a numerical failure, ``RuntimeError`` for a run that
+cannot go on), so ``except ValueError`` keeps working.
+"""
+
+from __future__ import annotations
+
+__all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "RenderError"]
+
+
+class FlexarmError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class ParameterError(FlexarmError, ValueError):
+    """A value given to the package is outside what it accepts; the message names the
+    parameter and the allowed range or choices. Raised before any work starts."""
+
+
+class NumericalError(FlexarmError, ArithmeticError):
+    """A computation has no (unique, well-conditioned) answer for the data given: a
+    Riccati equation without a stabilizing solution, a singular Sylvester equation."""
+
+
+class SimulationDiverged(FlexarmError, RuntimeError):
+    """The simulation left the physically meaningful range; says when and why.
+
+    Attributes:
+        time: simulated time of the divergence, s.  reason: what was exceeded.
+    """
+
+    def __init__(self, time: float, reason: str):
+        self.time = float(time)
+        self.reason = reason
+        super().__init__(f"simulation diverged at t = {time:.4f} s: {reason}")
+
+
+class RenderError(FlexarmError, RuntimeError):
+    """No OpenGL context could be made for offscreen rendering, or a video could not be
+    written."""

@@ -1,0 +1,164 @@
+"""One closed-loop run from one typed description: :class:`RunSpec` -> :func:`simulate`.
+
+Everything a run depends on is a field of the spec: the plant and controller (typed names
+from the registry), the design, the evaluation plant's parameters, the control period, the
+settle time, the gain table, the sampled-data options. The plant and the controller are
+both built from it, at the same control period; designs are cached by their spec, so a run
+never mixes values from two sources.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from flexarm_mj.constants import (
+    CONTROL_DT,
+    DEFAULT_SEGMENTS,
+    GAIN_TABLE_POINTS,
+    SCHEDULE_ON,
+    SETTLE_S,
+    TORQUE_LIMITS,
+)
+from flexarm_mj.design import DesignSpec
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.params import ArmParams
+from flexarm_mj.protocols import Controller, Plant
+from flexarm_mj.registry import ControllerSpec, PlantSpec, parse_controller, parse_plant, resolve_factory
+from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
+
+__all__ = ["RunSpec", "make_plant", "make_controller", "initial_q", "simulate", "with_duration"]
+
+def _number(name: str, value, lo: float, hi: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(f"RunSpec.{name} must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ParameterError(f"RunSpec.{name} must be in [{lo:g}, {hi:g}], got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One closed-loop run.
+
+    Attributes:
+        plant: plant name or PlantSpec (``model8``, ``model12``, ``mujoco``, yours).
+        controller: controller name or ControllerSpec (``ff``, ``lti-65``, ``naive``,
+            ``switching``, ``scheduled``, yours). Strings are parsed into specs.
+        design: the design (model, outputs, loop shape, points, γ, reference line).
+        plant_params: the evaluation plant's arm (None: the design model's, with the
+            plant's number of modes); lets a study perturb the plant, not the design.
+        control_dt: control period, s, in [1e-5, 0.05] (an integer multiple of the
+            MuJoCo physics step on MuJoCo).  settle: s after the move, >= 0.
+        schedule_on: "measured" (elbow encoder) | "nominal" (reference θ2).
+        table: gain-table points (0: exact online evaluation every tick).
+        segments: MuJoCo segments per link, 2..100.  options: sampled-data effects; by
+            default the actuator limits TORQUE_LIMITS on every plant alike.
+    """
+
+    plant: PlantSpec | str = "model8"
+    controller: ControllerSpec | str = "scheduled"
+    design: DesignSpec = field(default_factory=DesignSpec)
+    plant_params: ArmParams | None = None
+    control_dt: float = CONTROL_DT
+    settle: float = SETTLE_S
+    schedule_on: str = "measured"
+    table: int = GAIN_TABLE_POINTS
+    segments: int = DEFAULT_SEGMENTS
+    options: LoopOptions = field(default_factory=lambda: LoopOptions(torque_limit=TORQUE_LIMITS))
+
+    def __post_init__(self):
+        object.__setattr__(self, "plant", parse_plant(self.plant))
+        object.__setattr__(self, "controller", parse_controller(self.controller))
+        if not isinstance(self.design, DesignSpec):
+            raise ParameterError(f"RunSpec.design must be a DesignSpec, got {type(self.design).__name__}")
+        if self.plant_params is not None and not isinstance(self.plant_params, ArmParams):
+            raise ParameterError(f"RunSpec.plant_params must be an ArmParams or None, "
+                                 f"got {type(self.plant_params).__name__}")
+        _number("control_dt", self.control_dt, 1e-5, 0.05)
+        _number("settle", self.settle, 0.0, 3600.0)
+        if self.schedule_on not in SCHEDULE_ON:
+            raise ParameterError(f"RunSpec.schedule_on must be one of {SCHEDULE_ON}, got {self.schedule_on!r}")
+        t = self.table
+        if isinstance(t, bool) or not isinstance(t, int) or (t != 0 and not 2 <= t <= 100_000):
+            raise ParameterError(f"RunSpec.table must be 0 (exact gains) or an integer in [2, 100000], got {t!r}")
+        s = self.segments
+        if isinstance(s, bool) or not isinstance(s, int) or not 2 <= s <= 100:
+            raise ParameterError(f"RunSpec.segments must be an integer in [2, 100], got {s!r}")
+        if not isinstance(self.options, LoopOptions):
+            raise ParameterError(f"RunSpec.options must be a LoopOptions, got {type(self.options).__name__}")
+        if self.controller.kind == "lti":
+            self.controller.point_index(self.design.points_deg)  # refuse a point the design lacks, now
+
+    @property
+    def t_final(self) -> float:
+        """Run length, s: the move plus the settle time."""
+        return self.design.line.duration + self.settle
+
+    @property
+    def evaluation_params(self) -> ArmParams:
+        """The evaluation plant's arm: plant_params, or the design model's."""
+        return self.plant_params or self.design.params
+
+    def to_dict(self) -> dict:
+        """Every field as JSON-serialisable values (names as strings, parameters in full)."""
+        d = self.design
+        return {"plant": str(self.plant), "controller": str(self.controller),
+                "design": {"outputs": d.outputs, "weight": d.weight, "points_deg": list(d.points_deg),
+                           "gamma": d.gamma, "factor": d.factor, "params": d.params.to_dict(),
+                           "line": {"start": list(d.line.start), "end": list(d.line.end),
+                                    "duration_s": d.line.duration, "width": d.line.width}},
+                "plant_params": self.evaluation_params.to_dict(), "control_dt_s": self.control_dt,
+                "settle_s": self.settle, "schedule_on": self.schedule_on, "table": self.table,
+                "segments": self.segments,
+                "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
+                            "delay": self.options.delay,
+                            "torque_limit_Nm": (None if self.options.torque_limit is None
+                                                else np.broadcast_to(self.options.torque_limit, (2,)).tolist()),
+                            "max_tip_error_m": self.options.max_tip_error,
+                            "max_saturation_s": self.options.max_saturation_s, "seed": self.options.seed}}
+
+
+def make_plant(spec: RunSpec) -> Plant:
+    """The evaluation plant of a run (from the registry), at the spec's control period."""
+    plant = resolve_factory(spec.plant.entry)(spec, spec.evaluation_params)
+    if abs(float(plant.control_dt) - spec.control_dt) > 1e-12 * spec.control_dt:
+        raise ParameterError(f"plant {spec.plant!s} was built at control_dt = {plant.control_dt:g} s, "
+                             f"the run asks for {spec.control_dt:g} s")
+    return plant
+
+
+def make_controller(spec: RunSpec) -> Controller:
+    """The run's controller (from the registry), at the spec's control period."""
+    from flexarm_mj.controllers.builtin import ControllerContext
+
+    ctx = ControllerContext(spec.controller, spec.design, spec.control_dt, spec.table, spec.schedule_on)
+    return resolve_factory(spec.controller.entry)(ctx)
+
+
+def initial_q(spec: RunSpec) -> np.ndarray:
+    """[θ1, θ2] at the reference's start, rad (flexible coordinates at rest: zero)."""
+    from flexarm_mj.controllers.builtin import arm_design
+
+    return np.asarray(arm_design(spec.design).ref.joints(0.0)[0], dtype=float)
+
+
+def simulate(spec: RunSpec) -> LoopResult:
+    """Run one (plant, controller) pair as the spec describes; returns the LoopResult, its
+    metrics in ``.metrics()`` and the full run description in ``.meta["run"]``."""
+    from flexarm_mj.controllers.builtin import arm_design
+
+    plant = make_plant(spec)
+    controller = make_controller(spec)
+    plant.reset(initial_q(spec))
+    res = run_loop(plant, controller, spec.t_final, reference=arm_design(spec.design).ref, options=spec.options)
+    res.meta.update({"plant": str(spec.plant), "controller": str(spec.controller), "run": spec.to_dict()})
+    return res
+
+
+def with_duration(spec: RunSpec, duration: float) -> RunSpec:
+    """The same run on a move of another duration (s)."""
+    return replace(spec, design=replace(spec.design, line=replace(spec.design.line, duration=duration)))
+
