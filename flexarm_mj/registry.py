@@ -35,7 +35,7 @@ from flexarm_mj.errors import ParameterError
 __all__ = ["ControllerSpec", "PlantSpec", "ControllerEntry", "PlantEntry", "register_controller",
            "register_plant", "unregister", "parse_controller", "parse_plant", "controller_names",
            "feedback_names", "scheduling_names", "plant_names", "controller_entry", "plant_entry",
-           "CONTROLLER_ROLES", "resolve_factory"]
+           "CONTROLLER_ROLES", "resolve_factory", "load_plugins"]
 
 #: What a controller does, for listings: rigid feed-forward alone, one fixed LTI design,
 #: gains scheduled along θ2, or brought by the user.
@@ -299,6 +299,36 @@ register_plant("model", "flexarm_mj.plants.analytic:make_analytic_plant",
 register_plant("mujoco", "flexarm_mj.plants.mujoco:make_mujoco_plant",
                description="MuJoCo hinge-chain arm")
 _BUILTIN_NAMES = frozenset(_CONTROLLERS) | frozenset(_PLANTS)
+
+
+def load_plugins(modules=()) -> list[str]:
+    """Import plugin modules that register controllers or plants: the given module names,
+    those in the environment variable FLEXARM_PLUGINS (comma-separated), and every entry
+    point of the group ``flexarm_mj.plugins`` of installed packages. Returns the names
+    loaded; a module that cannot be imported is a ParameterError naming it."""
+    import os
+    from importlib.metadata import entry_points
+
+    names = [m.strip() for m in (*modules, *os.environ.get("FLEXARM_PLUGINS", "").split(",")) if m and m.strip()]
+    loaded = []
+    for name in names:
+        if name in _LOADED:
+            continue
+        try:
+            importlib.import_module(name)
+        except ImportError as exc:
+            raise ParameterError(f"plugin {name!r} cannot be imported ({exc}); is it on PYTHONPATH?") from None
+        _LOADED.add(name)
+        loaded.append(name)
+    for ep in entry_points(group="flexarm_mj.plugins"):
+        if ep.value not in _LOADED:
+            ep.load()
+            _LOADED.add(ep.value)
+            loaded.append(ep.value)
+    return loaded
+
+
+_LOADED: set[str] = set()
 
 
 def resolve_factory(entry: ControllerEntry | PlantEntry) -> Callable:

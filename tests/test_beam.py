@@ -1,5 +1,5 @@
 """Clamped-free beam modes against tabulated values (Blevins, Formulas for Natural
-Frequency and Mode Shape, Table 8-1) and the seed link's frequencies (DESIGN.md)."""
+Frequency and Mode Shape, Table 8-1) and the seed link's frequencies ω_j = (β_j l)² √(EI/(ρ l⁴)) from the paper's link data."""
 
 import math
 

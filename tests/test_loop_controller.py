@@ -52,7 +52,7 @@ def test_discrete_frozen_loop_keeps_continuous_decay(bank):
     for name in ("scheduled", "naive", "lti-65"):
         sch = bank.schedule(name)
         for th in np.radians([-90, -70, -50, -36.39]):
-            th = d.ref.clamp_theta2(th)
+            th = d.domain.clamp(th)
             A, B, C = d.plant(th).A, d.plant(th).B, d.plant(th).C
             rho = discrete_frozen_radius((np.asarray(A), np.asarray(B), np.asarray(C)), sch, th)
             assert rho < 1

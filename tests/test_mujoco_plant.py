@@ -14,7 +14,7 @@ from flexarm_mj.plants.base import SimulationDiverged
 from flexarm_mj.plants.mjcf import MODELS_DIR, build_beam_spec, build_model, model_xml, rest_frequencies, scene_xml
 from flexarm_mj.plants.mujoco import MujocoPlant
 
-EB = np.array([10.742, 67.316, 188.49])  # Euler–Bernoulli clamped-free, seed link (DESIGN.md)
+EB = np.array([10.742, 67.316, 188.49])  # Euler–Bernoulli clamped-free, seed link: (β_j l)² √(EI/(ρ l⁴))
 
 
 def test_committed_xml_matches_generator():

@@ -225,8 +225,8 @@ def cmd_design(args):
 
     from flexarm_mj.controllers.builtin import arm_design
 
-    out = _outdir(args.out) if args.out else None
     params, _ = _params(args)
+    out = _outdir(args.out) if args.out else None
     d = arm_design(_design_spec(args, params))
     grid = d.theta2_grid(args.grid)
     g = d.gamma_min_curve(grid)
@@ -257,9 +257,9 @@ def cmd_simulate(args):
     from flexarm_mj.protocols import SENSOR_NAMES, SENSOR_UNITS
     from flexarm_mj.simulation.runs import simulate
 
-    out = _outdir(args.out) if args.out else None
     params, plant_params = _params(args)
     spec = _run_spec(args, args.controller, params, plant_params)
+    out = _outdir(args.out) if args.out else None
     res = simulate(spec)
     m = res.metrics()
     m.update({"plant": str(spec.plant), "controller": str(spec.controller), "reason": res.reason or None,
@@ -280,8 +280,8 @@ def cmd_simulate(args):
 def cmd_reproduce(args):
     from flexarm_mj.apps.reproduce import reproduce
 
-    out = _outdir(args.out)
     params, plant_params = _params(args)
+    out = _outdir(args.out)
     res = reproduce(out, quick=args.quick, resume=args.resume, video=not args.no_video,
                     log=(lambda *a: None) if args.json else print, params=params, plant_params=plant_params)
     if args.json:
@@ -308,10 +308,10 @@ def cmd_render(args):
             raise ValueError
     except ValueError:
         raise UsageError(f"--size must be WxH with 16 <= W <= 1920 and 16 <= H <= 1080, got {args.size!r}") from None
-    path = _video_path(args.out)
     params, plant_params = _params(args)
     spec = _run_spec(args, args.controller, params, plant_params)
     other_spec = _run_spec(args, args.compare, params, plant_params) if args.compare else None
+    path = _video_path(args.out)
     res = simulate(spec)
     other = simulate(other_spec) if other_spec else None
     path = render_result(res, path, params=spec.evaluation_params, segments=spec.segments, fps=args.fps, size=(w, h),
@@ -342,8 +342,8 @@ def cmd_sweep(args):
 def cmd_certify(args):
     from flexarm_mj.analysis.certify import certify_design
 
-    out = _outdir(args.out) if args.out else None
     params, _ = _params(args)
+    out = _outdir(args.out) if args.out else None
     res = certify_design(_design_spec(args, params), schemes=tuple(s for s in args.schemes.split(",") if s),
                          grid_points=args.grid, nu_max=args.nu_max, out=out, log=None if args.json else print,
                          method=args.method)
@@ -382,6 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="flexarm", description="Gain-scheduled H∞ control of a two-link flexible arm "
                                             "(analytic design model, MuJoCo evaluation plant).")
     p.add_argument("--version", action="version", version=f"flexarm_mj {__version__}")
+    p.add_argument("--plugin", action="append", metavar="MODULE", default=None,
+                   help="import MODULE first, to register your controllers and plants (repeatable; also "
+                        "FLEXARM_PLUGINS=mod1,mod2 and the 'flexarm_mj.plugins' entry-point group)")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     ctrl_help = "controller: " + ", ".join(controller_names()) + " (lti-DEG at any design point)"
     plant_help = "plant: " + ", ".join(plant_names()) + " (modelN: assumed modes, N = 4 + 4·modes states)"
@@ -516,10 +519,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _plugin_args(argv) -> list[str]:
+    """The --plugin MODULE values, read before the parser is built: a plugin registers
+    the names the parser then accepts."""
+    out = []
+    for i, a in enumerate(argv):
+        if a == "--plugin" and i + 1 < len(argv):
+            out.append(argv[i + 1])
+        elif a.startswith("--plugin="):
+            out.append(a.split("=", 1)[1])
+    return out
+
+
 def main(argv=None) -> int:
     """Run ``flexarm`` with argv (default sys.argv[1:]); returns the exit status."""
-    parser = build_parser()
+    from flexarm_mj.registry import load_plugins
+
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        load_plugins(_plugin_args(argv))
+        parser = build_parser()
         args = parser.parse_args(argv)
         args.func(args)
     except FlexarmError as exc:  # bad input or a named failure: one line

@@ -181,6 +181,7 @@ class ArmDesign:
         return self._syn[theta2]
 
     def designs(self) -> list[NCFSynthesis]:
+        """The NCF designs at the design points, in order."""
         return [self.synthesis(p) for p in self.points]
 
     def gamma_min_curve(self, grid) -> np.ndarray:
@@ -193,8 +194,11 @@ class ArmDesign:
         return np.array([coprime_distance(ref, self.shaped(float(t))) for t in grid])
 
     def select_points(self, grid, delta_n: float = 0.0) -> DesignPointSelection:
+        """Design points by Eq. 20 (delta_n = 0) or Eq. 25 on a θ2 grid (rad)."""
         return select_design_points(self.shaped, grid, delta_n=delta_n)
 
     def theta2_grid(self, n: int = 200) -> np.ndarray:
+        """n equally spaced θ2 (rad) over the path's monotone range (the plant family's,
+        which the design points lie in), shape (n,)."""
         lo, hi = self.ref.theta2_range
         return np.linspace(lo, hi, n)

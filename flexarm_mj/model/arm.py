@@ -1,6 +1,6 @@
 """The analytic assumed-modes model of the planar two-link flexible arm (Eq. 1).
 
-Generalised coordinates (DESIGN.md conventions), n = ``params.n_modes`` modes per link:
+Generalised coordinates (the README's conventions), n = ``params.n_modes`` modes per link:
 
     q = [θ1, θ2, η1,1..η1,n, η2,1..η2,n]           (rad, rad, m·(1/m) ... dimensionless)
 

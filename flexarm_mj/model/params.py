@@ -118,6 +118,7 @@ class ArmParams:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """Every field, links as nested dicts (JSON-serialisable; :meth:`from_dict` reads it)."""
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
@@ -153,6 +154,7 @@ class ArmParams:
 
     @classmethod
     def from_dict(cls, data: dict) -> "ArmParams":
+        """ArmParams from :meth:`to_dict`'s form (every field optional; unknown ones refused)."""
         known = {f.name for f in fields(cls)}
         unknown = set(data) - known
         if unknown:

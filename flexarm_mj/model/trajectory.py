@@ -217,10 +217,6 @@ class ReferenceMotion:
         lo, hi = min(a, e), max(a, e)
         return (max(lo, lo_b), min(hi, hi_b))
 
-    def clamp_theta2(self, theta2: float) -> float:
-        lo, hi = self.theta2_range
-        return float(min(max(theta2, lo), hi))
-
     def configuration_at_theta2(self, theta2: float) -> np.ndarray:
         """(θ1, θ2) of the path configuration with this θ2 on the monotone part, rad.
 

@@ -32,6 +32,7 @@ class Job:
     inputs: dict
     seed: int
     design: dict
+    plugins: tuple = ()
 
 
 def expand_jobs(spec: StudySpec) -> list[Job]:
@@ -53,7 +54,7 @@ def expand_jobs(spec: StudySpec) -> list[Job]:
         for plant in spec.plants:
             for ctrl in spec.controllers:
                 jobs.append(Job(id=f"{plant}/{ctrl}/{i:05d}", plant=plant, controller=ctrl, inputs=pt,
-                                seed=spec.seed + i, design=dict(spec.design)))
+                                seed=spec.seed + i, design=dict(spec.design), plugins=spec.plugins))
     return jobs
 
 
@@ -112,11 +113,13 @@ def run_spec(job: Job):
 
 def run_job(job: Job) -> dict:
     """Run one job; returns its row (metrics, or the error that stopped it)."""
+    from flexarm_mj.registry import load_plugins
     from flexarm_mj.simulation.runs import simulate
 
     t0 = time.perf_counter()
     row = {"id": job.id, "plant": job.plant, "controller": job.controller, "seed": job.seed, **job.inputs}
     try:
+        load_plugins(job.plugins)  # a Dask worker process registers the study's own names too
         res = simulate(run_spec(job))
         row.update(res.metrics())
         row["error"] = res.reason or None

@@ -3,8 +3,10 @@
 TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
 
     name = "payload_stiffness"          # the study's name (required)
-    plants = ["model12"]                # evaluation plants: model8, model12, mujoco
-    controllers = ["scheduled", "naive", "lti-65"]
+    plants = ["model12"]                # evaluation plants: model8, model12, mujoco, yours
+    controllers = ["scheduled", "naive", "lti-65"]   # any registered name, yours too
+    plugins = ["my_controllers"]        # modules that register your controllers/plants
+                                        # (imported here and in every Dask worker)
     samples = 0                         # 0: full grid over the grid dimensions;
                                         # N > 0: N random draws from the distributions
     seed = 0                            # base seed (run i uses seed + i)
@@ -28,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.registry import parse_controller, parse_plant
+from flexarm_mj.registry import load_plugins, parse_controller, parse_plant
 
 __all__ = ["DIMENSIONS", "Dimension", "StudySpec", "load_spec"]
 
@@ -126,10 +128,15 @@ class StudySpec:
     samples: int = 0
     seed: int = 0
     design: dict = field(default_factory=dict)
+    plugins: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("name: required, a non-empty string")
+        if isinstance(self.plugins, str) or not all(isinstance(m, str) for m in self.plugins):
+            raise ParameterError(f"plugins must be a list of module names, got {self.plugins!r}")
+        object.__setattr__(self, "plugins", tuple(self.plugins))
+        load_plugins(self.plugins)  # they register the controller and plant names checked next
         for what, parse, items in (("plants", parse_plant, self.plants), ("controllers", parse_controller,
                                                                           self.controllers)):
             for x in items:
@@ -154,7 +161,8 @@ class StudySpec:
 
     @classmethod
     def from_dict(cls, data: dict) -> "StudySpec":
-        known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design"}
+        """A StudySpec from the TOML schema's data (see the module docstring)."""
+        known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design", "plugins"}
         unknown = set(data) - known
         if unknown:
             raise ParameterError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
@@ -172,15 +180,17 @@ class StudySpec:
         return cls(name=data["name"], plants=tuple(data.get("plants", cls.plants)),
                    controllers=tuple(data.get("controllers", cls.controllers)), dimensions=tuple(dims),
                    samples=int(data.get("samples", 0)), seed=int(data.get("seed", 0)),
-                   design=dict(data.get("design", {})))
+                   design=dict(data.get("design", {})), plugins=tuple(data.get("plugins", ())))
 
     def to_dict(self) -> dict:
+        """The spec as plain data (what spec.json records; :meth:`from_dict` reads it)."""
         dims = {}
         for d in self.dimensions:
             dims[d.name] = ({"grid": list(d.grid)} if d.grid is not None else
                             {k: getattr(d, k) for k in ("dist", "low", "high", "mean", "std") if getattr(d, k) is not None})
         return {"name": self.name, "plants": list(self.plants), "controllers": list(self.controllers),
-                "samples": self.samples, "seed": self.seed, "design": dict(self.design), "dimensions": dims}
+                "samples": self.samples, "seed": self.seed, "design": dict(self.design), "dimensions": dims,
+                "plugins": list(self.plugins)}
 
 
 def load_spec(path) -> StudySpec:
