@@ -9,7 +9,8 @@ cannot go on), so ``except ValueError`` keeps working.
 
 from __future__ import annotations
 
-__all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "RenderError"]
+__all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "RenderError", "StoreError",
+           "ClusterError"]
 
 
 class FlexarmError(Exception):
@@ -42,3 +43,13 @@ class SimulationDiverged(FlexarmError, RuntimeError):
 class RenderError(FlexarmError, RuntimeError):
     """No OpenGL context could be made for offscreen rendering, or a video could not be
     written."""
+
+
+class StoreError(FlexarmError, RuntimeError):
+    """A results folder cannot be used as asked: another process writes it, it belongs to
+    another study, its spec changed, or the disk refused a write. The message says which,
+    and what to do; nothing in the folder was lost."""
+
+
+class ClusterError(FlexarmError, ConnectionError):
+    """A Dask scheduler could not be reached, or a cluster could not be started."""

@@ -30,3 +30,21 @@ def report(title: str, rows: list[tuple[str, float, str]], ratios: list[tuple[st
         print(f"  {n:<{w}}  {v:12.4g} {u}")
     for n, v in ratios:
         print(f"  ratio {n}: {v:.3g}")
+
+
+def update_readme(key: str, markdown: str) -> None:
+    """With --readme: replace the README block between ``<!-- bench:KEY -->`` and
+    ``<!-- /bench:KEY -->`` by ``markdown`` (the numbers are written by the run, not typed)."""
+    if "--readme" not in sys.argv:
+        return
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "README.md"
+    text = path.read_text()
+    start, end = f"<!-- bench:{key} -->", f"<!-- /bench:{key} -->"
+    if start not in text or end not in text:
+        raise SystemExit(f"README.md has no {start} ... {end} block")
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    path.write_text(f"{head}{start}\n{markdown.strip()}\n{end}{tail}")
+    print(f"README.md: block {key!r} updated")

@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, timeit  # noqa: E402
+from _bench import report, timeit, update_readme  # noqa: E402
 
 from flexarm_mj.controllers import controller_bank  # noqa: E402
 from flexarm_mj.design import DesignSpec  # noqa: E402
@@ -32,6 +32,13 @@ def main():
         ("table worst relative error between nodes, Γ", err["Gamma"], ""),
         ("table worst relative error between nodes, C_K", err["C_K"], ""),
     ], [("exact / table", t_exact / t_ds), ("online F, L / 200 µs target", t_on / 200e-6)])
+    update_readme("scheduling", "\n".join([
+        "| what | measured | target |", "|---|---|---|",
+        f"| online F(θ2), L(θ2), paper's law, exact | {t_on * 1e6:.0f} µs | < 200 µs |",
+        f"| exact discretised controller (Φ, Γ, C_K): law + expm | {t_exact * 1e6:.0f} µs | |",
+        f"| runtime gain table (Φ, Γ, C_K), {ds.table} points | {t_ds * 1e6:.1f} µs ({t_exact / t_ds:.0f}× faster) | < 20 µs |",
+        f"| table vs exact, worst relative error between nodes (Φ / Γ / C_K) | "
+        f"{err['Phi']:.1e} / {err['Gamma']:.1e} / {err['C_K']:.1e} | < 1e-3 (tested) |"]))
 
 
 if __name__ == "__main__":

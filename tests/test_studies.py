@@ -1,11 +1,5 @@
-"""Studies: spec validation, Dask vs serial equality, kill and resume."""
+"""Studies: spec validation, Dask vs serial equality (kill and resume: test_store.py)."""
 
-import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 
@@ -63,43 +57,9 @@ def test_local_cluster_equals_serial(tmp_path):
     assert (tmp_path / "dask" / "summary.csv").exists() and (tmp_path / "dask" / "runs.csv").exists()
 
 
-def test_kill_and_resume(tmp_path):
-    spec_path = tmp_path / "s.toml"
-    spec_path.write_text("""
-name = "killme"
-plants = ["model8"]
-controllers = ["ff"]
-[design]
-weight = "robust"
-[dimensions.duration]
-grid = [0.5]
-[dimensions.payload_mass]
-grid = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
-""")
-    out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec_path), "--out", str(out), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    runs = out / "runs.jsonl"
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if runs.exists() and len(runs.read_text().splitlines()) >= 3:
-            break
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    before = [json.loads(x) for x in runs.read_text().splitlines() if x.strip().endswith("}")]
-    assert 3 <= len(before) < 8
-    spec = load_spec(spec_path)
-    rows = sweep(spec, out, workers=1, resume=True, progress=False)
-    after = [json.loads(x) for x in runs.read_text().splitlines() if x.strip()]
-    ids = [r["id"] for r in after]
-    assert len(ids) == len(set(ids)) == 8  # nothing finished was redone
-    full = sweep(spec, tmp_path / "full", workers=1, progress=False)
-    assert _stable_part(rows) == _stable_part(full)
-
-
 def test_failing_run_recorded_not_fatal(tmp_path):
     spec = StudySpec.from_dict({**SMALL, "dimensions": {"duration": {"grid": [0.5]},
                                                         "EI1_pct": {"grid": [-90.0]}}})
     rows = sweep(spec, tmp_path, workers=1, progress=False)
-    assert len(rows) == 2 and all("error" in r for r in rows)
+    assert len(rows) == 2 and all(r["status"] in ("diverged", "error") for r in rows)
+    assert all(r.get("reason") or r.get("exception") for r in rows)

@@ -87,7 +87,7 @@ def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
                                 "dimensions": {"payload_mass": {"grid": [0.05, 0.1]}}})
     rows = sweep(spec, tmp_path, workers=1, progress=False)
     assert sorted({r["controller"] for r in rows}) == sorted([pd, "ff"]) and len(rows) == 4
-    assert all(r["stable"] and r["error"] is None for r in rows)
+    assert all(r["status"] == "stable" for r in rows)
     csv = (tmp_path / "summary.csv").read_text()
     assert f"model8,{pd}," in csv and "model8,ff," in csv
 
@@ -220,7 +220,8 @@ def test_report_prints_the_constants_from_their_module(tmp_path):
     from flexarm_mj import constants
     from flexarm_mj.apps.reproduce import _report
 
-    specs = {"paper": flexarm_mj.paper_spec(), "robust": DesignSpec()}
+    specs = {tag: RunSpec(controller="ff", design=sp).to_dict()["design"]
+             for tag, sp in (("paper", flexarm_mj.paper_spec()), ("robust", DesignSpec()))}
     info = {"gamma_min_at_paper_points": [4.0], "outputs": "both", "gamma_min_other_outputs": {},
             "design_points_deg": [-90.0], "gamma_used": [4.6]}
     frozen = {k: {"scheduled": {"max_abscissa": -1.0, "stable_everywhere": True,
@@ -387,7 +388,7 @@ def test_repository_cites_only_files_it_has():
     for f in tracked:
         if f.endswith((".py", ".md", ".toml")) and (ROOT / f).exists():
             src = (ROOT / f).read_text(errors="replace")
-            assert "DESIGN.md" not in src, f
+            assert "DESIGN" + ".md" not in src, f  # the architecture notes are not in the repository
             cited |= {m for m in re.findall(r"\b((?:scripts|tests|models|flexarm_mj)/[\w./-]+\.(?:py|toml|xml|png))",
                                             src) if not re.search(r"[*A-Z]{2,}|_X\.", m)}
     missing = sorted(c for c in cited if not (ROOT / c).exists())
@@ -398,7 +399,7 @@ def test_points_are_named_by_magnitude():
     assert controller_names(PAPER_POINTS_DEG)[1:4] == ("lti-90", "lti-65", "lti-36")
 
 
-LAYERS = ("constants", "errors", "registry", "protocols", "model", "robust", "scheduling", "design", "controllers",
+LAYERS = ("constants", "errors", "registry", "protocols", "storage", "model", "robust", "scheduling", "design", "controllers",
           "plants", "simulation", "output", "analysis", "studies", "apps")
 
 

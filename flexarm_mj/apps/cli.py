@@ -108,13 +108,23 @@ def _emit(args, data: dict, text: str) -> None:
     print(json.dumps(_clean(data), indent=1, allow_nan=False) if args.json else text)
 
 
-def _outdir(path: str) -> Path:
+def _outdir(path: str, create: bool = True) -> Path:
+    """The output folder, checked writable before any work; created only when ``create``
+    (a store creates its own folder once it has checked what the folder holds)."""
+    import tempfile
+
     p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"output folder {path!r} is a file; choose a folder for --out")
+    probe_in = p
+    while not probe_in.exists():
+        probe_in = probe_in.parent
     try:
-        p.mkdir(parents=True, exist_ok=True)
-        probe = p / ".write_test"
-        probe.write_text("")
-        probe.unlink()
+        if not probe_in.is_dir():
+            raise NotADirectoryError(20, "not a directory")
+        tempfile.TemporaryFile(dir=probe_in).close()
+        if create:
+            p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"output folder {path!r} is not writable ({exc.strerror}); choose a writable --out") from None
     return p
@@ -281,8 +291,8 @@ def cmd_reproduce(args):
     from flexarm_mj.apps.reproduce import reproduce
 
     params, plant_params = _params(args)
-    out = _outdir(args.out)
-    res = reproduce(out, quick=args.quick, resume=args.resume, video=not args.no_video,
+    out = _outdir(args.out, create=False)
+    res = reproduce(out, quick=args.quick, intent=_intent(args), video=not args.no_video,
                     log=(lambda *a: None) if args.json else print, params=params, plant_params=plant_params)
     if args.json:
         print(json.dumps(_clean(res["runs"]), indent=1, allow_nan=False))
@@ -321,22 +331,59 @@ def cmd_render(args):
         print(json.dumps({"video": str(path), "fps": args.fps, "size": [w, h], "version": __version__}))
 
 
+def _intent(args) -> str:
+    chosen = [k for k in ("resume", "extend", "replace") if getattr(args, k, False)]
+    if len(chosen) > 1:
+        raise UsageError(f"choose one of --resume, --extend, --replace, got {', '.join('--' + c for c in chosen)}")
+    return chosen[0] if chosen else "new"
+
+
+def _cm(x) -> str:
+    return "–" if x is None else f"{100 * x:.2f} cm"
+
+
 def cmd_sweep(args):
     from flexarm_mj.studies import load_spec, sweep
     from flexarm_mj.studies.results import summarize
 
+    intent = _intent(args)
     spec = load_spec(args.spec)  # validated before any run starts
-    out = _outdir(args.out)
-    rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                 progress=not args.json)
+    out = _outdir(args.out, create=False)
+    rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, intent=intent, yes=args.yes,
+                 progress=not args.json and not args.quiet, log=None if args.quiet else _stderr)
     summ = summarize(rows)
     if args.json:
         print(json.dumps(_clean(summ), indent=1, allow_nan=False))
     else:
         for r in summ:
-            print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {100 * r['stable_fraction']:5.1f} %  "
-                  f"median {100 * r['median_rms_tip_error_m']:.2f} cm  p95 {100 * r['p95_rms_tip_error_m']:.2f} cm")
-        print(f"wrote {out}/runs.jsonl, runs.csv, summary.csv and plots")
+            print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {r['stable']:4d}  "
+                  f"diverged {r['diverged']:4d}  errors {r['errors']:3d}  median {_cm(r['median_rms_tip_error_m'])}  "
+                  f"p95 {_cm(r['p95_rms_tip_error_m'])}")
+        print(f"wrote {out}/results.sqlite (the store), runs.csv, summary.csv, summary.json and plots")
+
+
+def cmd_report(args):
+    from flexarm_mj.storage import read_owner
+
+    owner = read_owner(args.folder)
+    if owner is None:
+        raise UsageError(f"{args.folder} holds no results store (results.sqlite)")
+    if owner["kind"] == "study":
+        from flexarm_mj.studies.results import regenerate
+
+        rows = regenerate(args.folder)
+    else:
+        from flexarm_mj.apps.reproduce import regenerate
+
+        rows = regenerate(args.folder)
+    if args.json:
+        print(json.dumps({"folder": str(args.folder), "owner": owner["kind"], "runs": len(rows)}))
+    else:
+        print(f"regenerated the derived files of {args.folder} ({owner['kind']}, {len(rows)} runs) from its store")
+
+
+def _stderr(msg: str) -> None:
+    print(msg, file=sys.stderr)
 
 
 def cmd_certify(args):
@@ -388,6 +435,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     ctrl_help = "controller: " + ", ".join(controller_names()) + " (lti-DEG at any design point)"
     plant_help = "plant: " + ", ".join(plant_names()) + " (modelN: assumed modes, N = 4 + 4·modes states)"
+
+    def add_intent(sp):
+        g = sp.add_mutually_exclusive_group()
+        g.add_argument("--resume", action="store_true",
+                       help="continue the same spec in OUT: run only what its store does not hold")
+        g.add_argument("--extend", action="store_true",
+                       help="add this (changed) spec's runs to OUT, keeping the runs already there")
+        g.add_argument("--replace", action="store_true",
+                       help="start OUT over; its old store is kept beside as results.replaced-TIME.sqlite")
 
     def add_json(sp):
         sp.add_argument("--json", action="store_true", help="print machine-readable JSON")
@@ -470,7 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("reproduce", help="the paper's Sec. VII end to end: figures, tables, report, video")
     sp.add_argument("--out", default="results", help="results folder")
     sp.add_argument("--quick", action="store_true", help="coarser grids, fewer runs of the paper design (CI)")
-    sp.add_argument("--resume", action="store_true", help="reuse finished runs in OUT/runs.jsonl")
+    add_intent(sp)
     sp.add_argument("--no-video", action="store_true", help="skip the video and the still")
     add_params(sp, plant=True)
     add_json(sp)
@@ -493,9 +549,17 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--workers", type=_number("--workers", 1, 256, integer=True), default=2,
                     help="local worker processes (1: serial, no Dask)")
     sp.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
-    sp.add_argument("--resume", action="store_true", help="redo only the runs missing from OUT/runs.jsonl")
+    add_intent(sp)
+    sp.add_argument("--yes", action="store_true",
+                    help="launch a study of more than 2000 runs (its run count and time estimate are printed first)")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar and no estimate")
     add_json(sp)
     sp.set_defaults(func=cmd_sweep)
+
+    sp = sub.add_parser("report", help="rewrite a results folder's tables, report and figures from its store alone")
+    sp.add_argument("folder", help="a folder written by flexarm sweep or flexarm reproduce")
+    add_json(sp)
+    sp.set_defaults(func=cmd_report)
 
     sp = sub.add_parser("certify", help="rate-bounded stability certificate and gain rates per scheme")
     sp.add_argument("--schemes", default="scheduled,naive", help="comma-separated controllers")

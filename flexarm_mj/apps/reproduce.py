@@ -1,37 +1,58 @@
-"""`flexarm reproduce`: the paper's Sec. VII end to end, into one results folder."""
+"""`flexarm reproduce`: the paper's Sec. VII end to end, into one results folder.
+
+Three phases. Compute: the design curves, the frozen-point certificates, and every
+(design, plant, controller) run. Store: each finished run is committed at once to the
+folder's results store (:mod:`flexarm_mj.storage`; the runs the figures show with their
+time histories), and the design and certificate data beside them. Derive: every table,
+figure, JSON file and the report are drawn from the stored data alone and written
+atomically, so ``flexarm report DIR`` rewrites them without computing anything, and
+``--resume`` redoes no finished run.
+"""
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from flexarm_mj import constants
+from flexarm_mj import __version__, constants
 from flexarm_mj.constants import PAPER_GAMMA
 from flexarm_mj.controllers.builtin import ControllerBank, controller_bank
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
-from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.output import plots
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
 from flexarm_mj.scheduling import frozen_stability_report
+from flexarm_mj.simulation.loop import LoopResult
 from flexarm_mj.simulation.runs import RunSpec, simulate
+from flexarm_mj.storage import ResultStore, atomic_write_text, load, run_key
 
-__all__ = ["reproduce", "SUMMARY_FIELDS"]
+__all__ = ["reproduce", "regenerate", "figure_schemes", "SUMMARY_FIELDS"]
 
-SUMMARY_FIELDS = ("design", "plant", "controller", "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m",
-                  "final_tip_error_m", "peak_torque_Nm", "saturated_fraction", "duration_s", "wall_s", "reason")
+SUMMARY_FIELDS = ("design", "plant", "controller", "status", "stable", "diverged_at_s", "rms_tip_error_m",
+                  "max_tip_error_m", "final_tip_error_m", "peak_torque_Nm", "saturated_fraction", "duration_s",
+                  "wall_s", "reason")
+_TRACKING = (("model8", "fig5_design_model"), ("model12", "fig6_evaluation_model"), ("mujoco", "fig7_mujoco"))
 
 
-def _design_section(design: ArmDesign, robust: ArmDesign, out: Path, n_grid: int, log) -> dict:
+def figure_schemes(points_deg) -> tuple[str, ...]:
+    """What the tracking figures show: feed-forward, the paper's law, naive interpolation
+    and the LTI controller at the middle design point (``lti-65`` for the paper's)."""
+    mid = [n for n in controller_names(points_deg) if n.startswith("lti-")][len(points_deg) // 2]
+    return ("ff", "scheduled", "naive", mid)
+
+
+# ----------------------------------------------------------------------- compute
+def _design_section(design: ArmDesign, robust: ArmDesign, n_grid: int, log) -> dict:
+    """The design curves (Figs. 2-4) and design facts, as plain data."""
     grid = design.theta2_grid(n_grid)
     deg = np.degrees(grid)
     t0 = time.perf_counter()
@@ -50,12 +71,6 @@ def _design_section(design: ArmDesign, robust: ArmDesign, out: Path, n_grid: int
     alt["γ_min, robust loop shape (this project)"] = robust.gamma_min_curve(sub_grid)
     th_typ = design.points[1] if len(design.points) > 1 else design.points[0]
     P_tip = frozen_plant(design.arm, th_typ, "tip", design.ref)
-    plots.fig_loop_gains(P_tip, shape_plant(P_tip, design.W1), out / "fig2_loop_gains.png",
-                         theta2_deg=math.degrees(th_typ))
-    plots.fig_gamma_min(deg, gmin, out / "fig3_gamma_min.png", gamma=PAPER_GAMMA,
-                        extra={k: np.interp(deg, np.degrees(sub_grid), v) for k, v in alt.items()})
-    plots.fig_distance(deg, dist, 1.0 / gmin[0], out / "fig4_distance.png",
-                       points_deg=np.degrees(design.points))
     syn = design.designs()
     info = {
         "outputs": design.spec.outputs,
@@ -67,94 +82,167 @@ def _design_section(design: ArmDesign, robust: ArmDesign, out: Path, n_grid: int
         "gamma_min_at_paper_points": [s.gamma_min for s in syn],
         "gamma_used": [s.gamma for s in syn],
         "gamma_min_other_outputs": {k: float(np.max(v)) for k, v in alt.items()},
+        "gamma_min_other_curves": {k: np.interp(deg, np.degrees(sub_grid), v).tolist() for k, v in alt.items()},
+        "loop_gains": {"theta2_deg": math.degrees(th_typ), **plots.loop_gain_data(P_tip, shape_plant(P_tip, design.W1))},
         "curves_wall_s": t_curves,
     }
     log(f"design: γ_min {gmin.min():.3f}..{gmin.max():.3f} ({design.spec.outputs} outputs); "
         f"Eq. 20 selects {len(sel.points)} points; curves in {t_curves:.2f} s")
-    (out / "design.json").write_text(json.dumps(info, indent=1))
     return info
 
 
-def figure_schemes(points_deg) -> tuple[str, ...]:
-    """What the tracking figures show: feed-forward, the paper's law, naive interpolation
-    and the LTI controller at the middle design point (``lti-65`` for the paper's)."""
-    mid = [n for n in controller_names(points_deg) if n.startswith("lti-")][len(points_deg) // 2]
-    return ("ff", "scheduled", "naive", mid)
-
-
-def _frozen_section(bank: ControllerBank, out: Path, n_grid: int, log, tag: str) -> dict:
+def _frozen_section(bank: ControllerBank, n_grid: int, log, tag: str) -> tuple[dict, dict]:
+    """(table, curves) of the frozen-point certificates of every feedback scheme."""
     grid = bank.design.domain.grid(n_grid)
-    reports = {}
-    for name in feedback_names(bank.design.spec.points_deg):
-        reports[name] = frozen_stability_report(bank.scheduler(name), grid)
-    plots.fig_frozen(reports, out / f"frozen_certificates_{tag}.png", points_deg=np.degrees(bank.design.points))
+    reports = {name: frozen_stability_report(bank.scheduler(name), grid)
+               for name in feedback_names(bank.design.spec.points_deg)}
     table = {n: {"stable_everywhere": r.stable, "max_abscissa": float(r.abscissa.max()),
                  "intervals": r.interval_minima(bank.design.points),
                  "max_cond_TF": None if r.cond_TF is None else float(r.cond_TF.max()),
                  "max_cond_TL": None if r.cond_TL is None else float(r.cond_TL.max())}
              for n, r in reports.items()}
+    curves = {n: {"theta_deg": np.degrees(r.theta).tolist(), "abscissa": r.abscissa.tolist(),
+                  "margin": None if r.margin is None else r.margin.tolist()} for n, r in reports.items()}
     log(f"frozen ({tag}): " + ", ".join(f"{n} {'stable' if t['stable_everywhere'] else 'UNSTABLE'}"
                                f" (min margin {min(i['min_margin'] for i in t['intervals']):.3f})"
                                for n, t in table.items()))
-    return table
+    return table, curves
 
 
-def _runs_section(specs: dict, out: Path, plants, resume: bool, log, quick: bool = False, plant_params=None):
-    """Every (design, plant, controller) run; each row is appended to runs.jsonl as it
-    finishes, and --resume reuses the rows found there."""
-    rows_path = out / "runs.jsonl"
-    done = {}
-    if resume and rows_path.exists():
-        for line in rows_path.read_text().splitlines():
-            if line.strip():
-                row = json.loads(line)
-                done[(row["design"], row["plant"], row["controller"])] = row
-    elif rows_path.exists():
-        rows_path.unlink()
-    results = {}
-    rows = []
-    # --quick runs the paper's design with the schemes its figures show only.
+def _history(res: LoopResult) -> bytes:
+    buf = io.BytesIO()
+    arrays = {k: getattr(res, k) for k in ("t", "sensors", "torque", "tip_ref", "theta_ref")}
+    if res.q is not None:
+        arrays["q"] = res.q
+    np.savez_compressed(buf, diverged_at=np.array(np.nan if res.diverged_at is None else res.diverged_at),
+                        reason=np.array(res.reason), **arrays)
+    return buf.getvalue()
+
+
+def _from_history(blob: bytes) -> LoopResult:
+    z = np.load(io.BytesIO(blob))
+    d = float(z["diverged_at"])
+    return LoopResult(t=z["t"], sensors=z["sensors"], torque=z["torque"], tip_ref=z["tip_ref"], theta_ref=z["theta_ref"],
+                      q=z["q"] if "q" in z.files else None, diverged_at=None if math.isnan(d) else d,
+                      reason=str(z["reason"]))
+
+
+def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params) -> list[dict]:
+    """Every (design, plant, controller) run, committed to the store as it finishes; a run
+    the store already holds is read, not redone."""
     shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
+    # --quick runs the paper's design with the schemes its figures show only.
     jobs = [(d, p, c) for d, sp in specs.items() for p in plants for c in controller_names(sp.points_deg)
             if not (quick and d == "paper" and c not in shown[d])]
-    with open(rows_path, "a") as fh:
-        for key in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
-            tag, plant, ctrl = key
-            # Figures need the time histories: rerun what they show even when resuming.
-            need_hist = ctrl in shown[tag]
-            if key in done and not need_hist:
-                rows.append(done[key])
-                continue
+    done = store.keys()
+    rows = []
+    for tag, plant, ctrl in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
+        spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params)
+        key = run_key({"design_tag": tag, "run": spec.to_dict()})
+        if key not in done:
             t0 = time.perf_counter()
-            res = simulate(RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params))
-            m = res.metrics()
-            row = {"design": tag, "plant": plant, "controller": ctrl, **m, "wall_s": time.perf_counter() - t0,
-                   "reason": res.reason}
-            results[key] = res
-            rows.append(row)
-            if key not in done:
-                fh.write(json.dumps(row) + "\n")
-                fh.flush()
-    figs = (("model8", "fig5_design_model"), ("model12", "fig6_evaluation_model"), ("mujoco", "fig7_mujoco"))
-    for tag in specs:
-        for plant, fig in figs:
-            sel = {c: results[(tag, plant, c)] for c in shown[tag] if (tag, plant, c) in results}
-            if sel:
-                plots.fig_tracking(sel, out / f"{fig}_{tag}.png", title=f"{tag} design, plant {plant}")
-    with open(out / "summary.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=SUMMARY_FIELDS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: r.get(k) for k in SUMMARY_FIELDS})
-    (out / "summary.json").write_text(json.dumps(rows, indent=1))
-    for r in rows:
+            res = simulate(spec)
+            row = {"design": tag, "plant": plant, "controller": ctrl, **res.metrics(),
+                   "wall_s": time.perf_counter() - t0, "reason": res.reason or None}
+            store.add(key, row, history=_history(res) if ctrl in shown[tag] else None, run_id=f"{tag}/{plant}/{ctrl}")
+        rows.append(key)
+    out = {r["key"]: r for r in store.rows(set(rows))}
+    result = [out[k] for k in rows]
+    for r in result:
         status = "stable" if r["stable"] else f"diverged at {r['diverged_at_s']:.3f} s"
         log(f"  {r['design']:6s} {r['plant']:8s} {r['controller']:10s} rms {r['rms_tip_error_m']:.4f} m, "
             f"max {r['max_tip_error_m']:.4f} m, peak {r['peak_torque_Nm']:.2f} N m, {status}")
-    return rows, results
+    return result
 
 
-def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list, wall: float, quick: bool):
+# ----------------------------------------------------------------------- derive
+def _csv(rows) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=SUMMARY_FIELDS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k) for k in SUMMARY_FIELDS})
+    return buf.getvalue()
+
+
+def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, video: bool, quick: bool, log) -> None:
+    """Every derived file from stored data: design.json, frozen.json, summary.csv/json,
+    Figs. 2-7, the frozen-certificate figures, report.md, the video and its still."""
+    design, frozen, curves, specs = meta["design"], meta["frozen"], meta["frozen_curves"], meta["specs"]
+    atomic_write_text(out / "design.json", json.dumps(design, indent=1, allow_nan=False))
+    atomic_write_text(out / "frozen.json", json.dumps(frozen, indent=1, allow_nan=False))
+    atomic_write_text(out / "summary.csv", _csv(rows))
+    atomic_write_text(out / "summary.json", json.dumps(rows, indent=1, allow_nan=False))
+    lg = design["loop_gains"]
+    plots.fig_loop_gains(lg, out / "fig2_loop_gains.png", theta2_deg=lg["theta2_deg"])
+    plots.fig_gamma_min(design["theta2_deg"], design["gamma_min"], out / "fig3_gamma_min.png", gamma=PAPER_GAMMA,
+                        extra=design["gamma_min_other_curves"])
+    plots.fig_distance(design["theta2_deg"], design["distance_from_first"], 1.0 / design["gamma_min"][0],
+                       out / "fig4_distance.png", points_deg=design["paper_points_deg"])
+    for tag, sp in specs.items():
+        plots.fig_frozen(curves[tag], out / f"frozen_certificates_{tag}.png", points_deg=design["paper_points_deg"],
+                         title=f"{tag} design")
+        for plant, fig in _TRACKING:
+            sel = {c: histories[(tag, plant, c)] for c in figure_schemes(sp["points_deg"]) if (tag, plant, c) in histories}
+            if sel:
+                plots.fig_tracking(sel, out / f"{fig}_{tag}.png", title=f"{tag} design, plant {plant}")
+    _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"))
+    res = histories.get(("robust", "mujoco", "scheduled"))
+    if video and res is not None and res.q is not None:
+        try:
+            from PIL import Image
+
+            from flexarm_mj.output.render import render_frames, render_result
+            from flexarm_mj.storage import atomic_path
+
+            params = ArmParams.from_dict(meta.get("plant_params") or specs["robust"]["params"])
+            still = render_frames(res, params=params, size=(640, 480), times=[3.0],
+                                  caption="robust design, scheduled, MuJoCo")[0]
+            with atomic_path(out / "frame.png") as tmp:
+                Image.fromarray(still).save(tmp, format="PNG")
+            render_result(res, out / "flexarm_mujoco.mp4", params=params, size=(320, 240) if quick else (640, 480),
+                          fps=15 if quick else 30, log=log, labels=("robust design, scheduled, MuJoCo", ""))
+        except Exception as exc:  # the video is a bonus; say why it is missing
+            log(f"video skipped: {exc}")
+
+
+def _histories(store_or_rows, get_blob) -> dict:
+    out = {}
+    for r in store_or_rows:
+        blob = get_blob(r["key"])
+        if blob is not None:
+            out[(r["design"], r["plant"], r["controller"])] = _from_history(blob)
+    return out
+
+
+def regenerate(out, video: bool = False, log=print) -> list[dict]:
+    """Rewrite every derived file of a reproduce folder from its store alone (no design,
+    no run is computed); returns the rows. The video only when ``video``."""
+    from flexarm_mj.errors import StoreError
+    from flexarm_mj.storage.store import DB_NAME, _connect
+
+    out = Path(out)
+    owner, rows, meta = load(out)
+    if owner.get("kind") != "reproduce":
+        raise StoreError(f"{out} is not a reproduce folder (its owner is {owner.get('kind')!r})")
+    con = _connect(out / DB_NAME, readonly=True)
+    try:
+        hist = _histories(rows, lambda k: (con.execute("SELECT history FROM runs WHERE key = ?", (k,)).fetchone()
+                                           or (None,))[0])
+    finally:
+        con.close()
+    keys = meta.get("run_keys")
+    if keys:
+        by = {r["key"]: r for r in rows}
+        rows = [by[k] for k in keys if k in by]
+    _write_derived(out, meta, rows, hist, video, bool(owner["spec"].get("quick")), log)
+    return rows
+
+
+def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list, wall: float, quick: bool,
+            plant_params: dict | None = None):
+    """report.md: the paper's claims beside the measured numbers, every table and assumption;
+    ``specs`` are the designs as plain data (RunSpec.to_dict()["design"] form)."""
     by = {(r["design"], r["plant"], r["controller"]): r for r in rows}
 
     def cell(d, p, c):
@@ -165,7 +253,7 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
                 else f"diverged {r['diverged_at_s']:.2f} s")
 
     order_p = plant_names()
-    order_c = controller_names(next(iter(specs.values())).points_deg)
+    order_c = controller_names(next(iter(specs.values()))["points_deg"])
     plants = sorted({r["plant"] for r in rows}, key=lambda p: order_p.index(p) if p in order_p else len(order_p))
     ctrls = sorted({r["controller"] for r in rows}, key=lambda c: order_c.index(c) if c in order_c else len(order_c))
     g = design_info["gamma_min_at_paper_points"]
@@ -205,60 +293,63 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
         lines += ["", "Smallest frozen NCF margin between design points: "
                   + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + "."]
     spec = next(iter(specs.values()))
-    lines += ["", "## Assumptions", "", "Arm parameters (seed link data + this project's choices, or --param / --params):", "",
-              "```json", json.dumps(asdict(spec.params), indent=1), "```", ""]
+    lines += ["", "## Assumptions", "", "Arm parameters of the design model (seed link data + this project's choices, "
+              "or --param / --params):", "", "```json", json.dumps(spec["params"], indent=1), "```", ""]
+    if plant_params and plant_params != spec["params"]:
+        lines += ["Evaluation plants' arm (--plant-param):", "", "```json", json.dumps(plant_params, indent=1), "```", ""]
     for tag, sp in specs.items():
-        lines.append(f"- {tag}: outputs `{sp.outputs}`, weight `{sp.weight}`, points {list(sp.points_deg)} deg, "
-                     f"γ = {sp.gamma if sp.gamma is not None else f'{sp.factor}·γ_min'}")
+        gamma = sp["gamma"] if sp["gamma"] is not None else f"{sp['factor']}·γ_min"
+        lines.append(f"- {tag}: outputs `{sp['outputs']}`, weight `{sp['weight']}`, points {list(sp['points_deg'])} deg, "
+                     f"γ = {gamma}")
     lim = constants.TORQUE_LIMITS
-    lines += [f"- move {spec.line.duration} s from {spec.line.start} to {spec.line.end}, Gaussian speed σ/T = "
-              f"{spec.line.width:.3f}, then {constants.SETTLE_S:g} s of settling; control every "
+    line = spec["line"]
+    lines += [f"- move {line['duration_s']} s from {tuple(line['start'])} to {tuple(line['end'])}, Gaussian speed σ/T = "
+              f"{line['width']:.3f}, then {constants.SETTLE_S:g} s of settling; control every "
               f"{constants.CONTROL_DT * 1e3:g} ms ({1 / constants.CONTROL_DT:g} Hz) with zero-order hold; MuJoCo physics "
               f"step {constants.SIM_DT:g} s; scheduled on the measured θ2 with a {constants.GAIN_TABLE_POINTS}-point gain "
               f"table; torque limits ±{lim[0]:g} / ±{lim[1]:g} N m on every plant; the paper's γ = {PAPER_GAMMA}.", ""]
-    (out / "report.md").write_text("\n".join(lines))
+    atomic_write_text(out / "report.md", "\n".join(lines))
 
 
-def reproduce(out: str | Path = "results", quick: bool = False, resume: bool = False,
-              video: bool = True, log=print, params: ArmParams | None = None,
-              plant_params: ArmParams | None = None) -> dict:
+def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
+              log=print, params: ArmParams | None = None, plant_params: ArmParams | None = None,
+              resume: bool = False) -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
 
-    quick: coarser grids (CI, about a minute). params: the design model's arm (default
-    seed_params()); plant_params: the evaluation plants' arm (default: params)."""
+    quick: coarser grids (CI, about a minute). intent: how to open ``out`` ("new",
+    "resume", "extend", "replace"; see :class:`~flexarm_mj.storage.ResultStore`), checked
+    before any computation; ``resume=True`` means "resume". params: the design model's arm
+    (default seed_params()); plant_params: the evaluation plants' arm (default: params)."""
     t0 = time.perf_counter()
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    intent = "resume" if resume else intent
     base = {} if params is None else {"params": params}
     specs = {"paper": paper_spec(**base), "robust": DesignSpec(**base)}
-    designs = {k: controller_bank(v).design for k, v in specs.items()}
-    arm_info = AssumedModesArm(specs["paper"].params)
-    log(f"arm: flexible frequencies at θ2 = −65°: "
-        f"{np.round(arm_info.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
-    design_info = _design_section(designs["paper"], designs["robust"], out, 60 if quick else 200, log)
-    frozen = {k: _frozen_section(controller_bank(sp), out, 60 if quick else 500, log, k) for k, sp in specs.items()}
-    (out / "frozen.json").write_text(json.dumps(frozen, indent=1))
-    rows, results = _runs_section(specs, out, plant_names(), resume, log, quick, plant_params)
-    if video:
-        try:
-            from flexarm_mj.output.render import render_result
-
-            res = results.get(("robust", "mujoco", "scheduled"))
-            if res is not None:
-                from PIL import Image
-
-                from flexarm_mj.output.render import render_frames
-
-                still = render_frames(res, params=specs["robust"].params, size=(640, 480), times=[3.0],
-                                      caption="robust design, scheduled, MuJoCo")[0]
-                Image.fromarray(still).save(out / "frame.png")
-                render_result(res, out / "flexarm_mujoco.mp4", params=specs["robust"].params,
-                              size=(320, 240) if quick else (640, 480), fps=15 if quick else 30, log=log,
-                              labels=("robust design, scheduled, MuJoCo", ""))
-        except Exception as exc:  # the video is a bonus; say why it is missing
-            log(f"video skipped: {exc}")
+    plain = {tag: RunSpec(controller="ff", design=sp).to_dict()["design"] for tag, sp in specs.items()}
+    owner = {"kind": "reproduce", "name": "reproduce",
+             "spec": {"quick": quick, "designs": plain,
+                      "plant_params": None if plant_params is None else plant_params.to_dict()}}
+    with ResultStore(out, owner, intent) as store:  # refuses a folder it may not write, before any work
+        designs = {k: controller_bank(v).design for k, v in specs.items()}
+        log(f"arm: flexible frequencies at θ2 = −65°: "
+            f"{np.round(designs['paper'].arm.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
+        design_info = _design_section(designs["paper"], designs["robust"], 60 if quick else 200, log)
+        frozen, curves = {}, {}
+        for k, sp in specs.items():
+            frozen[k], curves[k] = _frozen_section(controller_bank(sp), 60 if quick else 500, log, k)
+        store.put_meta("design", design_info)
+        store.put_meta("frozen", frozen)
+        store.put_meta("frozen_curves", curves)
+        store.put_meta("specs", plain)
+        store.put_meta("plant_params", None if plant_params is None else plant_params.to_dict())
+        store.put_meta("version", __version__)
+        rows = _runs_section(specs, store, plant_names(), log, quick, plant_params)
+        store.put_meta("run_keys", [r["key"] for r in rows])
+        store.put_meta("wall_s", time.perf_counter() - t0)
+        meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s")}
+        hist = _histories(rows, store.history)
+        _write_derived(out, meta, rows, hist, video, quick, log)
     wall = time.perf_counter() - t0
-    _report(out, specs, design_info, frozen, rows, wall, quick)
     log(f"wrote {out}/ in {wall:.0f} s")
     return {"design": design_info, "frozen": frozen, "runs": rows, "wall_s": wall}

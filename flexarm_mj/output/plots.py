@@ -10,32 +10,47 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen", "fig_gain_rates"]
+__all__ = ["loop_gain_data", "fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen", "fig_gain_rates"]
 
 
 def _save(fig, path) -> Path:
+    """Save a figure as PNG atomically (a reader never sees a half-written file)."""
+    from flexarm_mj.storage import atomic_path
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, format="png")
+    finally:
+        plt.close(fig)
     return path
 
 
-def fig_loop_gains(P, Ps, path, w=None, theta2_deg=None):
-    """Fig. 2: magnitude from u1 to X_p and Y_p, unshaped (a) and shaped (b)."""
-    w = np.logspace(-1, 3, 800) if w is None else w
+def loop_gain_data(P, Ps, w=None) -> dict:
+    """|P(jω)| and |Ps(jω)| from u1 to X_p and Y_p (m / N m) on ω (rad/s): Fig. 2's data."""
+    w = np.logspace(-1, 3, 800) if w is None else np.asarray(w, dtype=float)
+    return {"w": w.tolist(), "unshaped": np.abs(P(1j * w))[:2, 0, :].tolist(),
+            "shaped": np.abs(Ps(1j * w))[:2, 0, :].tolist()}
+
+
+def fig_loop_gains(data: dict, path, theta2_deg=None):
+    """Fig. 2: magnitude from u1 to X_p and Y_p, unshaped (a) and shaped (b), from
+    :func:`loop_gain_data`."""
+    w = np.asarray(data["w"])
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
-    for ax, G, title in ((axes[0], P, "a) unshaped"), (axes[1], Ps, "b) shaped")):
-        fr = np.abs(G(1j * w))
+    for ax, key, title in ((axes[0], "unshaped", "a) unshaped P"), (axes[1], "shaped", "b) shaped P·W1")):
+        fr = np.asarray(data[key])
         for i, lab in enumerate(("X_p", "Y_p")):
-            ax.loglog(w, fr[i, 0, :], label=f"u1 → {lab}")
+            ax.loglog(w, fr[i], label=f"u1 → {lab}")
         ax.axhline(1.0, color="k", lw=0.6)
         ax.set_xlabel("frequency (rad/s)")
         ax.set_title(title + (f", θ2 = {theta2_deg:.0f}°" if theta2_deg is not None else ""))
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     axes[0].set_ylabel("magnitude (m / N m)")
+    axes[1].set_ylabel("magnitude of P·W1 (m / N m)")
     return _save(fig, path)
 
 
@@ -62,8 +77,8 @@ def fig_distance(theta2_deg, dist, eps_first, path, points_deg=(), extra: dict |
     for lab, y in (extra or {}).items():
         ax.plot(theta2_deg, y, "--", label=lab)
     ax.axhline(eps_first, color="r", lw=0.8, ls=":", label=f"ε_max at first point = {eps_first:.3f}")
-    for p in points_deg:
-        ax.axvline(p, color="g", lw=0.6, alpha=0.6)
+    for i, p in enumerate(points_deg):
+        ax.axvline(p, color="g", lw=0.6, alpha=0.6, label="the paper's design points" if i == 0 else None)
     ax.set_xlabel("θ2 (deg)")
     ax.set_ylabel("distance")
     ax.grid(True, alpha=0.3)
@@ -93,14 +108,16 @@ def fig_tracking(results: dict, path, title: str = ""):
     return _save(fig, path)
 
 
-def fig_frozen(reports: dict, path, points_deg=()):
-    """Frozen-point certificates: spectral abscissa and NCF margin along θ2 per scheme."""
+def fig_frozen(curves: dict, path, points_deg=(), title: str = ""):
+    """Frozen-point certificates: spectral abscissa and NCF margin along θ2 per scheme;
+    ``curves[name]`` holds theta_deg, abscissa (1/s) and margin lists."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for name, rep in reports.items():
-        th = np.degrees(rep.theta)
-        axes[0].plot(th, rep.abscissa, label=name)
-        if rep.margin is not None:
-            axes[1].plot(th, rep.margin, label=name)
+    for name, c in curves.items():
+        axes[0].plot(c["theta_deg"], c["abscissa"], label=name)
+        if c.get("margin") is not None:
+            axes[1].plot(c["theta_deg"], c["margin"], label=name)
+    if title:
+        fig.suptitle(f"frozen-point certificates, {title}")
     axes[0].set_ylabel("spectral abscissa of A_cλ (1/s)")
     axes[1].set_ylabel("NCF margin b(Gs, K∞) at frozen θ2")
     for ax in axes:
@@ -110,8 +127,6 @@ def fig_frozen(reports: dict, path, points_deg=()):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     return _save(fig, path)
-
-
 
 
 

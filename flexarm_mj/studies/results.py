@@ -1,89 +1,139 @@
-"""Tables and plots of a study: runs.csv, summary.csv, error vs parameter, stability map."""
+"""Tables and plots of a study, derived from its results store and written atomically:
+runs.csv, summary.csv / summary.json, error against each swept parameter, stability map."""
 
 from __future__ import annotations
 
 import csv
+import io
+import json
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_outputs", "summarize"]
+from flexarm_mj.storage import atomic_path, atomic_write_text
+
+__all__ = ["write_outputs", "summarize", "regenerate"]
+
+
+def _status(r: dict) -> str:
+    if r.get("exception"):
+        return "error"
+    return "stable" if r.get("stable") else "diverged"
 
 
 def summarize(rows: list[dict]) -> list[dict]:
-    """Per (plant, controller): runs, stability fraction, median and 95th percentile of the
-    tip RMS error over the stable runs (m)."""
+    """Per (plant, controller): runs, how many were stable, diverged (a result) and raised
+    (an error), the stable fraction, and the median and 95th percentile of the tip RMS
+    error over the stable runs (m; None when no run was stable)."""
     out = []
-    keys = sorted({(r["plant"], r["controller"]) for r in rows})
-    for plant, ctrl in keys:
+    for plant, ctrl in sorted({(r["plant"], r["controller"]) for r in rows}):
         sel = [r for r in rows if r["plant"] == plant and r["controller"] == ctrl]
-        ok = [r["rms_tip_error_m"] for r in sel if r.get("stable") and r.get("rms_tip_error_m") is not None]
-        out.append({"plant": plant, "controller": ctrl, "runs": len(sel),
-                    "stable_fraction": len(ok) / len(sel) if sel else float("nan"),
-                    "median_rms_tip_error_m": float(np.median(ok)) if ok else float("nan"),
-                    "p95_rms_tip_error_m": float(np.percentile(ok, 95)) if ok else float("nan")})
+        st = [_status(r) for r in sel]
+        ok = [r["rms_tip_error_m"] for r, s in zip(sel, st) if s == "stable" and r.get("rms_tip_error_m") is not None]
+        out.append({"plant": plant, "controller": ctrl, "runs": len(sel), "stable": st.count("stable"),
+                    "diverged": st.count("diverged"), "errors": st.count("error"),
+                    "stable_fraction": len(ok) / len(sel) if sel else None,
+                    "median_rms_tip_error_m": float(np.median(ok)) if ok else None,
+                    "p95_rms_tip_error_m": float(np.percentile(ok, 95)) if ok else None})
     return out
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
+def _csv(rows: list[dict]) -> str:
     fields = []
     for r in rows:
         for k in r:
             if k not in fields and k != "traceback":
                 fields.append(k)
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow(r)
+    return buf.getvalue()
+
+
+def _label(name: str) -> str:
+    from .spec import DIMENSIONS
+
+    return f"{DIMENSIONS[name][2]} ({name})" if name in DIMENSIONS else name
 
 
 def write_outputs(rows: list[dict], spec, out) -> None:
+    """Write every derived file of a study into ``out``, each atomically."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out = Path(out)
-    _write_csv(out / "runs.csv", rows)
-    _write_csv(out / "summary.csv", summarize(rows))
+    rows = [{**r, "status": _status(r)} for r in rows]
+    atomic_write_text(out / "runs.csv", _csv(rows))
+    summ = summarize(rows)
+    atomic_write_text(out / "summary.csv", _csv(summ))
+    atomic_write_text(out / "summary.json", json.dumps(summ, indent=1, allow_nan=False))
     dims = [d.name for d in spec.dimensions]
     ctrls = list(spec.controllers)
     for plant in spec.plants:
         for dim in dims:
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for c in ctrls:
+            others = [d for d in dims if d != dim and len({r.get(d) for r in rows}) > 1]
+            fig, (ax, axs) = plt.subplots(2, 1, figsize=(6.5, 4.8), sharex=True, height_ratios=(4, 1))
+            for ci, c in enumerate(ctrls):
                 sel = [r for r in rows if r["plant"] == plant and r["controller"] == c and dim in r]
-                xs = np.array([r[dim] for r in sel], dtype=float)
-                ys = np.array([r["rms_tip_error_m"] if r.get("stable") else np.nan for r in sel], dtype=float)
-                order = np.argsort(xs, kind="stable")
-                ax.plot(xs[order], 100 * ys[order], "o-" if not spec.samples else "o", ms=3, label=c)
-                bad = ~np.isfinite(ys)
-                if bad.any():
-                    ax.plot(xs[bad], np.zeros(bad.sum()), "x", color="r")
-            ax.set_xlabel(dim)
-            ax.set_ylabel("tip RMS error (cm); x = unstable")
+                groups = sorted({tuple(r.get(d) for d in others) for r in sel}, key=str)
+                for gi, g in enumerate(groups):
+                    grp = [r for r in sel if tuple(r.get(d) for d in others) == g]
+                    xs = np.array([r[dim] for r in grp], dtype=float)
+                    ys = np.array([r["rms_tip_error_m"] if r["status"] == "stable" else np.nan for r in grp], float)
+                    order = np.argsort(xs, kind="stable")
+                    tag = ", ".join(f"{d} = {v:g}" for d, v in zip(others, g))
+                    ax.plot(xs[order], 100 * ys[order], "o-" if not spec.samples else "o", ms=3,
+                            color=f"C{ci}", alpha=1.0 if len(groups) == 1 else 0.35 + 0.65 * gi / (len(groups) - 1),
+                            label=f"{c}{' (' + tag + ')' if tag else ''}")
+                    bad = np.array([r["status"] != "stable" for r in grp])
+                    if bad.any():
+                        axs.plot(xs[bad], np.full(bad.sum(), ci), "x", color=f"C{ci}")
+            ax.set_ylabel("tip RMS error, stable runs (cm)")
             ax.set_title(f"{spec.name}: {plant}")
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
+            ax.legend(fontsize=6, ncol=2)
+            axs.set_yticks(range(len(ctrls)), ctrls, fontsize=7)
+            axs.set_ylim(-0.5, len(ctrls) - 0.5)
+            axs.set_ylabel("unstable", fontsize=8)
+            axs.set_xlabel(_label(dim))
             fig.tight_layout()
-            fig.savefig(out / f"error_vs_{dim}_{plant}.png", dpi=110)
+            with atomic_path(out / f"error_vs_{dim}_{plant}.png") as tmp:
+                fig.savefig(tmp, dpi=110, format="png")
             plt.close(fig)
         if len(dims) >= 2:
             a, b = dims[:2]
             fig, axes = plt.subplots(1, len(ctrls), figsize=(3.6 * len(ctrls), 3.4), squeeze=False)
             for ax, c in zip(axes[0], ctrls):
                 sel = [r for r in rows if r["plant"] == plant and r["controller"] == c]
-                st = np.array([bool(r.get("stable")) for r in sel])
+                st = np.array([r["status"] == "stable" for r in sel])
                 xa = np.array([r[a] for r in sel], dtype=float)
                 xb = np.array([r[b] for r in sel], dtype=float)
                 ax.scatter(xa[st], xb[st], c="tab:green", s=30, label="stable")
-                ax.scatter(xa[~st], xb[~st], c="tab:red", marker="x", s=30, label="unstable")
-                ax.set_xlabel(a)
-                ax.set_ylabel(b)
+                ax.scatter(xa[~st], xb[~st], c="tab:red", marker="x", s=30, label="diverged or error")
+                ax.set_xlabel(_label(a), fontsize=8)
+                ax.set_ylabel(_label(b), fontsize=8)
                 ax.set_title(c)
             axes[0][0].legend(fontsize=7)
             fig.suptitle(f"{spec.name}: stability map, {plant}")
             fig.tight_layout()
-            fig.savefig(out / f"stability_map_{plant}.png", dpi=110)
+            with atomic_path(out / f"stability_map_{plant}.png") as tmp:
+                fig.savefig(tmp, dpi=110, format="png")
             plt.close(fig)
+
+
+def regenerate(out) -> list[dict]:
+    """Rewrite a study folder's derived files from its store alone; returns its rows."""
+    from flexarm_mj.errors import StoreError
+    from flexarm_mj.storage import load
+
+    from .spec import StudySpec
+
+    owner, rows, _meta = load(out)
+    if owner.get("kind") != "study":
+        raise StoreError(f"{out} is not a study folder (its owner is {owner.get('kind')!r})")
+    write_outputs(rows, StudySpec.from_dict(owner["spec"]), out)
+    return rows

@@ -1,15 +1,18 @@
-"""Resumable parallel execution of a study on Dask (local cluster or any scheduler).
+"""Resumable parallel execution of a study on Dask (a local cluster or any scheduler).
 
-Every finished run is appended to ``runs.jsonl`` (one JSON object per line: its id, inputs,
-seed, metrics or error) and flushed at once, so a killed sweep loses only the runs in
-flight; ``resume=True`` skips every id already there. A run that raises or diverges is a
-row with its error, never the end of the sweep.
+Every finished run is committed at once to the folder's results store (SQLite, one
+transaction per run, keyed by the content hash of the run's fully resolved description:
+:mod:`flexarm_mj.storage`), so a killed sweep loses only the runs in flight, and a resumed
+one redoes exactly those. A run that diverges is a result (status "diverged"); a run that
+raises is recorded with its exception (status "error"); neither ends the sweep. A run
+lost with a dying worker is not recorded (Dask reruns it on another worker; if all fail,
+--resume reruns it).
 """
 
 from __future__ import annotations
 
 import itertools
-import json
+import math
 import time
 import traceback
 from dataclasses import dataclass, replace
@@ -17,9 +20,19 @@ from pathlib import Path
 
 import numpy as np
 
+from flexarm_mj.errors import ClusterError, ParameterError
 from flexarm_mj.studies.spec import StudySpec
 
-__all__ = ["Job", "expand_jobs", "run_job", "run_spec", "design_spec", "sweep", "perturbed_params"]
+__all__ = ["Job", "expand_jobs", "count_runs", "estimate_seconds", "run_job", "run_spec", "design_spec", "sweep",
+           "perturbed_params", "job_key", "RUNS_NEEDING_YES", "MAX_RUNS"]
+
+#: A study with more runs than this asks for --yes (yes=True) before it launches.
+RUNS_NEEDING_YES = 2000
+#: No study launches more runs than this.
+MAX_RUNS = 1_000_000
+#: Rough wall seconds per simulated second per run on one core (this project's machine,
+#: default segments): for the estimate printed before a study launches.
+_WALL_PER_SIM_S = {"mujoco": 0.12, "model": 0.3}
 
 
 @dataclass(frozen=True)
@@ -33,6 +46,32 @@ class Job:
     seed: int
     design: dict
     plugins: tuple = ()
+
+
+def count_runs(spec: StudySpec) -> int:
+    """Number of runs of a study, computed without expanding it."""
+    n = math.prod(len(d.grid) for d in spec.dimensions if d.grid is not None)
+    return n * max(spec.samples, 1) * len(spec.plants) * len(spec.controllers)
+
+
+def estimate_seconds(spec: StudySpec, runs: int, workers: int) -> float:
+    """A rough wall-time estimate (s) of ``runs`` runs of the study on ``workers`` cores."""
+    from flexarm_mj.constants import DEFAULT_DURATION_S, SETTLE_S
+
+    durations = [d for d in spec.dimensions if d.name == "duration"]
+    dur = float(np.mean(durations[0].grid if durations[0].grid else [durations[0].mean or durations[0].high])) \
+        if durations else DEFAULT_DURATION_S
+    per = np.mean([_WALL_PER_SIM_S["mujoco" if p == "mujoco" else "model"] for p in spec.plants])
+    return runs * per * (dur + SETTLE_S) / max(1, workers)
+
+
+def job_key(job: "Job") -> str:
+    """The store key of a job: the content hash of its fully resolved RunSpec (plant,
+    controller, design, every parameter, perturbation, options and seed) plus the plugins
+    that define its names."""
+    from flexarm_mj.storage import run_key
+
+    return run_key({"run": run_spec(job).to_dict(), "plugins": list(job.plugins)})
 
 
 def expand_jobs(spec: StudySpec) -> list[Job]:
@@ -112,7 +151,8 @@ def run_spec(job: Job):
 
 
 def run_job(job: Job) -> dict:
-    """Run one job; returns its row (metrics, or the error that stopped it)."""
+    """Run one job; returns its row: inputs, metrics, the divergence reason, or the
+    exception that stopped it (``exception`` with a short traceback)."""
     from flexarm_mj.registry import load_plugins
     from flexarm_mj.simulation.runs import simulate
 
@@ -122,9 +162,9 @@ def run_job(job: Job) -> dict:
         load_plugins(job.plugins)  # a Dask worker process registers the study's own names too
         res = simulate(run_spec(job))
         row.update(res.metrics())
-        row["error"] = res.reason or None
+        row["reason"] = res.reason or None
     except Exception as exc:  # recorded, never fatal for the sweep
-        row.update({"stable": False, "error": f"{type(exc).__name__}: {exc}",
+        row.update({"stable": False, "exception": f"{type(exc).__name__}: {exc}",
                     "traceback": traceback.format_exc(limit=3)})
     row["wall_s"] = time.perf_counter() - t0
     return row
@@ -152,77 +192,107 @@ def _local_cluster(workers: int):
                 os.environ[k] = v
 
 
-def _read_done(path: Path) -> dict:
-    done = {}
-    if path.exists():
-        for line in path.read_text().splitlines():
-            if line.strip():
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:  # a line cut by a kill: that run is redone
-                    continue
-                done[row["id"]] = row
-    return done
+def _client(scheduler: str | None, workers: int):
+    """(client, cluster or None): a Client of the scheduler at ``scheduler``, or of a new
+    LocalCluster. An unreachable scheduler is a ClusterError within about 5 s."""
+    from dask.distributed import Client
+
+    if scheduler is None:
+        cluster = _local_cluster(workers)
+        return Client(cluster), cluster
+    try:
+        return Client(scheduler, timeout=5), None
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ClusterError(f"cannot reach the Dask scheduler at {scheduler!r} within 5 s "
+                           f"({type(exc).__name__}); is `dask scheduler` running there?") from None
 
 
 def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, resume: bool = False,
-          progress: bool = True, jobs: list | None = None) -> list[dict]:
-    """Run the study into ``out``; returns all rows (finished earlier ones included).
+          progress: bool = True, jobs: list | None = None, intent: str | None = None, yes: bool = False,
+          log=None) -> list[dict]:
+    """Run the study into ``out``; returns every row the folder holds for it.
 
-    workers: local worker processes (1: serial, in this process, no Dask); scheduler: the
-    address of an existing Dask scheduler (then ``workers`` is ignored).
+    Args:
+        workers: local worker processes (1: serial, in this process, no Dask).
+        scheduler: address of an existing Dask scheduler (then ``workers`` is ignored).
+        intent: "new" (default; the folder must hold no finished runs), "resume" (same
+            study and spec: redo only what is missing), "extend" (same study, changed
+            spec: keep the old runs, add the new), "replace" (start over; the old store is
+            kept beside). ``resume=True`` means intent "resume".
+        yes: launch a study above RUNS_NEEDING_YES runs.
+        log: where the run count and time estimate go before launching (None: silent).
+    Raises (before any run): ParameterError for a study too large without ``yes``;
+    StoreError when the folder refuses the intent; ClusterError for an unreachable
+    scheduler. Nothing in ``out`` is changed by a refused sweep.
     """
     from tqdm import tqdm
 
+    from flexarm_mj.storage import ResultStore, atomic_write_text, canonical_json
+    from flexarm_mj.storage.store import check_owner
+
+    from .results import write_outputs
+
+    intent = intent or ("resume" if resume else "new")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    n_runs = len(jobs) if jobs is not None else count_runs(spec)
+    if n_runs > MAX_RUNS:
+        raise ParameterError(f"study {spec.name!r} has {n_runs:,} runs, more than the {MAX_RUNS:,} any study may have")
+    eta = estimate_seconds(spec, n_runs, 1 if scheduler is None and workers <= 1 else max(workers, 1))
+    if n_runs > RUNS_NEEDING_YES and not yes:
+        raise ParameterError(f"study {spec.name!r} has {n_runs:,} runs (about {eta / 3600:.1f} h); "
+                             f"pass --yes to launch a study above {RUNS_NEEDING_YES} runs")
     jobs = expand_jobs(spec) if jobs is None else jobs
-    (out / "spec.json").write_text(json.dumps(spec.to_dict(), indent=1))
-    runs_path = out / "runs.jsonl"
-    if not resume and runs_path.exists():
-        runs_path.unlink()
-    done = _read_done(runs_path) if resume else {}
-    todo = [j for j in jobs if j.id not in done]
-    rows = dict(done)
-    failed = sum(1 for r in done.values() if not r.get("stable"))
-    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=spec.name, unit="run", disable=not progress)
-    with open(runs_path, "a") as fh:
-        def record(row):
-            nonlocal failed
-            fh.write(json.dumps(row, default=float) + "\n")
-            fh.flush()
-            rows[row["id"]] = row
-            failed += not row.get("stable")
-            bar.set_postfix(failed=failed)
-            bar.update()
+    keys = [job_key(j) for j in jobs]  # builds every RunSpec: bad names and values are refused here
+    owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
+    check_owner(out, owner, intent)  # read-only, before any cluster starts
+    client = cluster = None
+    if scheduler is not None or workers > 1:
+        client, cluster = _client(scheduler, workers)
+    try:
+        with ResultStore(out, owner, intent) as store:
+            done = store.keys()
+            todo = [(k, j) for k, j in zip(keys, jobs) if k not in done]
+            if log:
+                log(f"study {spec.name!r}: {len(jobs)} runs, {len(jobs) - len(todo)} already finished, "
+                    f"{len(todo)} to run (about {estimate_seconds(spec, len(todo), 1 if client is None else max(workers, 1)):.0f} s)")
+            atomic_write_text(out / "spec.json", canonical_json(spec.to_dict()))
+            counts = {"diverged": 0, "errors": 0, "lost": 0}
+            bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=spec.name, unit="run",
+                       disable=not progress)
 
-        if scheduler is None and workers <= 1:
-            for j in todo:
-                record(run_job(j))
-        else:
-            from dask.distributed import Client, as_completed
+            def record(key, job, row):
+                store.add(key, row, run_id=job.id)
+                if row.get("exception"):
+                    counts["errors"] += 1
+                elif not row.get("stable"):
+                    counts["diverged"] += 1
+                bar.set_postfix(diverged=counts["diverged"], errors=counts["errors"])
+                bar.update()
 
-            cluster = None
-            if scheduler is None:
-                cluster = _local_cluster(workers)
-            client = Client(scheduler or cluster)
-            try:
-                futures = {client.submit(run_job, j, pure=False, key=f"run-{j.id}"): j for j in todo}
+            if client is None:
+                for k, j in todo:
+                    record(k, j, run_job(j))
+            else:
+                from dask.distributed import as_completed
+
+                futures = {client.submit(run_job, j, pure=False, key=f"run-{k[:16]}"): (k, j) for k, j in todo}
                 for fut in as_completed(futures):
+                    k, j = futures[fut]
                     try:
                         row = fut.result()
-                    except Exception as exc:  # the worker died: record and go on
-                        j = futures[fut]
-                        row = {"id": j.id, "plant": j.plant, "controller": j.controller, "seed": j.seed,
-                               **j.inputs, "stable": False, "error": f"worker failure: {exc}"}
-                    record(row)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
-    bar.close()
-    ordered = [rows[j.id] for j in jobs if j.id in rows]
-    from flexarm_mj.studies.results import write_outputs
-
-    write_outputs(ordered, spec, out)
-    return ordered
+                    except Exception:  # the task died with its workers: not a result; --resume reruns it
+                        counts["lost"] += 1
+                        continue
+                    record(k, j, row)
+            bar.close()
+            if counts["lost"] and log:
+                log(f"{counts['lost']} runs were lost with failed workers and not recorded; --resume reruns them")
+            rows = store.rows(set(keys)) if intent != "extend" else store.rows()
+            write_outputs(rows, spec, out)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    order = {k: i for i, k in enumerate(keys)}
+    return sorted(rows, key=lambda r: order.get(r["key"], len(order)))

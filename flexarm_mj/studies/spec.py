@@ -85,16 +85,16 @@ class Dimension:
             if self.dist == "uniform":
                 if self.low is None or self.high is None:
                     raise ParameterError(f"{where}: uniform needs 'low' and 'high'")
-                if not self.low <= self.high:
-                    raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
                 self._check(self.low, lo, hi, f"{where}.low")
                 self._check(self.high, lo, hi, f"{where}.high")
+                if not self.low <= self.high:
+                    raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
             elif self.dist == "normal":
                 if self.mean is None or self.std is None:
                     raise ParameterError(f"{where}: normal needs 'mean' and 'std'")
-                if not self.std >= 0:
-                    raise ParameterError(f"{where}.std must be >= 0, got {self.std}")
                 self._check(self.mean, lo, hi, f"{where}.mean")
+                if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) or not self.std >= 0:
+                    raise ParameterError(f"{where}.std must be a number >= 0, got {self.std!r}")
             else:
                 raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
             if self.name in _INTEGER:
@@ -117,6 +117,26 @@ class Dimension:
         return float(min(max(rng.normal(self.mean, self.std), lo), hi))
 
 
+#: Largest number of random draws of a study.
+MAX_SAMPLES = 1_000_000
+
+
+def _check_design(design: dict) -> None:
+    """The [design] table's values, checked as the command line checks --weight,
+    --outputs, --gamma (and the factor γ/γ_min)."""
+    from flexarm_mj.constants import OUTPUTS, WEIGHT_NAMES
+
+    if "weight" in design and design["weight"] not in WEIGHT_NAMES:
+        raise ParameterError(f"design.weight must be one of {WEIGHT_NAMES}, got {design['weight']!r}")
+    if "outputs" in design and design["outputs"] not in OUTPUTS:
+        raise ParameterError(f"design.outputs must be one of {OUTPUTS}, got {design['outputs']!r}")
+    for key, what in (("gamma", "design.gamma must be a number > 1"), ("factor", "design.factor (γ/γ_min) must be > 1")):
+        if key in design:
+            v = design[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 1:
+                raise ParameterError(f"{what}, got {v!r}")
+
+
 @dataclass(frozen=True)
 class StudySpec:
     """A study (the TOML file as a Python object). See the module docstring."""
@@ -136,6 +156,10 @@ class StudySpec:
         if isinstance(self.plugins, str) or not all(isinstance(m, str) for m in self.plugins):
             raise ParameterError(f"plugins must be a list of module names, got {self.plugins!r}")
         object.__setattr__(self, "plugins", tuple(self.plugins))
+        for what in ("plants", "controllers"):
+            v = getattr(self, what)
+            if isinstance(v, str) or not isinstance(v, (list, tuple)):
+                raise ParameterError(f"{what} must be a list of names, got {v!r}")
         load_plugins(self.plugins)  # they register the controller and plant names checked next
         for what, parse, items in (("plants", parse_plant, self.plants), ("controllers", parse_controller,
                                                                           self.controllers)):
@@ -148,16 +172,21 @@ class StudySpec:
         object.__setattr__(self, "controllers", tuple(str(parse_controller(c)) for c in self.controllers))
         if not self.plants or not self.controllers:
             raise ParameterError("plants and controllers must not be empty")
-        if not isinstance(self.samples, int) or self.samples < 0:
-            raise ParameterError(f"samples must be an integer >= 0, got {self.samples!r}")
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 0 <= self.samples <= MAX_SAMPLES:
+            raise ParameterError(f"samples must be an integer in [0, {MAX_SAMPLES}], got {self.samples!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
         if self.samples and not any(d.dist for d in self.dimensions):
             raise ParameterError("samples > 0 needs at least one dimension with a 'dist'")
         if not self.samples and any(d.dist for d in self.dimensions):
             raise ParameterError("a dimension with 'dist' needs samples > 0")
+        if not isinstance(self.design, dict):
+            raise ParameterError(f"design must be a table (weight, outputs, gamma, factor), got {self.design!r}")
         allowed = {"weight", "outputs", "gamma", "factor"}
         unknown = set(self.design) - allowed
         if unknown:
             raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+        _check_design(self.design)
 
     @classmethod
     def from_dict(cls, data: dict) -> "StudySpec":
@@ -168,6 +197,13 @@ class StudySpec:
             raise ParameterError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
         if "name" not in data:
             raise ParameterError("name: missing required field")
+        for key in ("plants", "controllers", "plugins"):
+            if key in data and not isinstance(data[key], list):
+                raise ParameterError(f"{key} must be a list of names, e.g. {key} = [\"...\"], got {data[key]!r}")
+        if "dimensions" in data and not isinstance(data["dimensions"], dict):
+            raise ParameterError(f"dimensions must be a table of tables, got {data['dimensions']!r}")
+        if "design" in data and not isinstance(data["design"], dict):
+            raise ParameterError(f"design must be a table (weight, outputs, gamma, factor), got {data['design']!r}")
         dims = []
         for name, d in (data.get("dimensions") or {}).items():
             if not isinstance(d, dict):
@@ -175,12 +211,14 @@ class StudySpec:
             extra = set(d) - {"grid", "dist", "low", "high", "mean", "std"}
             if extra:
                 raise ParameterError(f"dimensions.{name}: unknown field(s) {sorted(extra)}")
+            if "grid" in d and not isinstance(d["grid"], list):
+                raise ParameterError(f"dimensions.{name}.grid must be a list of values, got {d['grid']!r}")
             dims.append(Dimension(name=name, grid=tuple(d["grid"]) if "grid" in d else None,
                                   **{k: d[k] for k in ("dist", "low", "high", "mean", "std") if k in d}))
         return cls(name=data["name"], plants=tuple(data.get("plants", cls.plants)),
                    controllers=tuple(data.get("controllers", cls.controllers)), dimensions=tuple(dims),
-                   samples=int(data.get("samples", 0)), seed=int(data.get("seed", 0)),
-                   design=dict(data.get("design", {})), plugins=tuple(data.get("plugins", ())))
+                   samples=data.get("samples", 0), seed=data.get("seed", 0),
+                   design=data.get("design", {}), plugins=tuple(data.get("plugins", ())))
 
     def to_dict(self) -> dict:
         """The spec as plain data (what spec.json records; :meth:`from_dict` reads it)."""
@@ -197,9 +235,13 @@ def load_spec(path) -> StudySpec:
     """Read and validate a TOML study spec; errors name the field."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterError(f"study spec {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ParameterError(f"study spec {str(path)!r} is a directory, not a TOML file") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"study spec {str(path)!r} is not UTF-8 text (byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"study spec {str(path)!r} is not valid TOML: {exc}") from None
     return StudySpec.from_dict(data)

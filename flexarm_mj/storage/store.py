@@ -1,0 +1,333 @@
+"""The results store of a folder: one SQLite database (WAL mode), one owner, one writer.
+
+Every finished run is one row, committed in its own transaction the moment it finishes,
+keyed by a content hash of its fully resolved description (plant, controller, design,
+every parameter, perturbation and seed: :func:`run_key`). So
+
+- a crash loses at most the runs in flight (SQLite's journal rolls a cut write back);
+- a resumed study redoes exactly the runs whose key is missing, and a changed spec can
+  never be mistaken for a finished one (its runs have other keys);
+- a run is never stored twice (the key is the primary key).
+
+The folder records its owner (a study by name and spec, or ``reproduce``) in the same
+database. :class:`ResultStore` opens it for one of four intents, checked before any work:
+``new`` (the folder must hold no finished runs), ``resume`` (same owner and spec),
+``extend`` (same owner, another spec: the runs of both are kept), ``replace`` (start
+over: the old database is kept beside as ``results.replaced-TIME.sqlite``, never deleted).
+One writer at a time: an exclusive ``flock`` on ``.lock``, which the kernel releases when
+the owner dies, so a crash never leaves the folder locked.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import sqlite3
+import time
+from pathlib import Path
+
+from flexarm_mj.errors import ParameterError, StoreError
+
+__all__ = ["ResultStore", "run_key", "canonical_json", "INTENTS", "DB_NAME", "spec_diff", "read_owner", "load",
+           "check_owner"]
+
+DB_NAME = "results.sqlite"
+LOCK_NAME = ".lock"
+#: How a writer opens a folder (see the module docstring).
+INTENTS = ("new", "resume", "extend", "replace")
+_SCHEMA = 1
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+        x = x.item()
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            return None
+        return float(repr(x))  # shortest round-trip form
+    return x
+
+
+def canonical_json(obj) -> str:
+    """Sorted keys, no spaces, NaN as null: equal descriptions give equal text."""
+    return json.dumps(_plain(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def run_key(description: dict) -> str:
+    """The content hash (SHA-256, hex) of a run's fully resolved description."""
+    return hashlib.sha256(canonical_json(description).encode()).hexdigest()
+
+
+def spec_diff(old, new, prefix: str = "") -> list[str]:
+    """Where two plain-data specs differ, as ``path: old -> new`` lines."""
+    out = []
+    if isinstance(old, dict) and isinstance(new, dict):
+        for k in sorted(set(old) | set(new)):
+            p = f"{prefix}.{k}" if prefix else str(k)
+            if k not in old:
+                out.append(f"{p}: (absent) -> {json.dumps(new[k])}")
+            elif k not in new:
+                out.append(f"{p}: {json.dumps(old[k])} -> (absent)")
+            else:
+                out += spec_diff(old[k], new[k], p)
+    elif _plain(old) != _plain(new):
+        out.append(f"{prefix or '(spec)'}: {json.dumps(_plain(old))} -> {json.dumps(_plain(new))}")
+    return out
+
+
+def _connect(path: Path, readonly: bool = False) -> sqlite3.Connection:
+    # A cleanly closed store keeps everything in the main file: read it as immutable, so a
+    # read-only look (the ownership check before any work) leaves the folder untouched.
+    # With a -wal file beside it (a writer is active, or crashed) the WAL must be read too.
+    if readonly:
+        clean = not Path(f"{path}-wal").exists()
+        uri = f"file:{path}?mode=ro" + ("&immutable=1" if clean else "")
+    else:
+        uri = f"file:{path}"
+    con = sqlite3.connect(uri, uri=True, timeout=30, isolation_level=None)
+    if not readonly:
+        con.execute("PRAGMA journal_mode=WAL")
+        con.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a commit survives a process crash
+    return con
+
+
+def read_owner(folder) -> dict | None:
+    """The owner record of a folder's store ({"kind", "name", "spec", "spec_hash", ...}),
+    or None when the folder has no store. Read-only."""
+    path = Path(folder) / DB_NAME
+    if not path.exists():
+        return None
+    try:
+        con = _connect(path, readonly=True)
+        try:
+            row = con.execute("SELECT value FROM meta WHERE key = 'owner'").fetchone()
+            n = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.OperationalError as exc:
+        if "no such table" in str(exc):  # a writer is creating it this instant: its lock decides
+            return None
+        raise StoreError(f"could not read {path} ({exc})") from None
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"{path} is not a readable results store ({exc})") from None
+    if row is None:
+        return None
+    owner = json.loads(row[0])
+    owner["finished_runs"] = n
+    return owner
+
+
+class ResultStore:
+    """A folder's results, opened by one writer.
+
+    Args:
+        folder: the results folder (created if missing).
+        owner: {"kind": "study" | "reproduce", "name": str, "spec": plain data} of the
+            writer; the spec's canonical hash identifies it.
+        intent: one of INTENTS.
+
+    Raises:
+        StoreError (one line, before any run) when another process writes the folder,
+        when it belongs to another owner, when its spec differs (the message lists what
+        differs) and intent is not "extend"/"replace", or when it holds finished runs and
+        intent is "new".
+    """
+
+    def __init__(self, folder, owner: dict, intent: str = "new"):
+        if intent not in INTENTS:
+            raise ParameterError(f"intent must be one of {INTENTS}, got {intent!r}")
+        self.folder = Path(folder)
+        self.owner = {"kind": owner["kind"], "name": owner["name"], "spec": _plain(owner.get("spec", {}))}
+        self.owner["spec_hash"] = run_key(self.owner["spec"])
+        self.intent = intent
+        self.path = self.folder / DB_NAME
+        check_owner(self.folder, self.owner, intent)  # read-only: refuse before touching anything
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._lock = _acquire_lock(self.folder)
+        try:
+            check_owner(self.folder, self.owner, intent)  # again, now that no one else can write
+            if intent == "replace" and self.path.exists():
+                self._set_aside()
+            self.con = _connect(self.path)
+            self._init()
+        except BaseException:
+            self._release()
+            raise
+
+    # -------------------------------------------------------------------- set-up
+    def _set_aside(self) -> None:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        aside = self.folder / f"results.replaced-{stamp}.sqlite"
+        con = _connect(self.path)
+        try:
+            con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        finally:
+            con.close()
+        os.replace(self.path, aside)
+        for ext in ("-wal", "-shm"):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(str(self.path) + ext)
+
+    def _init(self) -> None:
+        try:
+            with self.con:
+                self.con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+                self.con.execute(
+                    "CREATE TABLE IF NOT EXISTS runs (key TEXT PRIMARY KEY, seq INTEGER NOT NULL, run_id TEXT, "
+                    "status TEXT NOT NULL CHECK (status IN ('stable', 'diverged', 'error')), row TEXT NOT NULL, "
+                    "history BLOB, finished REAL NOT NULL)")
+                self.con.execute("CREATE TABLE IF NOT EXISTS specs (hash TEXT PRIMARY KEY, spec TEXT NOT NULL, "
+                                 "added REAL NOT NULL)")
+                self._put("schema", _SCHEMA)
+                self._put("owner", {k: self.owner[k] for k in ("kind", "name", "spec", "spec_hash")})
+                self.con.execute("INSERT OR IGNORE INTO specs VALUES (?, ?, ?)",
+                                 (self.owner["spec_hash"], canonical_json(self.owner["spec"]), time.time()))
+        except sqlite3.OperationalError as exc:
+            raise StoreError(f"could not write {self.path} ({exc})") from None
+
+    def _put(self, key: str, value) -> None:
+        self.con.execute("INSERT INTO meta VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                         (key, canonical_json(value)))
+
+    # -------------------------------------------------------------------- runs
+    def keys(self) -> set[str]:
+        """Keys of every finished run."""
+        return {k for (k,) in self.con.execute("SELECT key FROM runs")}
+
+    def add(self, key: str, row: dict, history: bytes | None = None, run_id: str | None = None) -> bool:
+        """Commit one finished run (one transaction); False if its key was already there.
+        The row's status is "error" when it records an exception, "diverged" when it is
+        not stable, else "stable"."""
+        status = "error" if row.get("exception") else ("stable" if row.get("stable") else "diverged")
+        try:
+            with self.con:
+                cur = self.con.execute(
+                    "INSERT INTO runs (key, seq, run_id, status, row, history, finished) "
+                    "SELECT ?, COALESCE(MAX(seq), 0) + 1, ?, ?, ?, ?, ? FROM runs WHERE true "
+                    "ON CONFLICT(key) DO NOTHING",
+                    (key, run_id, status, json.dumps(_plain(row), allow_nan=False), history, time.time()))
+        except sqlite3.OperationalError as exc:
+            raise StoreError(f"could not commit a run to {self.path} ({exc})") from None
+        return cur.rowcount == 1
+
+    def rows(self, keys=None) -> list[dict]:
+        """Finished rows in the order they finished (only those of ``keys`` when given)."""
+        return _rows(self.con, keys)
+
+    def history(self, key: str) -> bytes | None:
+        """The stored time history of a run (or None)."""
+        r = self.con.execute("SELECT history FROM runs WHERE key = ?", (key,)).fetchone()
+        return None if r is None else r[0]
+
+    def put_meta(self, key: str, value) -> None:
+        """Store a JSON value under ``key`` (e.g. the design and frozen-point tables), so
+        that derived files can be rebuilt from the store alone."""
+        with self.con:
+            self._put(key, value)
+
+    def meta(self, key: str, default=None):
+        """A stored JSON value."""
+        return _meta(self.con, key, default)
+
+    def close(self) -> None:
+        """Commit, checkpoint the WAL into the database, and release the folder."""
+        with contextlib.suppress(sqlite3.Error):
+            self.con.execute("PRAGMA wal_checkpoint(PASSIVE)")
+            self.con.close()
+        self._release()
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._lock)
+            self._lock = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _rows(con, keys=None) -> list[dict]:
+    out = []
+    for key, status, row in con.execute("SELECT key, status, row FROM runs ORDER BY seq"):
+        if keys is None or key in keys:
+            d = json.loads(row)
+            d["key"], d["status"] = key, status
+            out.append(d)
+    return out
+
+
+def _meta(con, key, default=None):
+    r = con.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+    return default if r is None else json.loads(r[0])
+
+
+def load(folder) -> tuple[dict, list[dict], dict]:
+    """(owner, rows in finishing order, every meta value) of a folder's store, read-only:
+    what derived files are regenerated from."""
+    path = Path(folder) / DB_NAME
+    if not path.exists():
+        raise StoreError(f"{folder} holds no results store ({DB_NAME}); nothing to regenerate")
+    try:
+        con = _connect(path, readonly=True)
+        try:
+            meta = {k: json.loads(v) for k, v in con.execute("SELECT key, value FROM meta")}
+            return meta.get("owner", {}), _rows(con), meta
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        raise StoreError(f"could not read {path} ({exc}); is the disk full?") from None
+
+
+def check_owner(folder: Path, owner: dict, intent: str) -> None:
+    """Refuse, read-only, what the intent does not allow on this folder (StoreError)."""
+    have = read_owner(folder)
+    if have is None:
+        if intent in ("resume",) and (folder / "runs.jsonl").exists():
+            raise StoreError(f"{folder} holds results of an older flexarm_mj (runs.jsonl, no {DB_NAME}); "
+                             "use a new --out folder")
+        return
+    n = have.get("finished_runs", 0)
+    who = f"{have['kind']} {have['name']!r}" if have["kind"] == "study" else have["kind"]
+    if intent == "replace":
+        return
+    if (have["kind"], have["name"]) != (owner["kind"], owner["name"]):
+        me = f"{owner['kind']} {owner['name']!r}" if owner["kind"] == "study" else owner["kind"]
+        raise StoreError(f"{folder} belongs to {who} ({n} finished runs), not to {me}; choose another --out, "
+                         "or --replace to start over (the old results are kept beside)")
+    if have["spec_hash"] != run_key(_plain(owner.get("spec", {}))) and intent != "extend":
+        diff = spec_diff(have["spec"], _plain(owner.get("spec", {})))
+        raise StoreError(f"{folder} holds {n} finished runs of {who} with another spec ("
+                         + "; ".join(diff[:4]) + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "")
+                         + "); --extend adds this spec's runs beside them, --replace starts over")
+    if intent == "new" and n:
+        raise StoreError(f"{folder} already holds {n} finished runs of {who}; --resume continues them, "
+                         "--replace starts over (the old results are kept beside)")
+
+
+def _acquire_lock(folder: Path) -> int:
+    import fcntl
+
+    path = folder / LOCK_NAME
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        try:
+            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
+        finally:
+            os.close(fd)
+        raise StoreError(f"{folder} is being written by {holder}; wait for it to finish or choose another "
+                         "--out") from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"flexarm pid {os.getpid()} since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
+    return fd

@@ -1,0 +1,48 @@
+"""Benchmark: start-up of the command line. `flexarm --help` against a bare interpreter
+and against importing the numerical stack it no longer needs for its help.
+
+    python scripts/bench_cli.py [--json] [--readme]
+"""
+
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _bench import report, update_readme  # noqa: E402
+
+
+def wall(cmd, repeat=7):
+    """Median and best wall time (s) of a whole process over ``repeat`` runs, after one warm-up."""
+    subprocess.run(cmd, capture_output=True, check=True)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, check=True)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times)
+
+
+def main():
+    py = sys.executable
+    help_med, help_min = wall([py, "-m", "flexarm_mj.apps.cli", "--help"])
+    sub_med, _ = wall([py, "-m", "flexarm_mj.apps.cli", "simulate", "--help"])
+    bare_med, _ = wall([py, "-c", "pass"])
+    stack_med, _ = wall([py, "-c", "import scipy.linalg, control, mujoco"])
+    report("command-line start-up (median of 7 whole processes)", [
+        ("flexarm --help", help_med, "s"),
+        ("flexarm simulate --help", sub_med, "s"),
+        ("bare interpreter (python -c pass)", bare_med, "s"),
+        ("importing scipy, python-control, MuJoCo", stack_med, "s"),
+    ], [("flexarm --help / 0.5 s target", help_med / 0.5),
+        ("flexarm --help / bare interpreter", help_med / bare_med),
+        ("numerical stack import / flexarm --help", stack_med / help_med)])
+    update_readme("cli", f"| `flexarm --help` (median of 7 processes) | {help_med:.2f} s "
+                         f"({help_med / bare_med:.1f}× a bare `python -c pass`, {bare_med:.2f} s; importing "
+                         f"scipy + python-control + MuJoCo alone takes {stack_med:.2f} s) | ≤ 0.5 s |")
+
+
+if __name__ == "__main__":
+    main()
