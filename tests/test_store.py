@@ -278,7 +278,9 @@ def test_sweep_json_is_valid_json_with_null_not_nan(tmp_path):
     r = cli("sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "1", "--json")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
-    assert data[0]["median_rms_tip_error_m"] is None and data[0]["diverged"] == 1
+    s = data["summary"][0]
+    assert s["median_rms_tip_error_m"] is None and s["diverged"] == 1
+    assert "exceeds" in data["reasons"][0] and data["design"]["weight"] == "robust"
 
 
 def test_simulate_json_carries_reason_and_design(tmp_path):

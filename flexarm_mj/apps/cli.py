@@ -353,7 +353,14 @@ def cmd_sweep(args):
                  progress=not args.json and not args.quiet, log=None if args.quiet else _stderr)
     summ = summarize(rows)
     if args.json:
-        print(json.dumps(_clean(summ), indent=1, allow_nan=False))
+        from flexarm_mj.simulation.runs import design_dict
+        from flexarm_mj.studies.runner import design_spec
+
+        data = {"study": spec.name, "out": str(out), "version": __version__,
+                "design": design_dict(design_spec(spec.design, constants.DEFAULT_DURATION_S)),
+                "summary": summ, "reasons": sorted({r["reason"] for r in rows if r.get("reason")}),
+                "errors": sorted({r["exception"] for r in rows if r.get("exception")})}
+        print(json.dumps(_clean(data), indent=1, allow_nan=False))
     else:
         for r in summ:
             print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {r['stable']:4d}  "

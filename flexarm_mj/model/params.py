@@ -6,6 +6,7 @@ inside the package; degrees appear only at the edges (CLI, plots).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 
@@ -202,6 +203,11 @@ def load_params_file(path, base: ArmParams | None = None) -> ArmParams:
         raise ParameterError(f"{p.name}: {exc}") from None
 
 
+@functools.lru_cache(maxsize=8)
+def _seed(n_modes: int) -> ArmParams:
+    return ArmParams(n_modes=n_modes)
+
+
 def seed_params(n_modes: int = 1, **changes) -> ArmParams:
     """The seed paper's arm (Sec. VII) plus this project's documented choices.
 
@@ -210,4 +216,4 @@ def seed_params(n_modes: int = 1, **changes) -> ArmParams:
     elbow-motor and payload values and ζ of :class:`ArmParams`'s defaults, calibrated so
     that the open-loop crossover from u1 to the tip sits near 1 rad/s (the paper's Fig. 2a).
     """
-    return ArmParams(n_modes=n_modes).with_(**changes) if changes else ArmParams(n_modes=n_modes)
+    return _seed(n_modes).with_(**changes) if changes else _seed(n_modes)

@@ -37,13 +37,26 @@ class LoopOptions:
     max_saturation_s: float = 0.5
     seed: int = 0
 
+    @property
+    def torque_limits(self) -> tuple[float, float] | None:
+        """(|u1|, |u2|) limits, N m, or None (also None for a malformed value)."""
+        t = self.torque_limit
+        if t is None:
+            return None
+        try:
+            vals = (float(t), float(t)) if isinstance(t, (int, float)) else tuple(float(v) for v in t)
+        except (TypeError, ValueError):
+            return None
+        return vals if len(vals) == 2 else None
+
     def __post_init__(self):
         if self.delay not in (0, 1):
             raise ParameterError(f"LoopOptions.delay must be 0 or 1 samples, got {self.delay!r}")
         if self.torque_limit is not None:
-            lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (2,))
-            if not np.all(lim > 0):
-                raise ParameterError(f"LoopOptions.torque_limit must be > 0 N m, got {self.torque_limit!r}")
+            lim = self.torque_limits
+            if lim is None or not all(math.isfinite(v) and v > 0 for v in lim):
+                raise ParameterError(f"LoopOptions.torque_limit must be one number or a pair > 0 N m, "
+                                     f"got {self.torque_limit!r}")
         if not self.max_tip_error > 0:
             raise ParameterError(f"LoopOptions.max_tip_error must be > 0 m, got {self.max_tip_error!r}")
         if self.noise_std is not None:
@@ -136,7 +149,7 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     else:
         tip_ref = theta_ref = np.zeros((n + 1, 2))
         rx = ry = None
-    lim = None if opts.torque_limit is None else np.broadcast_to(np.asarray(opts.torque_limit, float), (2,))
+    lim = opts.torque_limits
     sat = 0
     window = max(1, int(round(opts.max_saturation_s / dt)))
     flags = [False] * window  # saturation of the last `window` ticks, and their count

@@ -9,6 +9,8 @@ never mixes values from two sources.
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 from dataclasses import dataclass, field, replace
 
@@ -29,7 +31,7 @@ from flexarm_mj.protocols import Controller, Plant
 from flexarm_mj.registry import ControllerSpec, PlantSpec, parse_controller, parse_plant, resolve_factory
 from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
 
-__all__ = ["RunSpec", "make_plant", "make_controller", "initial_q", "simulate", "with_duration"]
+__all__ = ["RunSpec", "make_plant", "make_controller", "initial_q", "simulate", "with_duration", "design_dict"]
 
 def _number(name: str, value, lo: float, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -104,21 +106,30 @@ class RunSpec:
 
     def to_dict(self) -> dict:
         """Every field as JSON-serialisable values (names as strings, parameters in full)."""
-        d = self.design
-        return {"plant": str(self.plant), "controller": str(self.controller),
-                "design": {"outputs": d.outputs, "weight": d.weight, "points_deg": list(d.points_deg),
-                           "gamma": d.gamma, "factor": d.factor, "params": d.params.to_dict(),
-                           "line": {"start": list(d.line.start), "end": list(d.line.end),
-                                    "duration_s": d.line.duration, "width": d.line.width}},
+        return {"plant": str(self.plant), "controller": str(self.controller), "design": design_dict(self.design),
                 "plant_params": self.evaluation_params.to_dict(), "control_dt_s": self.control_dt,
                 "settle_s": self.settle, "schedule_on": self.schedule_on, "table": self.table,
                 "segments": self.segments,
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
                             "delay": self.options.delay,
-                            "torque_limit_Nm": (None if self.options.torque_limit is None
-                                                else np.broadcast_to(self.options.torque_limit, (2,)).tolist()),
+                            "torque_limit_Nm": (None if self.options.torque_limits is None
+                                                else list(self.options.torque_limits)),
                             "max_tip_error_m": self.options.max_tip_error,
                             "max_saturation_s": self.options.max_saturation_s, "seed": self.options.seed}}
+
+
+@functools.lru_cache(maxsize=256)
+def _design_dict(d: DesignSpec) -> str:
+    return json.dumps({"outputs": d.outputs, "weight": d.weight, "points_deg": list(d.points_deg), "gamma": d.gamma,
+                       "factor": d.factor, "params": d.params.to_dict(),
+                       "line": {"start": list(d.line.start), "end": list(d.line.end), "duration_s": d.line.duration,
+                                "width": d.line.width}})
+
+
+def design_dict(d: DesignSpec) -> dict:
+    """A design as plain data: outputs, weight, points (deg), γ, factor, the arm's
+    parameters and the reference line (m, s)."""
+    return json.loads(_design_dict(d))
 
 
 def make_plant(spec: RunSpec) -> Plant:

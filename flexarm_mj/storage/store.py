@@ -55,9 +55,18 @@ def _plain(x):
     return x
 
 
+def _default(x):
+    if hasattr(x, "item"):  # numpy scalars
+        return x.item()
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    raise TypeError(f"{type(x).__name__} is not JSON-serialisable")
+
+
 def canonical_json(obj) -> str:
-    """Sorted keys, no spaces, NaN as null: equal descriptions give equal text."""
-    return json.dumps(_plain(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    """Sorted keys, no spaces, floats in their shortest round-trip form: equal descriptions
+    give equal text. NaN and infinities are refused (a description has none)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=_default)
 
 
 def run_key(description: dict) -> str:

@@ -11,6 +11,7 @@ lost with a dying worker is not recorded (Dask reruns it on another worker; if a
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexarm_mj import __version__
 from flexarm_mj.errors import ClusterError, ParameterError
 from flexarm_mj.studies.spec import StudySpec
 
@@ -63,6 +65,38 @@ def estimate_seconds(spec: StudySpec, runs: int, workers: int) -> float:
         if durations else DEFAULT_DURATION_S
     per = np.mean([_WALL_PER_SIM_S["mujoco" if p == "mujoco" else "model"] for p in spec.plants])
     return runs * per * (dur + SETTLE_S) / max(1, workers)
+
+
+_KEYS_META = "job_keys"
+
+
+def cached_job_keys(out, owner: dict) -> list[str] | None:
+    """The job keys a folder's store recorded for this spec under this package version,
+    read-only (None when there are none, or for another spec or version)."""
+    from flexarm_mj.storage import run_key
+    from flexarm_mj.storage.store import DB_NAME, _connect
+
+    path = Path(out) / DB_NAME
+    if not path.exists():
+        return None
+    import sqlite3
+
+    try:
+        con = _connect(path, readonly=True)
+        try:
+            r = con.execute("SELECT value FROM meta WHERE key = ?", (_KEYS_META,)).fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return None
+    if r is None:
+        return None
+    import json
+
+    rec = json.loads(r[0])
+    if rec.get("version") != __version__ or rec.get("spec_hash") != run_key(owner["spec"]):
+        return None
+    return rec["keys"]
 
 
 def job_key(job: "Job") -> str:
@@ -119,11 +153,16 @@ def perturbed_params(inputs: dict):
 def design_spec(design: dict, duration: float):
     """The DesignSpec of a study's [design] table for a move of ``duration`` s (the
     paper's γ with the seed weight unless γ is given)."""
+    return _design_spec(tuple(sorted(design.items())), float(duration))
+
+
+@functools.lru_cache(maxsize=256)
+def _design_spec(items: tuple, duration: float):
     from flexarm_mj.constants import PAPER_GAMMA
     from flexarm_mj.design import DesignSpec
     from flexarm_mj.model.trajectory import TipLine
 
-    d = dict(design)
+    d = dict(items)
     if d.get("weight") == "seed" and "gamma" not in d:
         d["gamma"] = PAPER_GAMMA
     return DesignSpec(line=TipLine(duration=duration), **d)
@@ -209,7 +248,7 @@ def _client(scheduler: str | None, workers: int):
 
 def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, resume: bool = False,
           progress: bool = True, jobs: list | None = None, intent: str | None = None, yes: bool = False,
-          log=None) -> list[dict]:
+          log=None, _derive: bool = True) -> list[dict]:
     """Run the study into ``out``; returns every row the folder holds for it.
 
     Args:
@@ -241,10 +280,15 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
     if n_runs > RUNS_NEEDING_YES and not yes:
         raise ParameterError(f"study {spec.name!r} has {n_runs:,} runs (about {eta / 3600:.1f} h); "
                              f"pass --yes to launch a study above {RUNS_NEEDING_YES} runs")
+    given = jobs is not None
     jobs = expand_jobs(spec) if jobs is None else jobs
-    keys = [job_key(j) for j in jobs]  # builds every RunSpec: bad names and values are refused here
     owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
     check_owner(out, owner, intent)  # read-only, before any cluster starts
+    # The keys of this spec, as this version computed them when it first ran it (resume);
+    # else every RunSpec is built and hashed: bad names and values are refused here.
+    keys = None if given else cached_job_keys(out, owner)
+    if keys is None or len(keys) != len(jobs):
+        keys = [job_key(j) for j in jobs]
     client = cluster = None
     if scheduler is not None or workers > 1:
         client, cluster = _client(scheduler, workers)
@@ -256,6 +300,9 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
                 log(f"study {spec.name!r}: {len(jobs)} runs, {len(jobs) - len(todo)} already finished, "
                     f"{len(todo)} to run (about {estimate_seconds(spec, len(todo), 1 if client is None else max(workers, 1)):.0f} s)")
             atomic_write_text(out / "spec.json", canonical_json(spec.to_dict()))
+            if not given:
+                store.put_meta(_KEYS_META, {"spec_hash": store.owner["spec_hash"], "version": __version__,
+                                            "keys": keys})
             counts = {"diverged": 0, "errors": 0, "lost": 0}
             bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=spec.name, unit="run",
                        disable=not progress)
@@ -288,7 +335,8 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
             if counts["lost"] and log:
                 log(f"{counts['lost']} runs were lost with failed workers and not recorded; --resume reruns them")
             rows = store.rows(set(keys)) if intent != "extend" else store.rows()
-            write_outputs(rows, spec, out)
+            if _derive:  # (the store benchmark times the resume path without the plots)
+                write_outputs(rows, spec, out)
     finally:
         if client is not None:
             client.close()
