@@ -71,7 +71,7 @@ def main():
         "| what | measured | target |", "|---|---|---|",
         f"| store: insert + commit of one finished run | {t_add * 1e3:.2f} ms ({100 * t_add / run_s:.2f} % of a "
         f"0.5 s MuJoCo run) | ≤ 5 ms |",
-        f"| resume start-up with {N:,} finished runs (expand, hash every run, read the store) | {t_resume:.2f} s "
+        f"| resume start-up with {N:,} finished runs (expand the spec, read its keys and the store) | {t_resume:.2f} s "
         f"(the keys are computed once, {t_keys:.2f} s, and kept in the store) | ≤ 2 s |"]))
 
 

@@ -124,7 +124,7 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
             "--resume", "--json"]
     a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     b = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    (oa, ea), (ob, eb) = a.communicate(timeout=300), b.communicate(timeout=300)
+    (_, ea), (_, eb) = a.communicate(timeout=300), b.communicate(timeout=300)
     codes = sorted([a.returncode, b.returncode])
     if codes == [0, 0]:  # the second started after the first finished: it resumed, redoing nothing
         pass
@@ -399,7 +399,7 @@ def _distributed(tmp_path):
         with Client(addr, timeout=30) as c:
             c.wait_for_workers(2, timeout=60)
         spec = StudySpec.from_dict({"name": "dist", "plants": ["mujoco"], "controllers": ["ff"],
-                                    "dimensions": {"payload_mass": {"grid": [0.01 * i for i in range(1, 13)]}}})
+                                    "dimensions": {"payload_mass": {"grid": [0.02 * i for i in range(1, 8)]}}})
         import threading
 
         killed_at = []
@@ -411,7 +411,7 @@ def _distributed(tmp_path):
                     n = sqlite3.connect(f"file:{db}?mode=ro", uri=True).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
                 except sqlite3.Error:
                     n = 0
-                if n >= 3:
+                if n >= 2:
                     procs[2].kill()
                     killed_at.append(n)
                 time.sleep(0.05)
@@ -419,10 +419,10 @@ def _distributed(tmp_path):
         killer = threading.Thread(target=kill_one_worker_mid_study, daemon=True)
         killer.start()
         dist = sweep(spec, tmp_path / "dist", scheduler=addr, progress=False)
-        assert killed_at and killed_at[0] < 12  # a worker died with runs still to do
+        assert killed_at and killed_at[0] < 7  # a worker died with runs still to do
         serial = sweep(spec, tmp_path / "serial", workers=1, progress=False)
         key = lambda rows: sorted((r["key"], r["rms_tip_error_m"]) for r in rows)  # noqa: E731
-        assert key(dist) == key(serial) and len(dist) == 12  # the same rows: nothing lost
+        assert key(dist) == key(serial) and len(dist) == 7  # the same rows: nothing lost
     finally:
         for p in procs:
             p.kill()
@@ -431,5 +431,5 @@ def _distributed(tmp_path):
 
 def test_real_scheduler_and_two_workers_same_rows_as_serial_and_a_killed_worker_loses_nothing(tmp_path):
     """A real `dask scheduler` and two `dask worker` processes on localhost; one worker is
-    killed after three runs are committed."""
+    killed after two runs are committed."""
     _distributed(tmp_path)

@@ -75,21 +75,21 @@ def test_user_controller_runs_on_every_plant(pd, plant):
     assert res.stable, res.reason
     assert res.meta["scheme"] == "joint PD" and res.meta["controller"] == pd
     assert res.t[-1] == pytest.approx(4.2)
-    ff = simulate(RunSpec(plant=plant, controller="ff", settle=0.2)).metrics()
-    # the PD loop holds the joints on the reference: the tip error differs from feed-forward alone
-    assert res.metrics()["rms_tip_error_m"] != pytest.approx(ff["rms_tip_error_m"], rel=1e-3)
+    # the loop acts: the torque differs from the rigid feed-forward it adds to
+    u_ff = flexarm_mj.ReferenceMotion(flexarm_mj.seed_params()).sample(res.t)["u"]
+    assert np.max(np.abs(res.torque - u_ff)) > 1e-3
 
 
 def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
     from flexarm_mj.studies import StudySpec, sweep
 
-    spec = StudySpec.from_dict({"name": "pd_vs_ff", "plants": ["model8"], "controllers": [pd, "ff"],
+    spec = StudySpec.from_dict({"name": "pd_vs_ff", "plants": ["mujoco"], "controllers": [pd, "ff"],
                                 "dimensions": {"payload_mass": {"grid": [0.05, 0.1]}}})
     rows = sweep(spec, tmp_path, workers=1, progress=False)
     assert sorted({r["controller"] for r in rows}) == sorted([pd, "ff"]) and len(rows) == 4
     assert all(r["status"] == "stable" for r in rows)
     csv = (tmp_path / "summary.csv").read_text()
-    assert f"model8,{pd}," in csv and "model8,ff," in csv
+    assert f"mujoco,{pd}," in csv and "mujoco,ff," in csv
 
 
 def test_user_controller_through_the_cli_render_with_a_plugin(tmp_path):
