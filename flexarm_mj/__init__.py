@@ -16,9 +16,50 @@ backend, since mujoco reads the variable when it is first imported.
 """
 
 import importlib
+import importlib.abc
+import importlib.util
 import os
+import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def _point_mediapy_at_ffmpeg(mediapy) -> None:
+    """mediapy looks for an `ffmpeg` on PATH; imageio-ffmpeg (a dependency) ships one."""
+    try:
+        import imageio_ffmpeg
+
+        mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    except Exception:  # no bundled binary for this platform: mediapy keeps its own search
+        pass
+
+
+class _MediapyHook(importlib.abc.MetaPathFinder):
+    """When mediapy is imported (after this package), point it at imageio-ffmpeg's binary,
+    so that ``mediapy.read_video`` reads the videos this package writes; costs nothing
+    until then (mediapy itself takes over a second to import)."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "mediapy":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None:
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_and_point(module):
+            exec_module(module)
+            _point_mediapy_at_ffmpeg(module)
+
+        spec.loader.exec_module = exec_and_point
+        return spec
+
+
+if "mediapy" in sys.modules:
+    _point_mediapy_at_ffmpeg(sys.modules["mediapy"])
+elif not any(isinstance(f, _MediapyHook) for f in sys.meta_path):
+    sys.meta_path.insert(0, _MediapyHook())
 
 __version__ = "0.2.0"
 

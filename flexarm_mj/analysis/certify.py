@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from flexarm_mj.constants import CERTIFY_METHODS
+from flexarm_mj.progress import progress
 from flexarm_mj.robust.linalg import closed_loop_matrix
 from flexarm_mj.robust.lpv import RateCertificate, lyapunov_rate_certificate, rate_certificate
 
@@ -96,7 +97,7 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
     for T in (2.0, 4.0, 8.0, 16.0):
         ref = ReferenceMotion(spec.params, TipLine(duration=T))
         res["move_rates_rad_s"][f"{T:g}s"] = float(np.abs(ref.sample(np.linspace(0, T, 2001))["theta_d"][:, 1]).max())
-    for name in schemes:
+    for name in progress(schemes, "rate certificates", unit="scheme"):
         a_of = loop_family(d, bank.scheduler(name))
         frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
         if not frozen_ok:

@@ -84,6 +84,26 @@ def _assignment(s):
     return name.strip(), (int(v) if name.strip() == "n_modes" and v == int(v) else v)
 
 
+#: Relative tolerance below which a computed zero's imaginary part is rounding (a real zero).
+ZERO_TOL = 1e-6
+
+
+def clean_roots(z):
+    """Roots with imaginary parts below ZERO_TOL·max(1, |z|) set to zero: python-control's
+    transmission zeros of a real system come back with ±1e-5 j parts on real zeros."""
+    import numpy as np
+
+    z = np.asarray(z, dtype=complex)
+    small = np.abs(z.imag) <= ZERO_TOL * np.maximum(1.0, np.abs(z))
+    return np.where(small, z.real + 0j, z)
+
+
+def _prov() -> dict:
+    from flexarm_mj.storage.provenance import provenance
+
+    return provenance()
+
+
 def _deg_in_range(value: float, ref) -> float:
     lo, hi = (math.degrees(x) for x in ref.theta2_range)
     if not lo - 1e-9 <= value <= hi + 1e-9:
@@ -202,7 +222,8 @@ def cmd_modes(args):
         arm_w = AssumedModesArm(p).natural_frequencies(th2, th1).tolist()
         what = f"assumed-modes arm, {args.n_modes} mode(s) per link"
     data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": arm_w, "theta2_deg": args.theta2,
-            "plant": args.plant, "n_modes": args.n_modes, "params": p.to_dict(), "version": __version__}
+            "plant": args.plant, "n_modes": args.n_modes, "params": p.to_dict(), "version": __version__,
+            "provenance": _prov()}
     text = (f"clamped-free beam (link 1): {', '.join(f'{w:.3f}' for w in beam)} rad/s\n"
             f"{what} at θ2 = {args.theta2:g}°: {', '.join(f'{w:.3f}' for w in arm_w)} rad/s")
     _emit(args, data, text)
@@ -219,11 +240,12 @@ def cmd_plant(args):
     ref = ReferenceMotion(p)
     P = frozen_plant(AssumedModesArm(p), _deg_in_range(args.theta2, ref), args.outputs, ref)
     poles = P.poles()
-    zeros = P.zeros() if P.noutputs == P.ninputs else np.array([])
+    zeros = clean_roots(P.zeros()) if P.noutputs == P.ninputs else np.array([])
     wc = crossover_frequency(P, input_index=0)
     cx = lambda z: [[float(v.real), float(v.imag)] for v in z]  # noqa: E731
-    data = {"poles": cx(poles), "zeros": cx(zeros), "crossover_rad_s": wc, "outputs": args.outputs,
-            "theta2_deg": args.theta2, "params": p.to_dict(), "version": __version__}
+    data = {"poles": cx(poles), "zeros": cx(zeros), "zero_tolerance": ZERO_TOL, "crossover_rad_s": wc,
+            "outputs": args.outputs, "theta2_deg": args.theta2, "params": p.to_dict(), "version": __version__,
+            "provenance": _prov()}
     text = (f"P(θ2 = {args.theta2:g}°), outputs {args.outputs}, {P.nstates} states\n"
             f"poles: {np.array2string(poles, precision=3)}\nzeros: {np.array2string(zeros, precision=3)}\n"
             f"crossover u1 → outputs: {wc:.3f} rad/s")
@@ -248,9 +270,11 @@ def cmd_design(args):
             "paper_points_deg": np.degrees(d.points).tolist(),
             "controllers": [{"theta2_deg": math.degrees(p), "gamma": s.gamma, "gamma_min": s.gamma_min,
                              "F": s.F.tolist(), "L": s.L.tolist()} for p, s in zip(d.points, syn)],
-            "params": params.to_dict(), "version": __version__}
+            "params": params.to_dict(), "version": __version__, "provenance": _prov()}
     if out is not None:
-        (out / "design.json").write_text(json.dumps(_clean(data), indent=1, allow_nan=False))
+        from flexarm_mj.storage import atomic_write_text
+
+        atomic_write_text(out / "design.json", json.dumps(_clean(data), indent=1, allow_nan=False))
     text = (f"γ_min over θ2 ∈ [{np.degrees(grid[0]):.1f}, {np.degrees(grid[-1]):.1f}]°: "
             f"{g.min():.3f} .. {g.max():.3f} (outputs {d.spec.outputs})\n"
             f"design points by Eq. {'25' if args.delta_n else '20'}: "
@@ -273,7 +297,7 @@ def cmd_simulate(args):
     res = simulate(spec)
     m = res.metrics()
     m.update({"plant": str(spec.plant), "controller": str(spec.controller), "reason": res.reason or None,
-              "run": spec.to_dict(), "version": __version__, "command": " ".join(["flexarm", *sys.argv[1:]])})
+              "run": spec.to_dict(), "version": __version__, "provenance": _prov()})
     if out is not None:
         np.savez(out / f"run_{spec.plant}_{spec.controller}.npz", t=res.t, sensors=res.sensors,
                  torque=res.torque, tip_ref=res.tip_ref, theta_ref=res.theta_ref,
@@ -293,7 +317,7 @@ def cmd_reproduce(args):
     params, plant_params = _params(args)
     out = _outdir(args.out, create=False)
     res = reproduce(out, quick=args.quick, intent=_intent(args), video=not args.no_video,
-                    log=(lambda *a: None) if args.json else print, params=params, plant_params=plant_params)
+                    log=_log(args), params=params, plant_params=plant_params)
     if args.json:
         print(json.dumps(_clean(res["runs"]), indent=1, allow_nan=False))
 
@@ -322,13 +346,16 @@ def cmd_render(args):
     spec = _run_spec(args, args.controller, params, plant_params)
     other_spec = _run_spec(args, args.compare, params, plant_params) if args.compare else None
     path = _video_path(args.out)
-    res = simulate(spec)
-    other = simulate(other_spec) if other_spec else None
+    from flexarm_mj.progress import progress
+
+    runs = [simulate(s) for s in progress([spec, other_spec] if other_spec else [spec], "closed-loop runs", unit="run")]
+    res, other = runs[0], (runs[1] if other_spec else None)
     path = render_result(res, path, params=spec.evaluation_params, segments=spec.segments, fps=args.fps, size=(w, h),
                          other=other, labels=(str(spec.controller), str(args.compare or "")),
-                         log=None if args.json else print)
+                         log=None if args.json or args.quiet else print)
     if args.json:
-        print(json.dumps({"video": str(path), "fps": args.fps, "size": [w, h], "version": __version__}))
+        print(json.dumps(_clean({"video": str(path), "fps": args.fps, "size": [w, h], "version": __version__,
+                                 "runs": [r.meta.get("run") for r in runs], "provenance": _prov()})))
 
 
 def _intent(args) -> str:
@@ -389,6 +416,11 @@ def cmd_report(args):
         print(f"regenerated the derived files of {args.folder} ({owner['kind']}, {len(rows)} runs) from its store")
 
 
+def _log(args):
+    """Where stage messages go: stdout, or nowhere with --json (stdout is the JSON) or --quiet."""
+    return (lambda *a: None) if args.json or getattr(args, "quiet", False) else print
+
+
 def _stderr(msg: str) -> None:
     print(msg, file=sys.stderr)
 
@@ -399,10 +431,12 @@ def cmd_certify(args):
     params, _ = _params(args)
     out = _outdir(args.out) if args.out else None
     res = certify_design(_design_spec(args, params), schemes=tuple(s for s in args.schemes.split(",") if s),
-                         grid_points=args.grid, nu_max=args.nu_max, out=out, log=None if args.json else print,
+                         grid_points=args.grid, nu_max=args.nu_max, out=out,
+                         log=None if args.json or args.quiet else print,
                          method=args.method)
     if args.json:
-        print(json.dumps(_clean(res), indent=1, allow_nan=False))
+        print(json.dumps(_clean({**res, "params": params.to_dict(), "provenance": _prov()}), indent=1,
+                         allow_nan=False))
 
 
 def _scripts_dir() -> Path | None:
@@ -451,6 +485,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="add this (changed) spec's runs to OUT, keeping the runs already there")
         g.add_argument("--replace", action="store_true",
                        help="start OUT over; its old store is kept beside as results.replaced-TIME.sqlite")
+
+    def add_quiet(sp):
+        sp.add_argument("--quiet", action="store_true", help="no progress bars and no stage messages")
 
     def add_json(sp):
         sp.add_argument("--json", action="store_true", help="print machine-readable JSON")
@@ -501,7 +538,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_json(sp)
     sp.set_defaults(func=cmd_modes)
 
-    sp = sub.add_parser("plant", help="poles, zeros and crossover of the frozen plant P(θ2)")
+    sp = sub.add_parser("plant", help="poles, zeros and crossover of the frozen plant P(θ2)",
+                        description="Poles, transmission zeros and crossover of P(θ2). Zeros whose imaginary "
+                                    "part is below 1e-6·max(1, |z|) are printed as real (rounding of the "
+                                    "zero computation).")
     sp.add_argument("--theta2", type=float, default=-65.0, help="elbow angle, deg (inside the path's range)")
     sp.add_argument("--outputs", choices=c.OUTPUTS, default="tip",
                     help="outputs of P (tip: the paper's Fig. 2a, u1 → tip)")
@@ -519,6 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default=None, help="folder to save design.json in")
     add_design(sp)
     add_params(sp)
+    add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_design)
 
@@ -536,6 +577,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_intent(sp)
     sp.add_argument("--no-video", action="store_true", help="skip the video and the still")
     add_params(sp, plant=True)
+    add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_reproduce)
 
@@ -547,6 +589,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--size", default="640x480", help="WxH pixels")
     add_design(sp)
     add_params(sp, plant=True)
+    add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_render)
 
@@ -559,7 +602,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_intent(sp)
     sp.add_argument("--yes", action="store_true",
                     help="launch a study of more than 2000 runs (its run count and time estimate are printed first)")
-    sp.add_argument("--quiet", action="store_true", help="no progress bar and no estimate")
+    add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_sweep)
 
@@ -580,6 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")
     add_design(sp)
     add_params(sp)
+    add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_certify)
 
@@ -607,10 +651,17 @@ def main(argv=None) -> int:
     from flexarm_mj.registry import load_plugins
 
     argv = sys.argv[1:] if argv is None else list(argv)
+    from flexarm_mj.storage.provenance import set_command
+
+    set_command(["flexarm", *argv])
     try:
         load_plugins(_plugin_args(argv))
         parser = build_parser()
         args = parser.parse_args(argv)
+        if getattr(args, "quiet", False):
+            from flexarm_mj.progress import set_quiet
+
+            set_quiet(True)
         args.func(args)
     except FlexarmError as exc:  # bad input or a named failure: one line
         print(f"flexarm: error: {str(exc).splitlines()[0]}", file=sys.stderr)

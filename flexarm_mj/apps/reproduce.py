@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from flexarm_mj import __version__, constants
 from flexarm_mj.constants import PAPER_GAMMA
@@ -28,12 +27,14 @@ from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.output import plots
+from flexarm_mj.progress import progress
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
 from flexarm_mj.scheduling import frozen_stability_report
 from flexarm_mj.simulation.loop import LoopResult
 from flexarm_mj.simulation.runs import RunSpec, simulate
 from flexarm_mj.storage import ResultStore, atomic_write_text, load, run_key
+from flexarm_mj.storage.provenance import provenance
 
 __all__ = ["reproduce", "regenerate", "figure_schemes", "SUMMARY_FIELDS"]
 
@@ -136,7 +137,7 @@ def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, pla
             if not (quick and d == "paper" and c not in shown[d])]
     done = store.keys()
     rows = []
-    for tag, plant, ctrl in tqdm(jobs, desc="closed-loop runs", unit="run", leave=False):
+    for tag, plant, ctrl in progress(jobs, "closed-loop runs", unit="run"):
         spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params)
         key = run_key({"design_tag": tag, "run": spec.to_dict()})
         if key not in done:
@@ -169,8 +170,11 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
     """Every derived file from stored data: design.json, frozen.json, summary.csv/json,
     Figs. 2-7, the frozen-certificate figures, report.md, the video and its still."""
     design, frozen, curves, specs = meta["design"], meta["frozen"], meta["frozen_curves"], meta["specs"]
-    atomic_write_text(out / "design.json", json.dumps(design, indent=1, allow_nan=False))
-    atomic_write_text(out / "frozen.json", json.dumps(frozen, indent=1, allow_nan=False))
+    prov = {"computed": meta.get("provenance"), "derived": provenance(), "designs": specs,
+            "plant_params": meta.get("plant_params")}
+    atomic_write_text(out / "provenance.json", json.dumps(prov, indent=1, allow_nan=False))
+    atomic_write_text(out / "design.json", json.dumps({**design, "provenance": prov}, indent=1, allow_nan=False))
+    atomic_write_text(out / "frozen.json", json.dumps({**frozen, "provenance": prov}, indent=1, allow_nan=False))
     atomic_write_text(out / "summary.csv", _csv(rows))
     atomic_write_text(out / "summary.json", json.dumps(rows, indent=1, allow_nan=False))
     lg = design["loop_gains"]
@@ -182,10 +186,15 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
     for tag, sp in specs.items():
         plots.fig_frozen(curves[tag], out / f"frozen_certificates_{tag}.png", points_deg=design["paper_points_deg"],
                          title=f"{tag} design")
+        by_plant = {}
         for plant, fig in _TRACKING:
             sel = {c: histories[(tag, plant, c)] for c in figure_schemes(sp["points_deg"]) if (tag, plant, c) in histories}
             if sel:
                 plots.fig_tracking(sel, out / f"{fig}_{tag}.png", title=f"{tag} design, plant {plant}")
+                by_plant[plant] = sel
+        if by_plant:
+            plots.fig_error_torque(by_plant, out / f"error_torque_{tag}.png",
+                                   title=f"{tag} design: tip error and torques against time")
     _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"))
     res = histories.get(("robust", "mujoco", "scheduled"))
     if video and res is not None and res.q is not None:
@@ -196,22 +205,26 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
             from flexarm_mj.storage import atomic_path
 
             params = ArmParams.from_dict(meta.get("plant_params") or specs["robust"]["params"])
-            still = render_frames(res, params=params, size=(640, 480), times=[3.0],
-                                  caption="robust design, scheduled, MuJoCo")[0]
+            still = render_frames(res, params=params, size=(640, 480), times=[3.0])[0]
             with atomic_path(out / "frame.png") as tmp:
                 Image.fromarray(still).save(tmp, format="PNG")
             render_result(res, out / "flexarm_mujoco.mp4", params=params, size=(320, 240) if quick else (640, 480),
-                          fps=15 if quick else 30, log=log, labels=("robust design, scheduled, MuJoCo", ""))
+                          fps=15 if quick else 30, log=log)
         except Exception as exc:  # the video is a bonus; say why it is missing
             log(f"video skipped: {exc}")
 
 
-def _histories(store_or_rows, get_blob) -> dict:
+def _histories(rows, get_blob, specs: dict) -> dict:
+    """(design, plant, controller) -> LoopResult of every stored time history, with the
+    run's record (plant, controller, design) in its meta for the figures and the video."""
     out = {}
-    for r in store_or_rows:
+    for r in rows:
         blob = get_blob(r["key"])
         if blob is not None:
-            out[(r["design"], r["plant"], r["controller"])] = _from_history(blob)
+            res = _from_history(blob)
+            res.meta.update({"plant": r["plant"], "controller": r["controller"],
+                             "run": {"plant": r["plant"], "controller": r["controller"], "design": specs[r["design"]]}})
+            out[(r["design"], r["plant"], r["controller"])] = res
     return out
 
 
@@ -228,7 +241,7 @@ def regenerate(out, video: bool = False, log=print) -> list[dict]:
     con = _connect(out / DB_NAME, readonly=True)
     try:
         hist = _histories(rows, lambda k: (con.execute("SELECT history FROM runs WHERE key = ?", (k,)).fetchone()
-                                           or (None,))[0])
+                                           or (None,))[0], meta["specs"])
     finally:
         con.close()
     keys = meta.get("run_keys")
@@ -344,11 +357,13 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         store.put_meta("specs", plain)
         store.put_meta("plant_params", None if plant_params is None else plant_params.to_dict())
         store.put_meta("version", __version__)
+        store.put_meta("provenance", provenance())
         rows = _runs_section(specs, store, plant_names(), log, quick, plant_params)
         store.put_meta("run_keys", [r["key"] for r in rows])
         store.put_meta("wall_s", time.perf_counter() - t0)
-        meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s")}
-        hist = _histories(rows, store.history)
+        meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s",
+                                           "provenance")}
+        hist = _histories(rows, store.history, plain)
         _write_derived(out, meta, rows, hist, video, quick, log)
     wall = time.perf_counter() - t0
     log(f"wrote {out}/ in {wall:.0f} s")

@@ -11,6 +11,7 @@ import numpy as np
 
 from flexarm_mj.constants import OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
 from flexarm_mj.errors import ParameterError
+from flexarm_mj.progress import progress
 from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.linearize import frozen_matrices, frozen_plant
 from flexarm_mj.model.params import ArmParams, seed_params
@@ -186,12 +187,13 @@ class ArmDesign:
 
     def gamma_min_curve(self, grid) -> np.ndarray:
         """γ_min of the shaped plant over θ2 (rad) values (Fig. 3)."""
-        return np.array([gamma_min(self.shaped(float(t))) for t in grid])
+        return np.array([gamma_min(self.shaped(float(t))) for t in progress(grid, "γ_min curve (Fig. 3)", unit="θ2")])
 
     def distance_curve(self, grid, theta2_ref: float | None = None) -> np.ndarray:
         """‖N(θ2) − N_ref, M(θ2) − M_ref‖∞ of the shaped plants (Fig. 4); ref: first point."""
         ref = self.shaped(self.points[0] if theta2_ref is None else theta2_ref)
-        return np.array([coprime_distance(ref, self.shaped(float(t))) for t in grid])
+        return np.array([coprime_distance(ref, self.shaped(float(t)))
+                         for t in progress(grid, "distance curve (Fig. 4)", unit="θ2")])
 
     def select_points(self, grid, delta_n: float = 0.0) -> DesignPointSelection:
         """Design points by Eq. 20 (delta_n = 0) or Eq. 25 on a θ2 grid (rad)."""

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["loop_gain_data", "fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen", "fig_gain_rates"]
+__all__ = ["coincident", "fig_error_torque", "loop_gain_data", "fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen", "fig_gain_rates"]
 
 
 def _save(fig, path) -> Path:
@@ -86,23 +86,73 @@ def fig_distance(theta2_deg, dist, eps_first, path, points_deg=(), extra: dict |
     return _save(fig, path)
 
 
+def coincident(results: dict, rtol: float = 1e-3) -> dict:
+    """name -> the earlier name whose tip path it matches to ``rtol`` of the path's extent
+    (so a figure can say that one curve hides another)."""
+    out = {}
+    names = list(results)
+    for i, a in enumerate(names):
+        ra = results[a]
+        for b in names[:i]:
+            rb = results[b]
+            n = min(ra.t.size, rb.t.size)
+            if n and ra.t.size == rb.t.size:
+                scale = max(np.ptp(rb.sensors[:n, :2]), 1e-12)
+                if np.max(np.abs(ra.sensors[:n, :4] - rb.sensors[:n, :4])) <= rtol * scale:
+                    out[a] = b
+                    break
+    return out
+
+
+def _run_label(name: str, r, same: dict) -> str:
+    tag = name if r.stable else f"{name} (diverged at {r.diverged_at:.2f} s)"
+    return tag + (f", coincides with {same[name]}" if name in same else "")
+
+
 def fig_tracking(results: dict, path, title: str = ""):
-    """Figs. 5-6: desired (solid) and achieved (dashed) X_p, Y_p, θ1, θ2 for runs."""
+    """Figs. 5-6: desired (solid) and achieved (dashed) X_p, Y_p, θ1, θ2 for runs; a run
+    whose curves coincide with another's says so in the legend."""
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     labels = ("a) X_p (m)", "b) Y_p (m)", "c) θ1 (deg)", "d) θ2 (deg)")
     first = next(iter(results.values()))
     ref = np.column_stack([first.tip_ref, np.degrees(first.theta_ref)])
+    same = coincident(results)
     for i, ax in enumerate(axes.flat):
         ax.plot(first.t, ref[:, i], "k-", lw=1.5, label="desired")
         for name, r in results.items():
             val = r.sensors[:, i] if i < 2 else np.degrees(r.sensors[:, i])
-            tag = name if r.stable else f"{name} (diverged at {r.diverged_at:.2f} s)"
-            ax.plot(r.t, val, "--", lw=1.0, label=tag)
+            ax.plot(r.t, val, "--", lw=1.0, label=_run_label(name, r, same))
         ax.set_title(labels[i])
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
     axes[0, 0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def fig_error_torque(by_plant: dict, path, title: str = ""):
+    """Tip error (mm) and joint torques (N m) against time (s): one column per plant, one
+    curve per controller (``by_plant[plant][controller]`` is a LoopResult)."""
+    plants = list(by_plant)
+    fig, axes = plt.subplots(3, len(plants), figsize=(4.6 * len(plants), 8), sharex=True, squeeze=False)
+    for j, plant in enumerate(plants):
+        runs = by_plant[plant]
+        same = coincident(runs)
+        for name, r in runs.items():
+            lab = _run_label(name, r, same)
+            axes[0, j].plot(r.t, 1000 * r.tip_error, lw=1.0, label=lab)
+            axes[1, j].plot(r.t, r.torque[:, 0], lw=1.0, label=lab)
+            axes[2, j].plot(r.t, r.torque[:, 1], lw=1.0, label=lab)
+        axes[0, j].set_title(f"plant {plant}")
+        axes[2, j].set_xlabel("time (s)")
+        for ax in axes[:, j]:
+            ax.grid(True, alpha=0.3)
+        axes[0, j].legend(fontsize=7)
+    axes[0, 0].set_ylabel("tip error (mm)")
+    axes[1, 0].set_ylabel("torque u1 (N m)")
+    axes[2, 0].set_ylabel("torque u2 (N m)")
     if title:
         fig.suptitle(title)
     return _save(fig, path)

@@ -13,10 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from flexarm_mj.errors import ParameterError, RenderError
+from flexarm_mj.progress import progress
 from flexarm_mj.model.params import ArmParams, seed_params
 from flexarm_mj.simulation.loop import LoopResult
 
-__all__ = ["RenderError", "make_renderer", "render_frames", "render_result", "write_video"]
+__all__ = ["RenderError", "make_renderer", "render_frames", "render_result", "write_video", "panel_label",
+           "caption_lines", "LEGEND"]
 
 
 def make_renderer(model, width: int, height: int):
@@ -46,14 +48,79 @@ def _add_segment(scene, a, b, width, rgba):
     scene.ngeom += 1
 
 
-def _caption(frame: np.ndarray, text: str) -> np.ndarray:
+#: Scene colours of the overlays (RGBA): the reference line, the achieved tip trace, and the
+#: undeformed rigid arm at the reference configuration ("ghost", faint on purpose).
+REFERENCE_RGBA = (0.10, 0.62, 0.18, 0.95)
+TRACE_RGBA = (0.90, 0.12, 0.10, 1.0)
+GHOST_RGBA = (0.45, 0.50, 0.75, 0.18)
+_DIVERGED_RGB = (200, 20, 20)
+
+
+def _font(px: int):
+    from PIL import ImageFont
+
+    return ImageFont.load_default(size=max(8, int(px)))
+
+
+def _caption(frame: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
+    """A caption bar on top (text height ≈ 1/26 of the frame height, at least 8 px), one
+    (text, rgb) per line, and a legend of the overlays at the bottom left."""
     from PIL import Image, ImageDraw
 
     img = Image.fromarray(frame)
     d = ImageDraw.Draw(img)
-    d.rectangle([0, 0, img.width, 22], fill=(255, 255, 255))
-    d.text((8, 5), text, fill=(20, 20, 20))
+    px = max(8, img.height // 26)
+    font = _font(px)
+    pad = max(2, px // 3)
+    d.rectangle([0, 0, img.width, pad + len(lines) * (px + pad)], fill=(255, 255, 255))
+    for k, (text, rgb) in enumerate(lines):
+        d.text((pad * 2, pad + k * (px + pad)), text, fill=rgb, font=font)
+    _legend(d, img.width, img.height, px)
     return np.asarray(img)
+
+
+LEGEND = (("flexible arm", tuple(int(255 * c) for c in (0.08, 0.16, 0.42))),
+          ("reference line", tuple(int(255 * c) for c in REFERENCE_RGBA[:3])),
+          ("tip trace", tuple(int(255 * c) for c in TRACE_RGBA[:3])),
+          ("rigid arm at the reference", (150, 158, 205)))
+
+
+def _legend(d, width: int, height: int, px: int) -> None:
+    lp = max(8, int(px * 0.8))
+    font = _font(lp)
+    pad = max(2, lp // 3)
+    w = int(lp * 13)
+    h = len(LEGEND) * (lp + pad) + pad
+    x0, y0 = pad, height - h - pad
+    d.rectangle([x0, y0, x0 + w, y0 + h], fill=(255, 255, 255), outline=(120, 120, 120))
+    for k, (name, rgb) in enumerate(LEGEND):
+        y = y0 + pad + k * (lp + pad) + lp // 2
+        d.line([x0 + pad, y, x0 + pad + 2 * lp, y], fill=rgb, width=max(2, lp // 4))
+        d.text((x0 + 3 * pad + 2 * lp, y - lp // 2), name, fill=(20, 20, 20), font=font)
+
+
+def panel_label(result: LoopResult, label: str = "") -> str:
+    """What a panel shows: plant, design, controller and feed-forward, from the run's
+    record (``label`` replaces the controller's name when given)."""
+    run = result.meta.get("run") or {}
+    design = run.get("design", {})
+    weight = {"seed": "paper (W_s)", "robust": "robust", "none": "no loop shape"}.get(design.get("weight"), "?")
+    ctrl = label or run.get("controller", "?")
+    return f"{run.get('plant', result.meta.get('plant', '?'))} · design {weight} · {ctrl} · rigid feed-forward"
+
+
+def caption_lines(result: LoopResult, i: int, label: str = "") -> list[tuple[str, tuple]]:
+    """The caption of frame index ``i``: the panel's label, then time and tip error, or the
+    divergence (time and reason) in red once the run has stopped."""
+    t = result.t
+    err = result.tip_error
+    lines = [(panel_label(result, label), (20, 20, 20))]
+    ended = result.diverged_at is not None and i >= t.size - 1
+    if ended:
+        lines.append((f"DIVERGED at {result.diverged_at:.2f} s: {result.reason[:60]}", _DIVERGED_RGB))
+    else:
+        lines.append((f"t = {t[i]:5.2f} s   tip error = {1000 * err[i]:6.1f} mm", (20, 20, 20)))
+    return lines
 
 
 class _Scene:
@@ -81,15 +148,15 @@ class _Scene:
         self.renderer.update_scene(self.data, camera="overview")
         sc = self.renderer.scene
         z = 0.03
-        _add_segment(sc, [*line[0], z], [*line[1], z], 0.006, [0.1, 0.6, 0.1, 0.9])
+        _add_segment(sc, [*line[0], z], [*line[1], z], 0.006, REFERENCE_RGBA)
         for a, b in zip(trace[:-1], trace[1:]):
-            _add_segment(sc, [*a, z + 0.005], [*b, z + 0.005], 0.008, [0.85, 0.1, 0.1, 1.0])
+            _add_segment(sc, [*a, z + 0.005], [*b, z + 0.005], 0.008, TRACE_RGBA)
         if ghost_theta is not None:
             t1, t2 = ghost_theta
             e = np.array([self.l1 * np.cos(t1), self.l1 * np.sin(t1)])
             tip = e + self.l2 * np.array([np.cos(t1 + t2), np.sin(t1 + t2)])
-            _add_segment(sc, [0, 0, -0.01], [*e, -0.01], 0.01, [0.2, 0.2, 0.9, 0.25])
-            _add_segment(sc, [*e, -0.01], [*tip, -0.01], 0.01, [0.2, 0.2, 0.9, 0.25])
+            _add_segment(sc, [0, 0, -0.01], [*e, -0.01], 0.008, GHOST_RGBA)
+            _add_segment(sc, [*e, -0.01], [*tip, -0.01], 0.008, GHOST_RGBA)
         return self.renderer.render().copy()
 
 
@@ -110,16 +177,14 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
     idx = np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
     line = (result.tip_ref[0], result.tip_ref[-1]) if result.tip_ref.size else ((0, 0), (0, 0))
     tip = result.sensors[:, :2]
-    err = result.tip_error
     stride = max(1, t.size // 400)
     frames = []
-    for i in idx:
+    for i in progress(idx, f"rendering {caption or 'frames'}", unit="frame"):
         trace = tip[: i + 1 : stride] if i >= stride else tip[: i + 1]
         if trace.shape[0] < 2:
             trace = np.vstack([tip[0], tip[i]])
         f = sc.frame(result.q[i], trace, line, result.theta_ref[i] if ghost else None)
-        label = f"{caption + '  ' if caption else ''}t = {t[i]:5.2f} s   tip error = {1000 * err[i]:6.1f} mm"
-        frames.append(_caption(f, label))
+        frames.append(_caption(f, caption_lines(result, int(i), caption)))
     sc.renderer.close()
     return frames
 

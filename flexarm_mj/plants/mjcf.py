@@ -34,8 +34,11 @@ __all__ = ["DEFAULT_SEGMENTS", "SIM_DT", "TORQUE_LIMITS", "build_spec", "build_m
            "MODELS_DIR", "hinge_positions", "build_beam_spec", "rest_frequencies", "joint_space_matrices", "add_scene",
            "build_scene_model", "scene_xml", "write_models", "CAMERA_POS"]
 
+#: Colours of the two links: dark and saturated, the most visible objects on the light floor
+#: (the video's legend names them; a test measures their contrast).
+LINK_RGBA = ([0.08, 0.16, 0.42, 1.0], [0.05, 0.38, 0.62, 1.0])
 #: Visual radius of the beam capsules, m (no collision, no mass).
-BEAM_RADIUS = 0.012
+BEAM_RADIUS = 0.018
 #: The generated MJCF files shipped with the package (the repository's top-level models/
 #: holds the same files, kept equal by a test).
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
@@ -134,10 +137,10 @@ def build_spec(params: ArmParams | None = None, segments: int = DEFAULT_SEGMENTS
     p = params
     z = p.damping_ratio
     tip1, half1 = _add_link(spec.worldbody, "link1", p.link1, segments, z, p.hub1_inertia,
-                            p.elbow_mass, p.elbow_inertia, "theta1", [0.75, 0.75, 0.8, 1], (0, 0, 0))
+                            p.elbow_mass, p.elbow_inertia, "theta1", LINK_RGBA[0], (0, 0, 0))
     tip1.add_site(name="elbow", pos=[half1, 0, 0], size=[0.02, 0, 0], rgba=[0.2, 0.2, 0.2, 1])
     tip2, half2 = _add_link(tip1, "link2", p.link2, segments, z, p.hub2_inertia, p.payload_mass,
-                            p.payload_inertia, "theta2", [0.55, 0.65, 0.85, 1], (half1, 0, 0))
+                            p.payload_inertia, "theta2", LINK_RGBA[1], (half1, 0, 0))
     tip2.add_site(name="tip", pos=[half2, 0, 0], size=[0.02, 0, 0], rgba=[0.9, 0.2, 0.1, 1])
     for jname, act, lim in (("theta1", "hub_motor", TORQUE_LIMITS[0]), ("theta2", "elbow_motor", TORQUE_LIMITS[1])):
         a = spec.add_actuator(name=act, target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)

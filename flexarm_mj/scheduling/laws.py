@@ -19,6 +19,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.progress import progress
 from flexarm_mj.robust.linalg import closed_loop_matrix, spd_sqrt
 from flexarm_mj.scheduling.domain import SchedulingDomain
 
@@ -414,7 +415,7 @@ def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | No
     if is_paper:
         P_F0 = [_lyap(p.A + p.B @ p.F, scheduler.Q) for p in scheduler.points]
         P_L0 = [_lyap(p.A + p.L @ p.C, scheduler.Q) for p in scheduler.points]
-    for th in grid:
+    for th in progress(grid, f"frozen certificate: {scheduler.name}", unit="θ2"):
         th = float(th)
         plant = plants(th)
         if is_paper:  # the law's own plant, gains and the conditioning of its transforms

@@ -266,7 +266,9 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
     """
     from tqdm import tqdm
 
+    from flexarm_mj.progress import quiet
     from flexarm_mj.storage import ResultStore, atomic_write_text, canonical_json
+    from flexarm_mj.storage.provenance import provenance
     from flexarm_mj.storage.store import check_owner
 
     from .results import write_outputs
@@ -300,12 +302,13 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
                 log(f"study {spec.name!r}: {len(jobs)} runs, {len(jobs) - len(todo)} already finished, "
                     f"{len(todo)} to run (about {estimate_seconds(spec, len(todo), 1 if client is None else max(workers, 1)):.0f} s)")
             atomic_write_text(out / "spec.json", canonical_json(spec.to_dict()))
+            atomic_write_text(out / "provenance.json", canonical_json(provenance(study=spec.name)))
             if not given:
                 store.put_meta(_KEYS_META, {"spec_hash": store.owner["spec_hash"], "version": __version__,
                                             "keys": keys})
             counts = {"diverged": 0, "errors": 0, "lost": 0}
-            bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=spec.name, unit="run",
-                       disable=not progress)
+            bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"study {spec.name}", unit="run",
+                       disable=not progress or quiet())
 
             def record(key, job, row):
                 store.add(key, row, run_id=job.id)

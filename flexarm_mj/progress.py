@@ -1,0 +1,32 @@
+"""Progress of long stages: one tqdm bar per stage, with the stage's own description, on
+stderr; ``set_quiet(True)`` (the command line's ``--quiet``) turns every bar off.
+
+A bar appears only once its stage has run for half a second, so short stages stay silent
+and every stage longer than that is visible.
+"""
+
+from __future__ import annotations
+
+__all__ = ["progress", "set_quiet", "quiet"]
+
+_QUIET = False
+
+
+def set_quiet(value: bool = True) -> None:
+    """Turn every progress bar of the package off (True) or on (False)."""
+    global _QUIET
+    _QUIET = bool(value)
+
+
+def quiet() -> bool:
+    """Whether progress bars are off."""
+    return _QUIET
+
+
+def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):
+    """``iterable`` wrapped in a tqdm bar named ``desc`` (or returned as is when quiet)."""
+    if _QUIET:
+        return iterable
+    from tqdm import tqdm
+
+    return tqdm(iterable, desc=desc, total=total, unit=unit, leave=False, delay=0.5, mininterval=0.5)
