@@ -11,11 +11,11 @@ import numpy as np
 
 from flexarm_mj.constants import OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.progress import progress
 from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.linearize import frozen_matrices, frozen_plant
 from flexarm_mj.model.params import ArmParams, seed_params
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+from flexarm_mj.progress import progress
 from flexarm_mj.robust import NCFSynthesis, coprime_distance, gamma_min, ncf_synthesis, shape_plant
 from flexarm_mj.robust.design_points import DesignPointSelection, select_design_points
 from flexarm_mj.robust.ncf import shape_matrices

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from flexarm_mj.errors import ParameterError, RenderError
-from flexarm_mj.progress import progress
 from flexarm_mj.model.params import ArmParams, seed_params
+from flexarm_mj.progress import progress
 from flexarm_mj.simulation.loop import LoopResult
 
 __all__ = ["RenderError", "make_renderer", "render_frames", "render_result", "write_video", "panel_label",
