@@ -1,8 +1,8 @@
 """Progress of long stages: one tqdm bar per stage, with the stage's own description, on
 stderr; ``set_quiet(True)`` (the command line's ``--quiet``) turns every bar off.
 
-A bar appears only once its stage has run for half a second, so short stages stay silent
-and every stage longer than that is visible.
+A bar appears only once its stage has run for half a second (``FLEXARM_PROGRESS_DELAY``
+seconds when set), so short stages stay silent and every stage longer than that is visible.
 """
 
 from __future__ import annotations
@@ -29,4 +29,7 @@ def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):
         return iterable
     from tqdm import tqdm
 
-    return tqdm(iterable, desc=desc, total=total, unit=unit, leave=False, delay=0.5, mininterval=0.5)
+    import os
+
+    delay = float(os.environ.get("FLEXARM_PROGRESS_DELAY", "0.5"))
+    return tqdm(iterable, desc=desc, total=total, unit=unit, leave=False, delay=delay, mininterval=0.5)

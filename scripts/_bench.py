@@ -30,6 +30,12 @@ def report(title: str, rows: list[tuple[str, float, str]], ratios: list[tuple[st
         print(f"  {n:<{w}}  {v:12.4g} {u}")
     for n, v in ratios:
         print(f"  ratio {n}: {v:.3g}")
+    from pathlib import Path
+
+    lines = [f"*{title}*", "", "| what | measured |", "|---|---|"]
+    lines += [f"| {n} | {v:.4g} {u} |" for n, v, u in rows]
+    lines += [f"| ratio: {n} | {v:.3g} |" for n, v in ratios]
+    update_readme(Path(sys.argv[0]).stem.removeprefix("bench_"), "\n".join(lines))
 
 
 def update_readme(key: str, markdown: str) -> None:

@@ -512,8 +512,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--gamma", type=_number("--gamma", 1.0, lo_open=True), default=None,
                         help=f"absolute γ (> 1; default: {c.PAPER_GAMMA} with --weight seed, else 1.1·γ_min)")
 
-    def add_run(sp, plant_default):
-        sp.add_argument("--plant", type=_plant, default=plant_default, help=plant_help)
+    def add_run(sp, plant_default, why):
+        sp.add_argument("--plant", type=_plant, default=plant_default, help=f"{plant_help}; default {why}")
         sp.add_argument("--controller", type=_controller, default="scheduled", help=ctrl_help)
         sp.add_argument("--duration", type=_number("--duration", 0.5, 60.0), default=c.DEFAULT_DURATION_S,
                         help="move duration, s, in [0.5, 60]")
@@ -544,7 +544,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     "zero computation).")
     sp.add_argument("--theta2", type=float, default=-65.0, help="elbow angle, deg (inside the path's range)")
     sp.add_argument("--outputs", choices=c.OUTPUTS, default="tip",
-                    help="outputs of P (tip: the paper's Fig. 2a, u1 → tip)")
+                    help="outputs of P; default tip, as in the paper's Fig. 2a (u1 → tip), where the designs "
+                         "default to both")
     sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=1, metavar="{1..4}",
                     help="assumed modes per link (1: the 8-state design model)")
     add_params(sp)
@@ -564,7 +565,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_design)
 
     sp = sub.add_parser("simulate", help="one closed-loop run")
-    add_run(sp, "model8")
+    add_run(sp, "model8", "the design model (fast, and the paper's Fig. 5)")
     sp.add_argument("--out", default=None, help="folder to save the time history (.npz) in")
     add_design(sp)
     add_params(sp, plant=True)
@@ -582,7 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_reproduce)
 
     sp = sub.add_parser("render", help="offscreen video of a closed-loop run")
-    add_run(sp, "mujoco")
+    add_run(sp, "mujoco", "the plant worth watching: the hinge chains, not the design model")
     sp.add_argument("--compare", type=_controller, default=None, help="second controller, side by side")
     sp.add_argument("--out", default="flexarm.mp4", help="FILE.mp4 (H.264) or FILE.gif")
     sp.add_argument("--fps", type=int, choices=range(1, 121), default=30, metavar="{1..120}", help="frames per second")

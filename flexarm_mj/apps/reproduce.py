@@ -365,6 +365,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
                                            "provenance")}
         hist = _histories(rows, store.history, plain)
         _write_derived(out, meta, rows, hist, video, quick, log)
+        store.put_meta("total_wall_s", time.perf_counter() - t0)
     wall = time.perf_counter() - t0
     log(f"wrote {out}/ in {wall:.0f} s")
     return {"design": design_info, "frozen": frozen, "runs": rows, "wall_s": wall}

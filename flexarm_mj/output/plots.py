@@ -10,7 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["coincident", "fig_error_torque", "loop_gain_data", "fig_loop_gains", "fig_gamma_min", "fig_distance", "fig_tracking", "fig_frozen", "fig_gain_rates"]
+__all__ = ["coincident", "fig_error_torque", "loop_gain_data", "fig_loop_gains", "fig_gamma_min", "fig_distance",
+           "fig_tracking", "fig_frozen", "fig_gain_rates"]
 
 
 def _save(fig, path) -> Path:

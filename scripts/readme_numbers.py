@@ -1,0 +1,165 @@
+"""Write the README's numbers from one `flexarm reproduce` run, never by hand.
+
+    flexarm reproduce --out results
+    python scripts/readme_numbers.py results
+
+Reads the run's results store (summary, design curves, frozen certificates, wall time),
+keeps the numbers the README quotes in scripts/readme/reproduce.json, rewrites the README's
+generated blocks (``<!-- bench:KEY -->`` ... ``<!-- /bench:KEY -->``) from that file, and
+copies the figures the README shows into scripts/readme/. tests/test_readme.py renders the
+blocks from scripts/readme/reproduce.json again and fails when the README disagrees.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+NUMBERS = HERE / "readme" / "reproduce.json"
+FIGURES = ("fig2_loop_gains.png", "fig3_gamma_min.png", "fig4_distance.png", "fig5_design_model_paper.png",
+           "fig7_mujoco_robust.png", "frozen_certificates_paper.png", "error_torque_robust.png", "frame.png")
+PLANTS = ("model8", "model12", "mujoco")
+
+
+def extract(folder) -> dict:
+    """The numbers the README quotes, from a reproduce folder's store."""
+    from flexarm_mj.storage import load
+
+    owner, rows, meta = load(folder)
+    if owner.get("kind") != "reproduce" or owner["spec"].get("quick"):
+        raise SystemExit(f"{folder} is not a full `flexarm reproduce` folder")
+    keys = meta.get("run_keys") or [r["key"] for r in rows]
+    by = {r["key"]: r for r in rows}
+    runs = {f"{r['design']}/{r['plant']}/{r['controller']}": {k: r.get(k) for k in (
+        "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m", "peak_torque_Nm", "reason")}
+        for r in (by[k] for k in keys if k in by)}
+    d, fz, curves = meta["design"], meta["frozen"], meta["frozen_curves"]
+    same_theta = {}
+    for tag in curves:
+        c = curves[tag]
+        th = c["scheduled"]["theta_deg"]
+        i = min(range(len(th)), key=lambda j: c["scheduled"]["margin"][j])
+        same_theta[tag] = {"theta_deg": th[i], **{n: c[n]["margin"][i] for n in c if c[n].get("margin")}}
+    return {
+        "wall_s": meta.get("wall_s"), "total_wall_s": meta.get("total_wall_s"),
+        "gamma_min_at_points": d["gamma_min_at_paper_points"], "gamma_used": d["gamma_used"],
+        "points_deg": d["paper_points_deg"], "eq20_points_deg": d["design_points_deg"],
+        "eq20_grid": len(d["theta2_deg"]), "gamma_min_other_outputs": d["gamma_min_other_outputs"],
+        "max_abscissa": {tag: {n: v["max_abscissa"] for n, v in fz[tag].items()} for tag in fz},
+        "stable_everywhere": {tag: {n: v["stable_everywhere"] for n, v in fz[tag].items()} for tag in fz},
+        "min_margin": {tag: {n: min(i["min_margin"] for i in v["intervals"]) for n, v in fz[tag].items()} for tag in fz},
+        "margin_at_worst_theta": same_theta,
+        "runs": runs,
+    }
+
+
+def _cm(x) -> str:
+    return f"{100 * x:.2f}"
+
+
+def _cell(run) -> str:
+    if run is None:
+        return "–"
+    return _cm(run["rms_tip_error_m"]) if run["stable"] else f"div. {run['diverged_at_s']:.2f}"
+
+
+def render(n: dict) -> dict[str, str]:
+    """The README blocks, from the numbers."""
+    runs = n["runs"]
+    ctrls = ("ff", "lti-90", "lti-65", "lti-36", "naive", "switching", "scheduled")
+    names = {"ff": "ff (feed-forward only)", "scheduled": "scheduled (paper's law)"}
+    head = "| controller | " + " | ".join(f"{t}: {p}" for t in ("paper", "robust") for p in PLANTS) + " |"
+    table = [head, "|---" * 7 + "|"]
+    for c in ctrls:
+        table.append(f"| {names.get(c, c)} | " + " | ".join(_cell(runs.get(f"{t}/{p}/{c}")) for t in ("paper", "robust")
+                                                           for p in PLANTS) + " |")
+    g = n["gamma_min_at_points"]
+    pts = n["points_deg"]
+    tip_only = n["gamma_min_other_outputs"].get("γ_min, outputs = tip")
+    e20 = n["eq20_points_deg"]
+    ab = n["max_abscissa"]
+    mm = n["min_margin"]
+    ws = n["margin_at_worst_theta"]
+    pw, rw = ws["paper"], ws["robust"]
+    lti = [c for c in ctrls if c.startswith("lti-")]
+
+    def diverged(tag, plant, cs):
+        return [c for c in cs if runs.get(f"{tag}/{plant}/{c}") and not runs[f"{tag}/{plant}/{c}"]["stable"]]
+
+    fb = [c for c in ctrls if c != "ff"]
+    div12 = [runs[f"paper/{p}/{c}"]["diverged_at_s"] for p in ("model12", "mujoco") for c in fb
+             if not runs[f"paper/{p}/{c}"]["stable"]]
+    claims = [
+        "| paper says | measured here (paper design unless noted) |", "|---|---|",
+        f"| γ = 4.6 is above γ_min at the design points | γ_min = {', '.join(f'{x:.2f}' for x in g)} at "
+        f"{', '.join(f'{p:.1f}°' for p in pts)} (tip + joints); with tip outputs only up to {tip_only:.1f}, so "
+        f"γ = 4.6 is infeasible with the paper's outputs on this arm |",
+        f"| Eq. 20 with Fig. 4 selects three design points | Eq. 20 marching from −90° selects {len(e20)} points on a "
+        f"{n['eq20_grid']}-point grid ({', '.join(f'{x:.1f}' for x in e20)}°): the distance from the −90° plant passes "
+        f"ε_max = {1 / g[0]:.3f} by {e20[1]:.1f}°, the second point (Fig. 4) |",
+        f"| the scheduled law is stable at every frozen point | holds, for both designs: spectral abscissa ≤ "
+        f"{ab['paper']['scheduled']:.2f} (paper) and ≤ {ab['robust']['scheduled']:.2f} 1/s (robust) on a 500-point "
+        "grid. The Lyapunov inequality of the proof holds at every point, as it must by construction (Ā_F with "
+        "P_F0): it certifies frozen stability through T_F⁻ᵀ P_F0 T_F⁻¹, which varies with θ2, and gives no bound "
+        "on the rate of θ2 (see the rate certificate below) |",
+        f"| (open) performance at intermediate points | paper design: the law keeps stability, but **its NCF "
+        f"robustness margin collapses between design points**: at θ2 = {pw['theta_deg']:.2f}°, where it is smallest, "
+        f"{pw['scheduled']:.4f} for the paper's law against {pw['naive']:.4f} for naive interpolation and "
+        f"{pw['switching']:.4f} for switching at the same θ2 (design 1/γ = {1 / n['gamma_used'][0]:.3f}). Robust "
+        f"design, at its worst θ2 = {rw['theta_deg']:.2f}°: {rw['scheduled']:.3f} for the law, {rw['naive']:.3f} "
+        "naive |",
+        f"| single LTI controllers destabilize the time-varying loop | paper design on the 8-state model: "
+        f"{len(diverged('paper', 'model8', lti))} of {len(lti)} diverge (all are frozen-stable on the whole path: "
+        f"{', '.join(c for c in lti if n['stable_everywhere']['paper'][c])}). Robust design: "
+        + "; ".join(f"{p}: {len(diverged('robust', p, lti))} of {len(lti)} diverge" for p in PLANTS) + " |",
+        f"| the scheduled controller tracks the line | paper design on the 8-state model: tip RMS "
+        f"{_cm(runs['paper/model8/scheduled']['rms_tip_error_m'])} cm vs {_cm(runs['paper/model8/ff']['rms_tip_error_m'])}"
+        f" cm for feed-forward alone. Robust design: {_cm(runs['robust/model8/scheduled']['rms_tip_error_m'])} cm |",
+        f"| the second mode has no effect on stability | paper design: {len(div12)} of {2 * len(fb)} feedback runs on "
+        f"the 12-state model and MuJoCo diverge, within {max(div12):.2f} s (torque limit cycle). Robust design: "
+        + ("stable on all three plants" if all(runs[f"robust/{p}/scheduled"]["stable"] for p in PLANTS)
+           else "unstable on " + ", ".join(p for p in PLANTS if not runs[f"robust/{p}/scheduled"]["stable"])) + " |",
+    ]
+    ff = {p: runs[f"paper/{p}/ff"] for p in PLANTS}
+    feedforward = ("On the flexible arm the same torque leaves the tip "
+                   + ", ".join(f"{_cm(ff[p]['max_tip_error_m'])} cm off at worst and {_cm(ff[p]['rms_tip_error_m'])} cm "
+                               f"RMS on {p}" for p in PLANTS)
+                   + " (over the 4 s move and the 1 s of settling that follows it).")
+    wall = n["total_wall_s"]
+    timing = (f"`flexarm reproduce` took {int(wall // 60)} min {wall % 60:.0f} s for this README's numbers "
+              f"on this 2-core machine ({n['wall_s']:.0f} s of design, certificates and runs, the rest figures "
+              "and the video).")
+    return {"claims": "\n".join(claims), "tip-rms": "\n".join(table), "feedforward": feedforward, "reproduce-time": timing}
+
+
+def update_readme(blocks: dict, readme: Path) -> str:
+    text = readme.read_text()
+    for key, body in blocks.items():
+        start, end = f"<!-- bench:{key} -->", f"<!-- /bench:{key} -->"
+        if start not in text:
+            raise SystemExit(f"README.md has no {start} block")
+        head, rest = text.split(start, 1)
+        _, tail = rest.split(end, 1)
+        text = f"{head}{start}\n{body.strip()}\n{end}{tail}"
+    return text
+
+
+def main():
+    src = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
+    numbers = extract(src)
+    NUMBERS.write_text(json.dumps(numbers, indent=1, allow_nan=False) + "\n")
+    readme = HERE.parent / "README.md"
+    readme.write_text(update_readme(render(numbers), readme))
+    for f in FIGURES:
+        if (src / f).exists():
+            shutil.copy(src / f, HERE / "readme" / f)
+    print(f"wrote {NUMBERS}, README.md blocks and {len(FIGURES)} figures from {src}")
+    assert all(math.isfinite(v) for v in numbers["gamma_min_at_points"])
+
+
+if __name__ == "__main__":
+    main()
