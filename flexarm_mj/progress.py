@@ -27,9 +27,9 @@ def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):
     """``iterable`` wrapped in a tqdm bar named ``desc`` (or returned as is when quiet)."""
     if _QUIET:
         return iterable
-    from tqdm import tqdm
-
     import os
+
+    from tqdm import tqdm
 
     delay = float(os.environ.get("FLEXARM_PROGRESS_DELAY", "0.5"))
     return tqdm(iterable, desc=desc, total=total, unit=unit, leave=False, delay=delay, mininterval=0.5)

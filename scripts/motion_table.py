@@ -1,19 +1,29 @@
 """Markdown table of a motion study (flexarm sweep scripts/studies/motion.toml --out DIR):
-tip RMS error (cm) or the divergence time, per plant, controller and move duration.
+tip RMS error (cm) or the divergence time, per plant, controller and move duration, read
+from the study's results store; ``--readme`` writes it into the README's ``motion`` block.
 
-    python scripts/motion_table.py results/motion
+    python scripts/motion_table.py results/motion [--readme]
 """
 
-import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).parent))
+from _bench import update_readme  # noqa: E402
+
+from flexarm_mj.registry import plant_names  # noqa: E402
+from flexarm_mj.storage import load  # noqa: E402
+
 
 def main():
-    d = Path(sys.argv[1] if len(sys.argv) > 1 else "results/motion")
-    rows = [json.loads(x) for x in (d / "runs.jsonl").read_text().splitlines() if x.strip()]
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    d = Path(args[0] if args else "results/motion")
+    _owner, rows, _meta = load(d)
+    out = []
+    print = out.append  # noqa: A001 - collect the lines, then print and write them
     durations = sorted({r["duration"] for r in rows})
-    plants = sorted({r["plant"] for r in rows})
+    order = plant_names()
+    plants = sorted({r["plant"] for r in rows}, key=lambda p: order.index(p) if p in order else len(order))
     ctrls = []
     for r in rows:
         if r["controller"] not in ctrls:
@@ -35,12 +45,9 @@ def main():
                     at = r.get("diverged_at_s")
                     cells.append(f"div. {at:.2f}" if at is not None else "error")
         print(f"| {c} | " + " | ".join(cells) + " |")
-    # peak torque of the scheduled loop
-    print()
-    for p in plants:
-        print(p, "scheduled peak torque (N m):",
-              ", ".join(f"{t:g} s: {by[(p, 'scheduled', t)].get('peak_torque_Nm', float('nan')):.2f}"
-                        for t in durations if (p, "scheduled", t) in by))
+    text = "\n".join(out)
+    sys.stdout.write(text + "\n")
+    update_readme("motion", text)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
-"""Copy the figures the README shows from a results folder into scripts/readme/.
+"""Copy the study and certificate figures the README shows into scripts/readme/ (the
+reproduce figures are copied by scripts/readme_numbers.py with the numbers).
 
-    flexarm reproduce --out results
     flexarm sweep scripts/studies/motion.toml --out results/motion
     flexarm sweep scripts/studies/payload_stiffness.toml --out results/payload_stiffness
     flexarm certify --method lyapunov --schemes scheduled,naive,switching,lti-65 --out results/certify
@@ -12,16 +12,9 @@ import sys
 from pathlib import Path
 
 FIGURES = {
-    "fig2_loop_gains.png": "fig2_loop_gains.png",
-    "fig3_gamma_min.png": "fig3_gamma_min.png",
-    "fig4_distance.png": "fig4_distance.png",
-    "fig5_design_model_paper.png": "fig5_design_model_paper.png",
-    "fig7_mujoco_robust.png": "fig7_mujoco_robust.png",
-    "frozen_certificates_paper.png": "frozen_certificates_paper.png",
     "motion/error_vs_duration_mujoco.png": "motion_mujoco.png",
     "payload_stiffness/stability_map_mujoco.png": "payload_stiffness_map.png",
     "certify/gain_rates.png": "gain_rates.png",
-    "frame.png": "frame.png",
 }
 
 

@@ -1,7 +1,7 @@
 """Write the README's numbers from one `flexarm reproduce` run, never by hand.
 
     flexarm reproduce --out results
-    python scripts/readme_numbers.py results
+    python scripts/readme_numbers.py results [--certify results/certify]
 
 Reads the run's results store (summary, design curves, frozen certificates, wall time),
 keeps the numbers the README quotes in scripts/readme/reproduce.json, rewrites the README's
@@ -82,7 +82,6 @@ def render(n: dict) -> dict[str, str]:
     tip_only = n["gamma_min_other_outputs"].get("γ_min, outputs = tip")
     e20 = n["eq20_points_deg"]
     ab = n["max_abscissa"]
-    mm = n["min_margin"]
     ws = n["margin_at_worst_theta"]
     pw, rw = ws["paper"], ws["robust"]
     lti = [c for c in ctrls if c.startswith("lti-")]
@@ -133,7 +132,18 @@ def render(n: dict) -> dict[str, str]:
     timing = (f"`flexarm reproduce` took {int(wall // 60)} min {wall % 60:.0f} s for this README's numbers "
               f"on this 2-core machine ({n['wall_s']:.0f} s of design, certificates and runs, the rest figures "
               "and the video).")
-    return {"claims": "\n".join(claims), "tip-rms": "\n".join(table), "feedforward": feedforward, "reproduce-time": timing}
+    blocks = {"claims": "\n".join(claims), "tip-rms": "\n".join(table), "feedforward": feedforward,
+              "reproduce-time": timing}
+    prof = n.get("certify_profile")
+    if prof:
+        s, nv, sw = prof["scheduled"], prof["naive"], prof["switching"]
+        blocks["gain-rates"] = (
+            f"paper's law ‖dF/dθ2‖ ≤ {s['max_dF_per_rad']:.3g} /rad, ‖dL/dθ2‖ ≤ {s['max_dL_per_rad']:.3g} /rad "
+            f"(relative to ‖L‖: ≤ {s['max_rel_dL_per_rad']:.3g} per radian), 1-norm cond(T_F) ≤ {s['max_cond_TF']:.3g}, "
+            f"cond(T_L) ≤ {s['max_cond_TL']:.3g}; naive interpolation {nv['max_dF_per_rad']:.3g} and "
+            f"{nv['max_dL_per_rad']:.3g} /rad; switching jumps (finite differences of {sw['max_dF_per_rad']:.3g} and "
+            f"{sw['max_dL_per_rad']:.3g} /rad across the switch), on a 271-point θ2 grid, default design.")
+    return blocks
 
 
 def update_readme(blocks: dict, readme: Path) -> str:
@@ -149,8 +159,16 @@ def update_readme(blocks: dict, readme: Path) -> str:
 
 
 def main():
-    src = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
+    args = sys.argv[1:]
+    certify = None
+    if "--certify" in args:
+        i = args.index("--certify")
+        certify = Path(args[i + 1])
+        del args[i:i + 2]
+    src = Path(args[0] if args else "results")
     numbers = extract(src)
+    if certify is not None:
+        numbers["certify_profile"] = json.loads((certify / "certify.json").read_text())["profile"]
     NUMBERS.write_text(json.dumps(numbers, indent=1, allow_nan=False) + "\n")
     readme = HERE.parent / "README.md"
     readme.write_text(update_readme(render(numbers), readme))

@@ -63,7 +63,8 @@ def schedule_profile(bank, grid) -> dict:
         out[name] = {"theta_deg": np.degrees(grid).tolist(), "dF": dF.tolist(), "dL": dL.tolist(),
                      "max_dF_per_rad": float(dF.max()), "max_dL_per_rad": float(dL.max()),
                      "max_rel_dL_per_rad": float(np.max(dL / np.array([np.linalg.norm(x) for x in L[:-1]]))),
-                     "cond_TF": cF or None, "cond_TL": cL or None}
+                     "cond_TF": cF or None, "cond_TL": cL or None,
+                     "max_cond_TF": max(cF) if cF else None, "max_cond_TL": max(cL) if cL else None}
     return out
 
 

@@ -183,20 +183,12 @@ def load_params_file(path, base: ArmParams | None = None) -> ArmParams:
     """ArmParams from a TOML file of overrides on ``base`` (default seed_params()):
     top-level names as in :func:`param_names`, links as ``[link1]`` tables or dotted
     keys. Errors name the file and the field."""
-    import tomllib
     from pathlib import Path
 
+    from flexarm_mj.storage.files import read_toml
+
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"parameter file {str(p)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ParameterError(f"parameter file {str(p)!r} is a directory, not a TOML file") from None
-    except UnicodeDecodeError:
-        raise ParameterError(f"parameter file {str(p)!r} is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"parameter file {str(p)!r} is not valid TOML: {exc}") from None
+    data = read_toml(p, "parameter file")
     try:
         return (base or seed_params()).with_overrides(data)
     except ParameterError as exc:

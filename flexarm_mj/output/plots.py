@@ -87,27 +87,31 @@ def fig_distance(theta2_deg, dist, eps_first, path, points_deg=(), extra: dict |
     return _save(fig, path)
 
 
-def coincident(results: dict, rtol: float = 1e-3) -> dict:
-    """name -> the earlier name whose tip path it matches to ``rtol`` of the path's extent
-    (so a figure can say that one curve hides another)."""
+def coincident(results: dict, rtol: float = 5e-3) -> dict:
+    """name -> (earlier name, max tip distance in m) for a run whose tip path stays within
+    ``rtol`` of the path's extent of an earlier run's, so a figure can say that one curve
+    hides another (and by how much)."""
     out = {}
     names = list(results)
     for i, a in enumerate(names):
         ra = results[a]
         for b in names[:i]:
             rb = results[b]
-            n = min(ra.t.size, rb.t.size)
-            if n and ra.t.size == rb.t.size:
-                scale = max(np.ptp(rb.sensors[:n, :2]), 1e-12)
-                if np.max(np.abs(ra.sensors[:n, :4] - rb.sensors[:n, :4])) <= rtol * scale:
-                    out[a] = b
-                    break
+            if ra.t.size != rb.t.size or not ra.t.size:
+                continue
+            gap = float(np.max(np.hypot(*(ra.sensors[:, :2] - rb.sensors[:, :2]).T)))
+            if gap <= rtol * max(np.ptp(rb.sensors[:, :2]), 1e-12):
+                out[a] = (b, gap)
+                break
     return out
 
 
 def _run_label(name: str, r, same: dict) -> str:
     tag = name if r.stable else f"{name} (diverged at {r.diverged_at:.2f} s)"
-    return tag + (f", coincides with {same[name]}" if name in same else "")
+    if name in same:
+        other, gap = same[name]
+        tag += f", within {1000 * gap:.1f} mm of {other}"
+    return tag
 
 
 def fig_tracking(results: dict, path, title: str = ""):

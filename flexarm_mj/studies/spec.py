@@ -25,9 +25,7 @@ Perturbations apply once to the nominal parameters (seed_params()), never compou
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.registry import load_plugins, parse_controller, parse_plant
@@ -233,15 +231,7 @@ class StudySpec:
 
 def load_spec(path) -> StudySpec:
     """Read and validate a TOML study spec; errors name the field."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"study spec {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ParameterError(f"study spec {str(path)!r} is a directory, not a TOML file") from None
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"study spec {str(path)!r} is not UTF-8 text (byte {exc.start})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"study spec {str(path)!r} is not valid TOML: {exc}") from None
+    from flexarm_mj.storage.files import read_toml
+
+    data = read_toml(path, "study spec")
     return StudySpec.from_dict(data)
