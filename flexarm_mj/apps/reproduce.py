@@ -178,23 +178,25 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
     atomic_write_text(out / "summary.csv", _csv(rows))
     atomic_write_text(out / "summary.json", json.dumps(rows, indent=1, allow_nan=False))
     lg = design["loop_gains"]
-    plots.fig_loop_gains(lg, out / "fig2_loop_gains.png", theta2_deg=lg["theta2_deg"])
-    plots.fig_gamma_min(design["theta2_deg"], design["gamma_min"], out / "fig3_gamma_min.png", gamma=PAPER_GAMMA,
-                        extra=design["gamma_min_other_curves"])
-    plots.fig_distance(design["theta2_deg"], design["distance_from_first"], 1.0 / design["gamma_min"][0],
-                       out / "fig4_distance.png", points_deg=design["paper_points_deg"])
+    jobs = [(plots.fig_loop_gains, (lg, out / "fig2_loop_gains.png"), {"theta2_deg": lg["theta2_deg"]}),
+            (plots.fig_gamma_min, (design["theta2_deg"], design["gamma_min"], out / "fig3_gamma_min.png"),
+             {"gamma": PAPER_GAMMA, "extra": design["gamma_min_other_curves"]}),
+            (plots.fig_distance, (design["theta2_deg"], design["distance_from_first"], 1.0 / design["gamma_min"][0],
+                                  out / "fig4_distance.png"), {"points_deg": design["paper_points_deg"]})]
     for tag, sp in specs.items():
-        plots.fig_frozen(curves[tag], out / f"frozen_certificates_{tag}.png", points_deg=design["paper_points_deg"],
-                         title=f"{tag} design")
+        jobs.append((plots.fig_frozen, (curves[tag], out / f"frozen_certificates_{tag}.png"),
+                     {"points_deg": design["paper_points_deg"], "title": f"{tag} design"}))
         by_plant = {}
         for plant, fig in _TRACKING:
             sel = {c: histories[(tag, plant, c)] for c in figure_schemes(sp["points_deg"]) if (tag, plant, c) in histories}
             if sel:
-                plots.fig_tracking(sel, out / f"{fig}_{tag}.png", title=f"{tag} design, plant {plant}")
+                jobs.append((plots.fig_tracking, (sel, out / f"{fig}_{tag}.png"),
+                             {"title": f"{tag} design, plant {plant}"}))
                 by_plant[plant] = sel
         if by_plant:
-            plots.fig_error_torque(by_plant, out / f"error_torque_{tag}.png",
-                                   title=f"{tag} design: tip error and torques against time")
+            jobs.append((plots.fig_error_torque, (by_plant, out / f"error_torque_{tag}.png"),
+                         {"title": f"{tag} design: tip error and torques against time"}))
+    _draw(jobs)
     _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"))
     res = histories.get(("robust", "mujoco", "scheduled"))
     if video and res is not None and res.q is not None:
@@ -212,6 +214,23 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
                           fps=15 if quick else 30, log=log)
         except Exception as exc:  # the video is a bonus; say why it is missing
             log(f"video skipped: {exc}")
+
+
+def _draw(jobs) -> None:
+    """Draw the figures (fn, args, kwargs) on every core: matplotlib spends about a second
+    on each figure's layout and text, and the runs left the other core idle."""
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = min(len(jobs), os.cpu_count() or 1)
+    if n < 2 or "fork" not in mp.get_all_start_methods():
+        for fn, args, kw in jobs:
+            fn(*args, **kw)
+        return
+    with ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
+        for f in [pool.submit(fn, *args, **kw) for fn, args, kw in jobs]:
+            f.result(timeout=600)  # a failed figure raises here, with its own error
 
 
 def _histories(rows, get_blob, specs: dict) -> dict:

@@ -114,6 +114,12 @@ def _run_label(name: str, r, same: dict) -> str:
     return tag
 
 
+def _every(n: int, points: int = 1200) -> slice:
+    """A stride that keeps about ``points`` samples of a time history for drawing (a 1 kHz
+    run has 5000; a PNG a few inches wide shows no more)."""
+    return slice(None, None, max(1, n // points))
+
+
 def fig_tracking(results: dict, path, title: str = ""):
     """Figs. 5-6: desired (solid) and achieved (dashed) X_p, Y_p, θ1, θ2 for runs; a run
     whose curves coincide with another's says so in the legend."""
@@ -123,10 +129,12 @@ def fig_tracking(results: dict, path, title: str = ""):
     ref = np.column_stack([first.tip_ref, np.degrees(first.theta_ref)])
     same = coincident(results)
     for i, ax in enumerate(axes.flat):
-        ax.plot(first.t, ref[:, i], "k-", lw=1.5, label="desired")
+        k = _every(first.t.size)
+        ax.plot(first.t[k], ref[k, i], "k-", lw=1.5, label="desired")
         for name, r in results.items():
-            val = r.sensors[:, i] if i < 2 else np.degrees(r.sensors[:, i])
-            ax.plot(r.t, val, "--", lw=1.0, label=_run_label(name, r, same))
+            k = _every(r.t.size)
+            val = r.sensors[k, i] if i < 2 else np.degrees(r.sensors[k, i])
+            ax.plot(r.t[k], val, "--", lw=1.0, label=_run_label(name, r, same))
         ax.set_title(labels[i])
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
@@ -147,9 +155,10 @@ def fig_error_torque(by_plant: dict, path, title: str = ""):
         same = coincident(runs)
         for name, r in runs.items():
             lab = _run_label(name, r, same)
-            axes[0, j].plot(r.t, 1000 * r.tip_error, lw=1.0, label=lab)
-            axes[1, j].plot(r.t, r.torque[:, 0], lw=1.0, label=lab)
-            axes[2, j].plot(r.t, r.torque[:, 1], lw=1.0, label=lab)
+            k = _every(r.t.size)
+            axes[0, j].plot(r.t[k], 1000 * r.tip_error[k], lw=1.0, label=lab)
+            axes[1, j].plot(r.t[k], r.torque[k, 0], lw=1.0, label=lab)
+            axes[2, j].plot(r.t[k], r.torque[k, 1], lw=1.0, label=lab)
         axes[0, j].set_title(f"plant {plant}")
         axes[2, j].set_xlabel("time (s)")
         for ax in axes[:, j]:
