@@ -7,7 +7,7 @@ seconds when set), so short stages stay silent and every stage longer than that 
 
 from __future__ import annotations
 
-__all__ = ["progress", "set_quiet", "quiet"]
+__all__ = ["progress", "counter", "set_quiet", "quiet"]
 
 _QUIET = False
 
@@ -21,6 +21,25 @@ def set_quiet(value: bool = True) -> None:
 def quiet() -> bool:
     """Whether progress bars are off."""
     return _QUIET
+
+
+class _Silent:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def set_postfix(self, **kw) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def counter(desc: str, unit: str = "it"):
+    """A bar without a known total (``update``, ``set_postfix``, ``close``), for stages
+    that count steps as they go (an SDP bisection); a silent one when quiet."""
+    if _QUIET:
+        return _Silent()
+    return progress(None, desc, unit=unit)
 
 
 def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):

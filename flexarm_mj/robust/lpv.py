@@ -31,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from flexarm_mj.progress import counter
+
 __all__ = ["RateCertificate", "rate_certificate", "lyapunov_rate_certificate"]
 
 
@@ -141,13 +143,19 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
             prob.solve(solver=solver)
         except cp.error.SolverError:
             return False, None, np.inf
+        finally:
+            bar.update()
+            bar.set_postfix(rate=f"{nu:.3g} rad/s", nodes=G)
         if prob.status not in ("optimal", "optimal_inaccurate"):
             return False, None, np.inf
         Pv = [p.value for p in P] * (G if constant else 1)
         dense = _dense_check(a_of_theta, grid, Pv, nu, S, Si)
         return dense < 0, Pv, dense
 
+    bar = counter(f"SDP solves, {name or 'rate certificate'}", unit="solve")
+
     def done(nu, quad, dense, grid):
+        bar.close()
         return RateCertificate(name, float(nu), quad, tuple(np.degrees(grid)), float(dense),
                                time.perf_counter() - t0, solver)
 
