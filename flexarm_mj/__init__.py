@@ -29,9 +29,10 @@ def _point_mediapy_at_ffmpeg(mediapy) -> None:
     try:
         import imageio_ffmpeg
 
-        mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    except Exception:  # no bundled binary for this platform: mediapy keeps its own search
-        pass
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):  # no bundled binary for this platform: mediapy keeps its own search
+        return
+    mediapy.set_ffmpeg(exe)
 
 
 class _MediapyHook(importlib.abc.MetaPathFinder):

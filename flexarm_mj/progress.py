@@ -23,32 +23,23 @@ def quiet() -> bool:
     return _QUIET
 
 
-class _Silent:
-    def update(self, n: int = 1) -> None:
-        pass
+def _bar(**kw):
+    import os
 
-    def set_postfix(self, **kw) -> None:
-        pass
+    from tqdm import tqdm
 
-    def close(self) -> None:
-        pass
+    delay = float(os.environ.get("FLEXARM_PROGRESS_DELAY", "0.5"))
+    return tqdm(leave=False, delay=delay, mininterval=0.5, **kw)
 
 
 def counter(desc: str, unit: str = "it"):
-    """A bar without a known total (``update``, ``set_postfix``, ``close``), for stages
-    that count steps as they go (an SDP bisection); a silent one when quiet."""
-    if _QUIET:
-        return _Silent()
-    return progress(None, desc, unit=unit)
+    """A tqdm bar without a known total (``update``, ``set_postfix``, ``close``), for
+    stages that count steps as they go (an SDP bisection); disabled when quiet."""
+    return _bar(desc=desc, unit=unit, disable=_QUIET)
 
 
 def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):
     """``iterable`` wrapped in a tqdm bar named ``desc`` (or returned as is when quiet)."""
     if _QUIET:
         return iterable
-    import os
-
-    from tqdm import tqdm
-
-    delay = float(os.environ.get("FLEXARM_PROGRESS_DELAY", "0.5"))
-    return tqdm(iterable, desc=desc, total=total, unit=unit, leave=False, delay=delay, mininterval=0.5)
+    return _bar(iterable=iterable, desc=desc, total=total, unit=unit)

@@ -14,6 +14,7 @@ not the MuJoCo model.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Protocol, runtime_checkable
 
 __all__ = ["SENSOR_NAMES", "SENSOR_UNITS", "Controller", "Plant", "BaseController"]
@@ -80,9 +81,10 @@ class Plant(Protocol):
         SimulationDiverged (with the time and why) when the state leaves its valid range."""
 
 
-class BaseController:
+class BaseController(ABC):
     """Convenience base for a :class:`Controller`: stores ``control_dt`` (s) and supplies
-    a no-op ``reset`` and an empty ``metadata``. Subclasses implement ``__call__``."""
+    a no-op ``reset`` and a ``metadata`` naming the class. Subclasses implement
+    ``__call__`` (an abstract method: a subclass without it cannot be instantiated)."""
 
     def __init__(self, control_dt: float):
         from flexarm_mj.errors import ParameterError
@@ -91,12 +93,13 @@ class BaseController:
             raise ParameterError(f"control_dt must be > 0 s, got {control_dt!r}")
         self.control_dt = float(control_dt)
 
-    def reset(self) -> None:
-        """No state to reset."""
+    def reset(self) -> None:  # noqa: B027 - the default is to have no state; not abstract on purpose
+        """No state to reset (override when the controller has state)."""
 
     def metadata(self) -> dict:
         """The class name."""
         return {"class": type(self).__name__}
 
-    def __call__(self, t: float, sensors):  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def __call__(self, t: float, sensors):
+        """Torques (2,) N m for time t (s) and sensor readings (6,)."""

@@ -200,11 +200,15 @@ class PlantSpec:
         return plant_entry(self.kind)
 
 
+def _unknown_controller(name: str) -> ParameterError:
+    return ParameterError(f"unknown controller {name!r}; allowed: {', '.join(controller_names())} "
+                          "(lti-DEG at any design point)")
+
+
 def controller_entry(kind: str) -> ControllerEntry:
     """The registry entry of a controller kind; ParameterError listing the kinds."""
     if kind not in _CONTROLLERS:
-        raise ParameterError(f"unknown controller {kind!r}; allowed: {', '.join(controller_names())} "
-                             "(lti-DEG at any design point)")
+        raise _unknown_controller(kind)
     return _CONTROLLERS[kind]
 
 
@@ -230,8 +234,7 @@ def parse_controller(text) -> ControllerSpec:
             raise ParameterError(f"controller {name!r}: the design point is a whole number of degrees "
                                  f"(its magnitude), e.g. {kind}-65")
         return ControllerSpec(kind, int(point))
-    controller_entry(name)  # raises, listing the choices
-    raise AssertionError("unreachable")
+    raise _unknown_controller(name)
 
 
 def parse_plant(text) -> PlantSpec:

@@ -1,4 +1,4 @@
-"""Benchmark: NCF synthesis and the Fig. 3 + Fig. 4 curves (issue 4)."""
+"""Benchmark: NCF synthesis and the Fig. 3 + Fig. 4 curves."""
 
 import sys
 import time

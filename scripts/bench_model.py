@@ -1,4 +1,4 @@
-"""Benchmark: forward dynamics, 5 s simulations, frozen-plant construction (issues 2, 3)."""
+"""Benchmark: forward dynamics, 5 s simulations, frozen-plant construction."""
 
 import math
 import sys

@@ -1,4 +1,4 @@
-"""Benchmark: MuJoCo physics real-time factor, loop overhead, controller cost (issues 6, 7)."""
+"""Benchmark: MuJoCo physics real-time factor, loop overhead, controller cost."""
 
 import sys
 import time

@@ -1,4 +1,4 @@
-"""Benchmark: offscreen rendering speed at 640x480 (issue 8)."""
+"""Benchmark: offscreen rendering speed at 640x480."""
 
 import sys
 import tempfile

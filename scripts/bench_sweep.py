@@ -1,4 +1,4 @@
-"""Benchmark: study runs per second on 1 and 2 Dask workers for a MuJoCo study (issue 9),
+"""Benchmark: study runs per second on 1 and 2 Dask workers for a MuJoCo study,
 and the per-run overhead of scheduling and result writing against in-process serial runs."""
 
 import sys

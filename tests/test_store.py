@@ -1,6 +1,6 @@
 """Results that are never lost, mixed or duplicated: the SQLite store, folder ownership,
-the lock, atomic derived files, and validation before any work. Each failure the issue
-lists is reproduced here."""
+the lock, atomic derived files, and validation before any work. Each way a results folder
+used to lose, mix or duplicate runs is reproduced here."""
 
 from __future__ import annotations
 
@@ -40,6 +40,22 @@ def one_line_error(r, needle):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr
     return lines[0]
+
+
+def _finished(db: Path) -> int:
+    """Runs committed so far to a store another process is writing (0 before it exists)."""
+    try:
+        return sqlite3.connect(f"file:{db}?mode=ro", uri=True).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+
+
+def _wait_for_runs(db: Path, n: int, timeout: float = 120.0) -> int:
+    """Poll until at least ``n`` runs are committed; returns the count seen."""
+    deadline = time.time() + timeout
+    while (seen := _finished(db)) < n and time.time() < deadline:
+        time.sleep(0.05)
+    return seen
 
 
 # ------------------------------------------------------------------------- keys
@@ -116,23 +132,22 @@ def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp
 
 
 def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
+    """The second sweep starts once the first has committed a run and has six to go (each
+    a 5 s MuJoCo run, ~1 s): it must be refused, and the first's rows must all be there, once."""
     spec = tmp_path / "s.toml"
-    spec.write_text('name = "race"\nplants = ["model8"]\ncontrollers = ["ff"]\n'
-                    '[dimensions.payload_mass]\ngrid = [0.05, 0.1, 0.15, 0.2]\n[dimensions.duration]\ngrid = [0.5]\n')
+    spec.write_text('name = "race"\nplants = ["mujoco"]\ncontrollers = ["ff"]\n'
+                    '[dimensions.payload_mass]\ngrid = [0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
             "--resume", "--json"]
     a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    b = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    (_, ea), (_, eb) = a.communicate(timeout=300), b.communicate(timeout=300)
-    codes = sorted([a.returncode, b.returncode])
-    if codes == [0, 0]:  # the second started after the first finished: it resumed, redoing nothing
-        pass
-    else:
-        assert codes == [0, 2], (ea, eb)
-        assert "is being written by flexarm pid" in (ea + eb)
+    _wait_for_runs(out / "results.sqlite", 1)
+    b = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    _, ea = a.communicate(timeout=300)
+    assert a.returncode == 0, ea
+    one_line_error(b, "is being written by flexarm pid")
     con = sqlite3.connect(out / "results.sqlite")
-    assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone() == (4, 4)
+    assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone() == (7, 7)
 
 
 # --------------------------------------------------------------- crashes and cuts
@@ -145,17 +160,7 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
     p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out),
                           "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     db = out / "results.sqlite"
-    deadline = time.time() + 120
-    n_before = 0
-    while time.time() < deadline:
-        if db.exists():
-            try:
-                n_before = sqlite3.connect(f"file:{db}?mode=ro", uri=True).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-            except sqlite3.Error:
-                n_before = 0
-            if n_before >= 3:
-                break
-        time.sleep(0.05)
+    _wait_for_runs(db, 3)
     p.send_signal(signal.SIGKILL)
     p.wait()
     con = sqlite3.connect(db)
@@ -406,15 +411,8 @@ def _distributed(tmp_path):
 
         def kill_one_worker_mid_study():
             db = tmp_path / "dist" / "results.sqlite"
-            while not killed_at:
-                try:
-                    n = sqlite3.connect(f"file:{db}?mode=ro", uri=True).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-                except sqlite3.Error:
-                    n = 0
-                if n >= 2:
-                    procs[2].kill()
-                    killed_at.append(n)
-                time.sleep(0.05)
+            killed_at.append(_wait_for_runs(db, 2))
+            procs[2].kill()
 
         killer = threading.Thread(target=kill_one_worker_mid_study, daemon=True)
         killer.start()

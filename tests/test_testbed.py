@@ -359,11 +359,8 @@ def test_readme_python_snippets_run(tmp_path, monkeypatch):
             ast.parse(b)
             exec(compile(b, "README.md", "exec"), ns)  # noqa: S102
     finally:
-        for name in ("pd",):
-            try:
-                unregister(name)
-            except ParameterError:
-                pass
+        if "pd" in controller_names():  # the README registers it; leave the registry as it was
+            unregister("pd")
 
 
 def test_package_models_equal_the_repository_models():
@@ -380,10 +377,20 @@ def test_wheel_ships_the_models(tmp_path):
     assert not any(n.startswith(("tests/", "scripts/")) for n in names)
 
 
+def _source_files() -> list[str]:
+    """The repository's files: git's list in a checkout, else every file of the tree but
+    caches, builds and results."""
+    r = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if r.returncode == 0 and r.stdout.strip():
+        return r.stdout.split()
+    skip = ("__pycache__", ".egg-info", "build", "dist", ".git", ".pytest_cache", ".ruff_cache", ".hypothesis")
+    return [str(p.relative_to(ROOT)) for p in ROOT.rglob("*")
+            if p.is_file() and not any(part.startswith("results") or part.endswith(skip) for part in p.parts)]
+
+
 def test_repository_cites_only_files_it_has():
-    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True).stdout.split()
-    if not tracked:
-        pytest.skip("not a git checkout")
+    tracked = _source_files()
+    assert any(f.endswith("README.md") for f in tracked)
     cited = set()
     for f in tracked:
         if f.endswith((".py", ".md", ".toml")) and (ROOT / f).exists():

@@ -112,16 +112,10 @@ def _deg_in_range(value: float, ref) -> float:
 
 
 def _clean(x):
-    """JSON-safe: NaN and ±inf become null (JSON has no NaN), numpy scalars plain numbers."""
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+    """JSON-safe (null for NaN, lists for tuples): the store's own sanitiser."""
+    from flexarm_mj.storage.store import jsonable
+
+    return jsonable(x)
 
 
 def _emit(args, data: dict, text: str) -> None:

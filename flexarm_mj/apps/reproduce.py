@@ -251,18 +251,14 @@ def regenerate(out, video: bool = False, log=print) -> list[dict]:
     """Rewrite every derived file of a reproduce folder from its store alone (no design,
     no run is computed); returns the rows. The video only when ``video``."""
     from flexarm_mj.errors import StoreError
-    from flexarm_mj.storage.store import DB_NAME, _connect
+    from flexarm_mj.storage import read_histories
 
     out = Path(out)
     owner, rows, meta = load(out)
     if owner.get("kind") != "reproduce":
         raise StoreError(f"{out} is not a reproduce folder (its owner is {owner.get('kind')!r})")
-    con = _connect(out / DB_NAME, readonly=True)
-    try:
-        hist = _histories(rows, lambda k: (con.execute("SELECT history FROM runs WHERE key = ?", (k,)).fetchone()
-                                           or (None,))[0], meta["specs"])
-    finally:
-        con.close()
+    blobs = read_histories(out, {r["key"] for r in rows})
+    hist = _histories(rows, blobs.get, meta["specs"])
     keys = meta.get("run_keys")
     if keys:
         by = {r["key"]: r for r in rows}

@@ -92,7 +92,9 @@ class DiscreteSchedule:
             self._grid = self.domain.grid(int(table))
             mats = [self.exact(float(t)) for t in self._grid]
             self._tab = [np.array([m[i] for m in mats]) for i in range(3)]
-        self._nz = self.exact(self.domain.lo)[0].shape[0]
+            self._nz = self._tab[0].shape[1]
+        else:
+            self._nz = self.exact(self.domain.lo)[0].shape[0]
 
     def exact(self, theta2: float):
         """(Φ, Γ, C_K) at θ2 (rad, clamped to the domain) from the scheduler and expm."""

@@ -419,7 +419,8 @@ def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | No
         th = float(th)
         plant = plants(th)
         if is_paper:  # the law's own plant, gains and the conditioning of its transforms
-            own = scheduler.family(scheduler.domain.clamp(th))
+            thc = scheduler.domain.clamp(th)
+            own = plant if plants is scheduler.family and thc == th else scheduler.family(thc)
             tr = scheduler.transforms(th, *own, strict=False)
             ctrl = (*own, tr.F, tr.L)
         else:

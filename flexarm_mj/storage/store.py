@@ -31,8 +31,8 @@ from pathlib import Path
 
 from flexarm_mj.errors import ParameterError, StoreError
 
-__all__ = ["ResultStore", "run_key", "canonical_json", "INTENTS", "DB_NAME", "spec_diff", "read_owner", "load",
-           "check_owner"]
+__all__ = ["ResultStore", "run_key", "canonical_json", "jsonable", "INTENTS", "DB_NAME", "spec_diff", "read_owner",
+           "read_meta", "read_histories", "load", "check_owner"]
 
 DB_NAME = "results.sqlite"
 LOCK_NAME = ".lock"
@@ -41,11 +41,16 @@ INTENTS = ("new", "resume", "extend", "replace")
 _SCHEMA = 1
 
 
-def _plain(x):
+def jsonable(x):
+    """Plain JSON data: dicts with string keys, lists for tuples and arrays, numpy scalars
+    as Python numbers, NaN and infinities as None (JSON has neither), floats in their
+    shortest round-trip form."""
     if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
+        return [jsonable(v) for v in x]
+    if getattr(x, "ndim", 0):  # numpy arrays
+        return jsonable(x.tolist())
     if hasattr(x, "item") and not isinstance(x, (str, bytes)):
         x = x.item()
     if isinstance(x, float):
@@ -86,8 +91,8 @@ def spec_diff(old, new, prefix: str = "") -> list[str]:
                 out.append(f"{p}: {json.dumps(old[k])} -> (absent)")
             else:
                 out += spec_diff(old[k], new[k], p)
-    elif _plain(old) != _plain(new):
-        out.append(f"{prefix or '(spec)'}: {json.dumps(_plain(old))} -> {json.dumps(_plain(new))}")
+    elif jsonable(old) != jsonable(new):
+        out.append(f"{prefix or '(spec)'}: {json.dumps(jsonable(old))} -> {json.dumps(jsonable(new))}")
     return out
 
 
@@ -105,6 +110,32 @@ def _connect(path: Path, readonly: bool = False) -> sqlite3.Connection:
         con.execute("PRAGMA journal_mode=WAL")
         con.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a commit survives a process crash
     return con
+
+
+def read_meta(folder, key: str, default=None):
+    """A stored meta value of a folder's store, read-only; ``default`` when the folder has
+    no store, the store no such value, or it cannot be read."""
+    path = Path(folder) / DB_NAME
+    if not path.exists():
+        return default
+    try:
+        con = _connect(path, readonly=True)
+        try:
+            return _meta(con, key, default)
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return default
+
+
+def read_histories(folder, keys) -> dict[str, bytes]:
+    """key -> stored time history (bytes) of the runs among ``keys`` that have one, read-only."""
+    con = _connect(Path(folder) / DB_NAME, readonly=True)
+    try:
+        return {k: h for k, h in con.execute("SELECT key, history FROM runs WHERE history IS NOT NULL")
+                if k in keys}
+    finally:
+        con.close()
 
 
 def read_owner(folder) -> dict | None:
@@ -153,7 +184,7 @@ class ResultStore:
         if intent not in INTENTS:
             raise ParameterError(f"intent must be one of {INTENTS}, got {intent!r}")
         self.folder = Path(folder)
-        self.owner = {"kind": owner["kind"], "name": owner["name"], "spec": _plain(owner.get("spec", {}))}
+        self.owner = {"kind": owner["kind"], "name": owner["name"], "spec": jsonable(owner.get("spec", {}))}
         self.owner["spec_hash"] = run_key(self.owner["spec"])
         self.intent = intent
         self.path = self.folder / DB_NAME
@@ -221,7 +252,7 @@ class ResultStore:
                     "INSERT INTO runs (key, seq, run_id, status, row, history, finished) "
                     "SELECT ?, COALESCE(MAX(seq), 0) + 1, ?, ?, ?, ?, ? FROM runs WHERE true "
                     "ON CONFLICT(key) DO NOTHING",
-                    (key, run_id, status, json.dumps(_plain(row), allow_nan=False), history, time.time()))
+                    (key, run_id, status, json.dumps(jsonable(row), allow_nan=False), history, time.time()))
         except sqlite3.OperationalError as exc:
             raise StoreError(f"could not commit a run to {self.path} ({exc})") from None
         return cur.rowcount == 1
@@ -313,8 +344,8 @@ def check_owner(folder: Path, owner: dict, intent: str) -> None:
         me = f"{owner['kind']} {owner['name']!r}" if owner["kind"] == "study" else owner["kind"]
         raise StoreError(f"{folder} belongs to {who} ({n} finished runs), not to {me}; choose another --out, "
                          "or --replace to start over (the old results are kept beside)")
-    if have["spec_hash"] != run_key(_plain(owner.get("spec", {}))) and intent != "extend":
-        diff = spec_diff(have["spec"], _plain(owner.get("spec", {})))
+    if have["spec_hash"] != run_key(jsonable(owner.get("spec", {}))) and intent != "extend":
+        diff = spec_diff(have["spec"], jsonable(owner.get("spec", {})))
         raise StoreError(f"{folder} holds {n} finished runs of {who} with another spec ("
                          + "; ".join(diff[:4]) + (f"; and {len(diff) - 4} more" if len(diff) > 4 else "")
                          + "); --extend adds this spec's runs beside them, --replace starts over")

@@ -73,27 +73,11 @@ _KEYS_META = "job_keys"
 def cached_job_keys(out, owner: dict) -> list[str] | None:
     """The job keys a folder's store recorded for this spec under this package version,
     read-only (None when there are none, or for another spec or version)."""
-    from flexarm_mj.storage import run_key
-    from flexarm_mj.storage.store import DB_NAME, _connect
+    from flexarm_mj.storage import read_meta, run_key
 
-    path = Path(out) / DB_NAME
-    if not path.exists():
+    rec = read_meta(out, _KEYS_META)
+    if rec is None:
         return None
-    import sqlite3
-
-    try:
-        con = _connect(path, readonly=True)
-        try:
-            r = con.execute("SELECT value FROM meta WHERE key = ?", (_KEYS_META,)).fetchone()
-        finally:
-            con.close()
-    except sqlite3.Error:
-        return None
-    if r is None:
-        return None
-    import json
-
-    rec = json.loads(r[0])
     if rec.get("version") != __version__ or rec.get("spec_hash") != run_key(owner["spec"]):
         return None
     return rec["keys"]
