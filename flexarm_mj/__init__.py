@@ -72,6 +72,8 @@ _API = {
     "load_params_file": "flexarm_mj.model.params",
     "AssumedModesArm": "flexarm_mj.model.arm", "TipLine": "flexarm_mj.model.trajectory",
     "ReferenceMotion": "flexarm_mj.model.trajectory", "frozen_plant": "flexarm_mj.model.linearize",
+    "stable_inversion": "flexarm_mj.model.inversion", "FlexibleNominal": "flexarm_mj.model.inversion",
+    "InversionSettings": "flexarm_mj.model.inversion",
     # robust
     "ncf_synthesis": "flexarm_mj.robust", "gamma_min": "flexarm_mj.robust", "ncf_margin": "flexarm_mj.robust",
     "gap_metric": "flexarm_mj.robust", "nu_gap": "flexarm_mj.robust", "hinf_norm": "flexarm_mj.robust",

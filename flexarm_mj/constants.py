@@ -32,14 +32,24 @@ SCHEDULE_ON = ("measured", "nominal")
 #: Measured outputs a design can use: tip [X_p, Y_p] (m), joints [θ1, θ2] (rad), or both.
 OUTPUTS = ("tip", "joints", "both")
 #: Named loop shapes (precompensator W1, and W2 where it has one): the paper's W_s of
-#: Eq. 41, this project's robust shape, or none (identity).
-WEIGHT_NAMES = ("seed", "robust", "none")
+#: Eq. 41, this project's robust shape, a low-gain shape for a loop around the flexible
+#: feed-forward, or none (identity).
+WEIGHT_NAMES = ("seed", "robust", "trim", "none")
 #: Rate-certificate methods: an SDP over P(θ) (cvxpy/Clarabel), or P(θ) fixed by frozen
 #: Lyapunov equations.
 CERTIFY_METHODS = ("sdp", "lyapunov")
+#: Speed profiles of the tip line: a Gaussian bell with continuous acceleration, or the bell
+#: truncated at its ends (acceleration jumps there); see flexarm_mj.model.trajectory.
+SPEED_PROFILES = ("smooth", "truncated")
+#: Feed-forwards a run can use: the rigid arm's inverse dynamics along the line, or the
+#: flexible arm's stable (noncausal) inverse with pre- and post-actuation.
+FEEDFORWARDS = ("rigid", "flexible")
+#: How the design's frozen plants are linearised: at rest at each θ2 (the paper's family),
+#: or along the flexible nominal motion (Eq. 3 with its velocity and deflection terms).
+LINEARIZATIONS = ("rest", "motion")
 #: Largest tip error, m, before a run is stopped as diverged.
 MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
-           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS"]
+           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES"]

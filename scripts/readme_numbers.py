@@ -34,7 +34,9 @@ def extract(folder) -> dict:
         raise SystemExit(f"{folder} is not a full `flexarm reproduce` folder")
     keys = meta.get("run_keys") or [r["key"] for r in rows]
     by = {r["key"]: r for r in rows}
-    runs = {f"{r['design']}/{r['plant']}/{r['controller']}": {k: r.get(k) for k in (
+    from flexarm_mj.simulation.runs import run_label
+
+    runs = {f"{r['design']}/{r['plant']}/{run_label(r['controller'], r.get('feedforward'))}": {k: r.get(k) for k in (
         "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m", "peak_torque_Nm", "reason")}
         for r in (by[k] for k in keys if k in by)}
     d, fz, curves = meta["design"], meta["frozen"], meta["frozen_curves"]
@@ -57,26 +59,32 @@ def extract(folder) -> dict:
     }
 
 
-def _cm(x) -> str:
-    return f"{100 * x:.2f}"
+def _mm(x) -> str:
+    v = 1000 * x
+    return f"{v:.2f}" if v < 10 else f"{v:.1f}"
 
 
 def _cell(run) -> str:
     if run is None:
         return "–"
-    return _cm(run["rms_tip_error_m"]) if run["stable"] else f"div. {run['diverged_at_s']:.2f}"
+    return _mm(run["rms_tip_error_m"]) if run["stable"] else f"div. {run['diverged_at_s']:.2f}"
 
 
 def render(n: dict) -> dict[str, str]:
     """The README blocks, from the numbers."""
     runs = n["runs"]
     ctrls = ("ff", "lti-90", "lti-65", "lti-36", "naive", "switching", "scheduled")
-    names = {"ff": "ff (feed-forward only)", "scheduled": "scheduled (paper's law)"}
+    names = {"ff": "ff (rigid feed-forward only)", "ff+flexible": "ff+flexible (flexible feed-forward only)",
+             "scheduled": "scheduled (paper's law)"}
     head = "| controller | " + " | ".join(f"{t}: {p}" for t in ("paper", "robust") for p in PLANTS) + " |"
     table = [head, "|---" * 7 + "|"]
     for c in ctrls:
-        table.append(f"| {names.get(c, c)} | " + " | ".join(_cell(runs.get(f"{t}/{p}/{c}")) for t in ("paper", "robust")
-                                                           for p in PLANTS) + " |")
+        for lab in (c, f"{c}+flexible"):
+            if lab != c and not any(f"{t}/{p}/{lab}" in runs for t in ("paper", "robust") for p in PLANTS):
+                continue
+            name = names.get(lab, lab if lab != c else names.get(c, c))
+            table.append(f"| {name} | " + " | ".join(_cell(runs.get(f"{t}/{p}/{lab}")) for t in ("paper", "robust")
+                                                     for p in PLANTS) + " |")
     g = n["gamma_min_at_points"]
     pts = n["points_deg"]
     tip_only = n["gamma_min_other_outputs"].get("γ_min, outputs = tip")
@@ -116,8 +124,8 @@ def render(n: dict) -> dict[str, str]:
         f"{', '.join(c for c in lti if n['stable_everywhere']['paper'][c])}). Robust design: "
         + "; ".join(f"{p}: {len(diverged('robust', p, lti))} of {len(lti)} diverge" for p in PLANTS) + " |",
         f"| the scheduled controller tracks the line | paper design on the 8-state model: tip RMS "
-        f"{_cm(runs['paper/model8/scheduled']['rms_tip_error_m'])} cm vs {_cm(runs['paper/model8/ff']['rms_tip_error_m'])}"
-        f" cm for feed-forward alone. Robust design: {_cm(runs['robust/model8/scheduled']['rms_tip_error_m'])} cm |",
+        f"{_mm(runs['paper/model8/scheduled']['rms_tip_error_m'])} mm vs {_mm(runs['paper/model8/ff']['rms_tip_error_m'])}"
+        f" mm for feed-forward alone. Robust design: {_mm(runs['robust/model8/scheduled']['rms_tip_error_m'])} mm |",
         f"| the second mode has no effect on stability | paper design: {len(div12)} of {2 * len(fb)} feedback runs on "
         f"the 12-state model and MuJoCo diverge, within {max(div12):.2f} s (torque limit cycle). Robust design: "
         + ("stable on all three plants" if all(runs[f"robust/{p}/scheduled"]["stable"] for p in PLANTS)
@@ -125,9 +133,14 @@ def render(n: dict) -> dict[str, str]:
     ]
     ff = {p: runs[f"paper/{p}/ff"] for p in PLANTS}
     feedforward = ("On the flexible arm the same torque leaves the tip "
-                   + ", ".join(f"{_cm(ff[p]['max_tip_error_m'])} cm off at worst and {_cm(ff[p]['rms_tip_error_m'])} cm "
+                   + ", ".join(f"{_mm(ff[p]['max_tip_error_m'])} mm off at worst and {_mm(ff[p]['rms_tip_error_m'])} mm "
                                f"RMS on {p}" for p in PLANTS)
-                   + " (over the 4 s move and the 1 s of settling that follows it).")
+                   + " (over the 4 s move and the 1 s of settling that follows it)")
+    flex = {p: runs.get(f"paper/{p}/ff+flexible") for p in PLANTS}
+    if all(flex.values()):
+        feedforward += ("; the flexible arm's stable inverse (below) "
+                        + ", ".join(f"{_mm(flex[p]['rms_tip_error_m'])} mm RMS on {p}" for p in PLANTS))
+    feedforward += "."
     wall = n["total_wall_s"]
     timing = (f"`flexarm reproduce` took {int(wall // 60)} min {wall % 60:.0f} s for this README's numbers "
               f"on this 2-core machine ({n['wall_s']:.0f} s of design, certificates and runs, the rest figures "

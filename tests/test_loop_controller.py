@@ -8,6 +8,7 @@ import pytest
 from flexarm_mj.controllers import ControllerBank
 from flexarm_mj.controllers.runtime import DiscreteSchedule, controller_state_space, discrete_frozen_radius, zoh
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
+from flexarm_mj.model.trajectory import TipLine
 from flexarm_mj.plants.analytic import AnalyticPlant
 from flexarm_mj.plants.base import substeps
 from flexarm_mj.robust import ncf_margin
@@ -78,14 +79,16 @@ def test_table_and_online_schedules_agree(bank):
 
 
 # Regression bound, measured with the seed design (both outputs, W_s, γ = 4.6) on the
-# 8-state model for the default 4 s move: the paper's law reaches 15.4 cm tip RMS and
-# feed-forward alone 5.2 cm (README: the seed's loop shape does not beat feed-forward).
+# 8-state model for the 4 s move with the truncated Gaussian profile (the default before
+# the smooth one): the paper's law reaches 15.4 cm tip RMS and feed-forward alone 5.2 cm
+# (README: the seed's loop shape does not beat feed-forward).
 SCHEDULED_RMS_8 = 0.1544
 FF_RMS_8 = 0.0519
+TRUNCATED = TipLine(speed_profile="truncated")
 
 
 def test_scheduled_on_design_model_regression(bank):
-    m = simulate(RunSpec(plant="model8", controller="scheduled", design=paper_spec())).metrics()
+    m = simulate(RunSpec(plant="model8", controller="scheduled", design=paper_spec(line=TRUNCATED))).metrics()
     assert m["stable"]
     assert abs(m["rms_tip_error_m"] - SCHEDULED_RMS_8) < 0.002
 
@@ -94,7 +97,7 @@ def test_feedforward_reproducible(bank):
     a = simulate(RunSpec(plant="model8", controller="ff", settle=0.0)).metrics()
     b = simulate(RunSpec(plant="model8", controller="ff", settle=0.0)).metrics()
     assert a == b
-    full = simulate(RunSpec(plant="model8", controller="ff")).metrics()
+    full = simulate(RunSpec(plant="model8", controller="ff", design=DesignSpec(line=TRUNCATED))).metrics()
     assert abs(full["rms_tip_error_m"] - FF_RMS_8) < 0.001
 
 

@@ -36,10 +36,15 @@ def test_the_tip_rms_table_rounds_the_stored_errors():
     row = next(ln for ln in table.splitlines() if ln.startswith("| scheduled"))
     cells = [c.strip() for c in row.strip("|").split("|")][1:]
     run = numbers["runs"]["robust/mujoco/scheduled"]
-    assert abs(float(cells[5]) - 100 * run["rms_tip_error_m"]) <= 0.005
+    mm = 1000 * run["rms_tip_error_m"]
+    assert abs(float(cells[5]) - mm) <= (0.005 if mm < 10 else 0.05)
 
 
 def test_every_benchmark_block_is_filled():
     blocks = _blocks((ROOT / "README.md").read_text())
     for key in ("model", "design", "mujoco", "render", "sweep", "scheduling", "cli", "store", "reproduce"):
         assert blocks.get(key), f"README block {key!r} is empty: run python scripts/bench_{key}.py --readme"
+    for key in ("flexible-ff", "flexible-ff-loop", "flexible-ff-design"):
+        assert blocks.get(key), f"README block {key!r} is empty: run python scripts/bench_feedforward.py --readme"
+    for key, dim in (("motion", "duration"), ("ff-payload", "payload_mass"), ("ff-stiffness", "EI1_pct")):
+        assert blocks.get(key), f"README block {key!r} is empty: run python scripts/motion_table.py DIR --dim {dim}"

@@ -25,11 +25,10 @@ def loop_family(design, scheduler):
     """θ2 (rad, clamped to the design's scheduling domain) -> A of the frozen continuous
     loop of the design model with the scheme's controller, (n + n_K, n + n_K)."""
     from flexarm_mj.controllers.runtime import controller_state_space
-    from flexarm_mj.model.linearize import frozen_matrices
 
     def a_of(th):
         th = design.domain.clamp(th)
-        plant = frozen_matrices(design.arm, th, design.spec.outputs, design.ref)
+        plant = design.plant_matrices(th)
         return closed_loop_matrix(plant, controller_state_space(*scheduler.controller(th), design.W1_matrices,
                                                                 design.W2))
 

@@ -177,7 +177,8 @@ def _design_spec(args, params=None):
     if gamma is None and weight == "seed":
         gamma = constants.PAPER_GAMMA
     kw = {} if params is None else {"params": params}
-    return DesignSpec(outputs=getattr(args, "outputs", "both") or "both", weight=weight, gamma=gamma, **kw)
+    return DesignSpec(outputs=getattr(args, "outputs", "both") or "both", weight=weight, gamma=gamma,
+                      linearization=getattr(args, "linearization", "rest") or "rest", **kw)
 
 
 def _run_spec(args, controller, params, plant_params):
@@ -186,9 +187,10 @@ def _run_spec(args, controller, params, plant_params):
     from flexarm_mj.model.trajectory import TipLine
     from flexarm_mj.simulation.runs import RunSpec
 
-    design = replace(_design_spec(args, params), line=TipLine(duration=args.duration))
+    design = replace(_design_spec(args, params), line=TipLine(duration=args.duration, speed_profile=args.speed_profile))
     return RunSpec(plant=args.plant, controller=controller, design=design, plant_params=plant_params,
-                   schedule_on=args.schedule_on, segments=args.segments, table=args.table, settle=args.settle)
+                   schedule_on=args.schedule_on, segments=args.segments, table=args.table, settle=args.settle,
+                   feedforward=args.ff, feedforward_modes=args.ff_modes)
 
 
 # ------------------------------------------------------------------------ subcommands
@@ -291,7 +293,8 @@ def cmd_simulate(args):
     res = simulate(spec)
     m = res.metrics()
     m.update({"plant": str(spec.plant), "controller": str(spec.controller), "reason": res.reason or None,
-              "run": spec.to_dict(), "version": __version__, "provenance": _prov()})
+              "run": spec.to_dict(), "inverse": res.meta.get("inverse"), "version": __version__,
+              "provenance": _prov()})
     if out is not None:
         np.savez(out / f"run_{spec.plant}_{spec.controller}.npz", t=res.t, sensors=res.sensors,
                  torque=res.torque, tip_ref=res.tip_ref, theta_ref=res.theta_ref,
@@ -299,9 +302,9 @@ def cmd_simulate(args):
                  units=np.array(json.dumps({"t": "s", "torque": "N m", "tip_ref": "m", "theta_ref": "rad"})),
                  run=np.array(json.dumps(_clean(m))))
     status = "stable" if m["stable"] else f"DIVERGED at {m['diverged_at_s']:.3f} s ({res.reason})"
-    text = (f"{spec.plant} / {spec.controller}: tip RMS {m['rms_tip_error_m'] * 100:.2f} cm, "
-            f"max {m['max_tip_error_m'] * 100:.2f} cm, final {m['final_tip_error_m'] * 100:.2f} cm, "
-            f"peak torque {m['peak_torque_Nm']:.2f} N m, {status}")
+    text = (f"{spec.plant} / {spec.controller} ({spec.feedforward} feed-forward): tip RMS "
+            f"{m['rms_tip_error_m'] * 1e3:.2f} mm, max {m['max_tip_error_m'] * 1e3:.2f} mm, final "
+            f"{m['final_tip_error_m'] * 1e3:.2f} mm, peak torque {m['peak_torque_Nm']:.2f} N m, {status}")
     _emit(args, m, text)
 
 
@@ -310,8 +313,10 @@ def cmd_reproduce(args):
 
     params, plant_params = _params(args)
     out = _outdir(args.out, create=False)
+    ffs = constants.FEEDFORWARDS if args.ff == "both" else (args.ff,)
     res = reproduce(out, quick=args.quick, intent=_intent(args), video=not args.no_video,
-                    log=_log(args), params=params, plant_params=plant_params)
+                    log=_log(args), params=params, plant_params=plant_params, feedforwards=ffs,
+                    feedforward_modes=args.ff_modes)
     if args.json:
         print(json.dumps(_clean(res["runs"]), indent=1, allow_nan=False))
 
@@ -359,8 +364,8 @@ def _intent(args) -> str:
     return chosen[0] if chosen else "new"
 
 
-def _cm(x) -> str:
-    return "–" if x is None else f"{100 * x:.2f} cm"
+def _mm(x) -> str:
+    return "–" if x is None else f"{1000 * x:.2f} mm"
 
 
 def cmd_sweep(args):
@@ -385,8 +390,8 @@ def cmd_sweep(args):
     else:
         for r in summ:
             print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {r['stable']:4d}  "
-                  f"diverged {r['diverged']:4d}  errors {r['errors']:3d}  median {_cm(r['median_rms_tip_error_m'])}  "
-                  f"p95 {_cm(r['p95_rms_tip_error_m'])}")
+                  f"diverged {r['diverged']:4d}  errors {r['errors']:3d}  median {_mm(r['median_rms_tip_error_m'])}  "
+                  f"p95 {_mm(r['p95_rms_tip_error_m'])}")
         print(f"wrote {out}/results.sqlite (the store), runs.csv, summary.csv, summary.json and plots")
 
 
@@ -502,9 +507,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="measured outputs of the design: both = tip + joint encoders")
         sp.add_argument("--weight", choices=c.WEIGHT_NAMES, default="robust",
                         help="loop shape: robust = this project's 5(s+1)/s·10/(s+10) per input with joint outputs "
-                             f"weighted 0.3; seed = the paper's (s+1e5)/(s+100) (Eq. 41) at γ = {c.PAPER_GAMMA}")
+                             f"weighted 0.3; seed = the paper's (s+1e5)/(s+100) (Eq. 41) at γ = {c.PAPER_GAMMA}; "
+                             "trim = 0.1(s+0.3)/s·10/(s+10), joints weighted 0.05, for a loop around --ff flexible")
         sp.add_argument("--gamma", type=_number("--gamma", 1.0, lo_open=True), default=None,
                         help=f"absolute γ (> 1; default: {c.PAPER_GAMMA} with --weight seed, else 1.1·γ_min)")
+        sp.add_argument("--linearization", choices=c.LINEARIZATIONS, default="rest",
+                        help="design plants at rest at each θ2 (the paper's family) or linearised along the flexible "
+                             "nominal motion (velocity, acceleration and deflection terms)")
 
     def add_run(sp, plant_default, why):
         sp.add_argument("--plant", type=_plant, default=plant_default, help=f"{plant_help}; default {why}")
@@ -519,6 +528,19 @@ def build_parser() -> argparse.ArgumentParser:
                         metavar="{2..100}", help="MuJoCo segments per link")
         sp.add_argument("--table", type=_number("--table", 0, 100_000, integer=True), default=c.GAIN_TABLE_POINTS,
                         help="gain-table points over the scheduling domain (0: exact gains every tick)")
+        add_ff(sp)
+        sp.add_argument("--speed-profile", choices=c.SPEED_PROFILES, default="smooth",
+                        help="tip speed profile: smooth (Gaussian bell with continuous acceleration) or truncated "
+                             "(the bell cut at its ends: acceleration jumps at the start and the end)")
+
+    def add_ff(sp, both=False):
+        choices = c.FEEDFORWARDS + (("both",) if both else ())
+        sp.add_argument("--ff", choices=choices, default="both" if both else "rigid",
+                        help="feed-forward: rigid (rigid-arm inverse dynamics) or flexible (stable inverse of the "
+                             "flexible arm, with pre-actuation before t = 0)" + ("; both: side by side" if both else ""))
+        sp.add_argument("--ff-modes", type=int, choices=range(1, 5), default=None, metavar="{1..4}",
+                        help="modes per link of the model the flexible inverse is computed on (default: the "
+                             "design model's, 1)")
 
     sp = sub.add_parser("modes", help="beam and arm natural frequencies")
     sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=2, metavar="{1..4}",
@@ -571,6 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quick", action="store_true", help="coarser grids, fewer runs of the paper design (CI)")
     add_intent(sp)
     sp.add_argument("--no-video", action="store_true", help="skip the video and the still")
+    add_ff(sp, both=True)
     add_params(sp, plant=True)
     add_quiet(sp)
     add_json(sp)

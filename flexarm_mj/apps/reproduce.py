@@ -24,6 +24,7 @@ from flexarm_mj import __version__, constants
 from flexarm_mj.constants import PAPER_GAMMA
 from flexarm_mj.controllers.builtin import ControllerBank, controller_bank
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
+from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.output import plots
@@ -32,14 +33,15 @@ from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
 from flexarm_mj.scheduling import frozen_stability_report
 from flexarm_mj.simulation.loop import LoopResult
-from flexarm_mj.simulation.runs import RunSpec, simulate
+from flexarm_mj.simulation.runs import RunSpec, run_label, simulate
 from flexarm_mj.storage import ResultStore, atomic_write_text, load, run_key
 from flexarm_mj.storage.provenance import provenance
 
 __all__ = ["reproduce", "regenerate", "figure_schemes", "SUMMARY_FIELDS"]
 
-SUMMARY_FIELDS = ("design", "plant", "controller", "status", "stable", "diverged_at_s", "rms_tip_error_m",
-                  "max_tip_error_m", "final_tip_error_m", "peak_torque_Nm", "saturated_fraction", "duration_s",
+SUMMARY_FIELDS = ("design", "plant", "controller", "feedforward", "status", "stable", "diverged_at_s",
+                  "rms_tip_error_m", "rms_move_tip_error_m", "rms_settle_tip_error_m", "max_tip_error_m",
+                  "final_tip_error_m", "max_tip_error_pre_m", "peak_torque_Nm", "saturated_fraction", "duration_s",
                   "wall_s", "reason")
 _TRACKING = (("model8", "fig5_design_model"), ("model12", "fig6_evaluation_model"), ("mujoco", "fig7_mujoco"))
 
@@ -128,32 +130,57 @@ def _from_history(blob: bytes) -> LoopResult:
                       reason=str(z["reason"]))
 
 
-def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params) -> list[dict]:
-    """Every (design, plant, controller) run, committed to the store as it finishes; a run
-    the store already holds is read, not redone."""
+def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
+                  feedforward_modes) -> list[dict]:
+    """Every (design, plant, controller, feed-forward) run, committed to the store as it
+    finishes; a run the store already holds is read, not redone."""
     shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
-    # --quick runs the paper's design with the schemes its figures show only.
-    jobs = [(d, p, c) for d, sp in specs.items() for p in plants for c in controller_names(sp.points_deg)
-            if not (quick and d == "paper" and c not in shown[d])]
+    # --quick runs the paper's design with the schemes its figures show only, and the
+    # flexible feed-forward with those schemes only.
+    jobs = [(d, p, c, f) for f in feedforwards for d, sp in specs.items() for p in plants
+            for c in controller_names(sp.points_deg)
+            if not (quick and (d == "paper" or f != "rigid") and c not in shown[d])]
     done = store.keys()
     rows = []
-    for tag, plant, ctrl in progress(jobs, "closed-loop runs", unit="run"):
-        spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params)
+    for tag, plant, ctrl, ff in progress(jobs, "closed-loop runs", unit="run"):
+        spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params, feedforward=ff,
+                       feedforward_modes=feedforward_modes if ff == "flexible" else None)
         key = run_key({"design_tag": tag, "run": spec.to_dict()})
         if key not in done:
             t0 = time.perf_counter()
             res = simulate(spec)
-            row = {"design": tag, "plant": plant, "controller": ctrl, **res.metrics(),
+            row = {"design": tag, "plant": plant, "controller": ctrl, "feedforward": ff, **res.metrics(),
                    "wall_s": time.perf_counter() - t0, "reason": res.reason or None}
-            store.add(key, row, history=_history(res) if ctrl in shown[tag] else None, run_id=f"{tag}/{plant}/{ctrl}")
+            store.add(key, row, history=_history(res) if ctrl in shown[tag] else None,
+                      run_id=f"{tag}/{plant}/{run_label(ctrl, ff)}")
         rows.append(key)
     out = {r["key"]: r for r in store.rows(set(rows))}
     result = [out[k] for k in rows]
     for r in result:
         status = "stable" if r["stable"] else f"diverged at {r['diverged_at_s']:.3f} s"
-        log(f"  {r['design']:6s} {r['plant']:8s} {r['controller']:10s} rms {r['rms_tip_error_m']:.4f} m, "
-            f"max {r['max_tip_error_m']:.4f} m, peak {r['peak_torque_Nm']:.2f} N m, {status}")
+        log(f"  {r['design']:6s} {r['plant']:8s} {run_label(r['controller'], r.get('feedforward')):19s} "
+            f"rms {_mm(r['rms_tip_error_m'])} mm, max {_mm(r['max_tip_error_m'])} mm, "
+            f"peak {r['peak_torque_Nm']:.2f} N m, {status}")
     return result
+
+
+def _mm(x) -> str:
+    """A length in m as mm for the log ("–" when there is none: a run that stopped before t = 0)."""
+    return "       –" if x is None or not math.isfinite(x) else f"{1e3 * x:8.2f}"
+
+
+def _inverse_section(specs: dict, feedforward_modes, log) -> dict:
+    """The flexible feed-forward of each design: how it was computed and how long it took."""
+    from flexarm_mj.controllers.builtin import nominal_motion
+
+    out = {}
+    for tag, sp in specs.items():
+        t0 = time.perf_counter()
+        nom = nominal_motion(sp, "flexible", feedforward_modes)
+        out[tag] = {**nom.summary(), "wall_s": time.perf_counter() - t0}
+        log(f"flexible inverse ({tag}): {out[tag]['method']}, {nom.params.n_modes} mode(s) per link, windows "
+            f"{nom.pre_s:.3f} / {nom.post_s:.3f} s, residual {nom.residual:.2g}, {out[tag]['wall_s']:.2f} s")
+    return out
 
 
 # ----------------------------------------------------------------------- derive
@@ -196,8 +223,17 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
         if by_plant:
             jobs.append((plots.fig_error_torque, (by_plant, out / f"error_torque_{tag}.png"),
                          {"title": f"{tag} design: tip error and torques against time"}))
+        ff_sel = {plant: {lab: histories[(tag, plant, lab)] for c in ("ff", "scheduled")
+                          for lab in (c, run_label(c, "flexible")) if (tag, plant, lab) in histories}
+                  for plant, _ in _TRACKING}
+        ff_sel = {p: v for p, v in ff_sel.items() if any("+flexible" in k for k in v)}
+        if ff_sel:
+            jobs.append((plots.fig_error_torque, (ff_sel, out / f"feedforward_{tag}.png"),
+                         {"title": f"{tag} design: rigid and flexible feed-forward, alone and with the scheduled loop",
+                          "log_error": True}))
     _draw(jobs)
-    _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"))
+    _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"),
+            meta.get("inverse"))
     res = histories.get(("robust", "mujoco", "scheduled"))
     if video and res is not None and res.q is not None:
         try:
@@ -242,8 +278,9 @@ def _histories(rows, get_blob, specs: dict) -> dict:
         if blob is not None:
             res = _from_history(blob)
             res.meta.update({"plant": r["plant"], "controller": r["controller"],
-                             "run": {"plant": r["plant"], "controller": r["controller"], "design": specs[r["design"]]}})
-            out[(r["design"], r["plant"], r["controller"])] = res
+                             "run": {"plant": r["plant"], "controller": r["controller"], "design": specs[r["design"]],
+                                     "feedforward": r.get("feedforward", "rigid")}})
+            out[(r["design"], r["plant"], run_label(r["controller"], r.get("feedforward")))] = res
     return out
 
 
@@ -268,22 +305,23 @@ def regenerate(out, video: bool = False, log=print) -> list[dict]:
 
 
 def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list, wall: float, quick: bool,
-            plant_params: dict | None = None):
+            plant_params: dict | None = None, inverse: dict | None = None):
     """report.md: the paper's claims beside the measured numbers, every table and assumption;
     ``specs`` are the designs as plain data (RunSpec.to_dict()["design"] form)."""
-    by = {(r["design"], r["plant"], r["controller"]): r for r in rows}
+    by = {(r["design"], r["plant"], run_label(r["controller"], r.get("feedforward"))): r for r in rows}
 
     def cell(d, p, c):
         r = by.get((d, p, c))
         if r is None:
             return "–"
-        return (f"{100 * r['rms_tip_error_m']:.2f} cm" if r["stable"]
+        return (f"{1000 * r['rms_tip_error_m']:.2f} mm" if r["stable"]
                 else f"diverged {r['diverged_at_s']:.2f} s")
 
     order_p = plant_names()
     order_c = controller_names(next(iter(specs.values()))["points_deg"])
     plants = sorted({r["plant"] for r in rows}, key=lambda p: order_p.index(p) if p in order_p else len(order_p))
     ctrls = sorted({r["controller"] for r in rows}, key=lambda c: order_c.index(c) if c in order_c else len(order_c))
+    ffs = [f for f in constants.FEEDFORWARDS if any(r.get("feedforward", "rigid") == f for r in rows)]
     g = design_info["gamma_min_at_paper_points"]
     lines = ["# flexarm reproduce: the seed paper's Sec. VII, measured", "",
              f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.",
@@ -313,10 +351,18 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
     lines.append(f"| the second mode has no effect on stability (12-state model) | scheduled: "
                  f"{cell('paper', 'model12', 'scheduled')} |")
     for tag in specs:
-        lines += ["", f"## Tip RMS error, {tag} design", "",
-                  "| controller | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
+        cols = [(p, f) for p in plants for f in ffs]
+        lines += ["", f"## Tip RMS error over the move and the {constants.SETTLE_S:g} s settle, {tag} design", "",
+                  "| controller | " + " | ".join(f"{p}, {f} ff" for p, f in cols) + " |", "|---|" + "---|" * len(cols)]
         for c in ctrls:
-            lines.append(f"| {c} | " + " | ".join(cell(tag, p, c) for p in plants) + " |")
+            lines.append(f"| {c} | " + " | ".join(cell(tag, p, run_label(c, f)) for p, f in cols) + " |")
+        inv = (inverse or {}).get(tag)
+        if inv:
+            lines += ["", f"Flexible feed-forward ({tag}): stable inverse, method `{inv['method']}`, "
+                      f"{inv['n_modes']} mode(s) per link, pre-/post-actuation {inv['pre_s']:.3f} / {inv['post_s']:.3f} s "
+                      f"(slowest zero {inv['zero_rate_per_s']:.1f} 1/s), residual {inv['residual']:.2g}, peak torque "
+                      f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, computed in {inv['wall_s']:.2f} s. "
+                      "Its runs start at −pre_s; the RMS covers t ≥ 0 as for the rigid one."]
         mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen[tag].items()}
         lines += ["", "Smallest frozen NCF margin between design points: "
                   + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + "."]
@@ -341,14 +387,19 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
 
 def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
               log=print, params: ArmParams | None = None, plant_params: ArmParams | None = None,
-              resume: bool = False) -> dict:
+              resume: bool = False, feedforwards=constants.FEEDFORWARDS, feedforward_modes: int | None = None) -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
 
     quick: coarser grids (CI, about a minute). intent: how to open ``out`` ("new",
     "resume", "extend", "replace"; see :class:`~flexarm_mj.storage.ResultStore`), checked
     before any computation; ``resume=True`` means "resume". params: the design model's arm
-    (default seed_params()); plant_params: the evaluation plants' arm (default: params)."""
+    (default seed_params()); plant_params: the evaluation plants' arm (default: params).
+    feedforwards: which feed-forwards every controller runs with ("rigid", "flexible"),
+    side by side; feedforward_modes: modes per link of the flexible inverse's model."""
+    feedforwards = tuple(feedforwards)
+    if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
+        raise ParameterError(f"feedforwards must be a non-empty subset of {constants.FEEDFORWARDS}, got {feedforwards!r}")
     t0 = time.perf_counter()
     out = Path(out)
     intent = "resume" if resume else intent
@@ -357,7 +408,8 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     plain = {tag: RunSpec(controller="ff", design=sp).to_dict()["design"] for tag, sp in specs.items()}
     owner = {"kind": "reproduce", "name": "reproduce",
              "spec": {"quick": quick, "designs": plain,
-                      "plant_params": None if plant_params is None else plant_params.to_dict()}}
+                      "plant_params": None if plant_params is None else plant_params.to_dict(),
+                      "feedforwards": list(feedforwards), "feedforward_modes": feedforward_modes}}
     with ResultStore(out, owner, intent) as store:  # refuses a folder it may not write, before any work
         designs = {k: controller_bank(v).design for k, v in specs.items()}
         log(f"arm: flexible frequencies at θ2 = −65°: "
@@ -373,11 +425,13 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         store.put_meta("plant_params", None if plant_params is None else plant_params.to_dict())
         store.put_meta("version", __version__)
         store.put_meta("provenance", provenance())
-        rows = _runs_section(specs, store, plant_names(), log, quick, plant_params)
+        if "flexible" in feedforwards:
+            store.put_meta("inverse", _inverse_section(specs, feedforward_modes, log))
+        rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes)
         store.put_meta("run_keys", [r["key"] for r in rows])
         store.put_meta("wall_s", time.perf_counter() - t0)
         meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s",
-                                           "provenance")}
+                                           "provenance", "inverse")}
         hist = _histories(rows, store.history, plain)
         _write_derived(out, meta, rows, hist, video, quick, log)
         store.put_meta("total_wall_s", time.perf_counter() - t0)

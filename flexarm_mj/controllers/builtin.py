@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from flexarm_mj.constants import CONTROL_DT, GAIN_TABLE_POINTS
+from flexarm_mj.constants import CONTROL_DT, FEEDFORWARDS, GAIN_TABLE_POINTS
 from flexarm_mj.controllers.runtime import DiscreteSchedule, FeedbackController, FeedForward
 from flexarm_mj.design import ArmDesign, DesignSpec
 from flexarm_mj.errors import ParameterError
@@ -27,8 +27,8 @@ from flexarm_mj.scheduling import (
     SwitchingScheduler,
 )
 
-__all__ = ["ControllerContext", "ControllerBank", "arm_design", "controller_bank", "make_feedforward",
-           "make_feedback"]
+__all__ = ["ControllerContext", "ControllerBank", "arm_design", "controller_bank", "nominal_motion",
+           "make_feedforward", "make_feedback"]
 
 # The law behind each built-in feedback kind of the registry.
 _LAWS = {"scheduled": PaperScheduler, "naive": NaiveScheduler, "switching": SwitchingScheduler}
@@ -46,6 +46,32 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
     """The :class:`ControllerBank` of a design at a control period (s) and table size,
     built once per process and shared."""
     return ControllerBank(arm_design(design), control_dt, table)
+
+
+@lru_cache(maxsize=32)
+def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
+                   control_dt: float = CONTROL_DT):
+    """The nominal motion a feed-forward follows, built once per process and shared.
+
+    Args:
+        design: its arm (the design model) and tip line.
+        feedforward: "rigid" (the rigid arm's inverse dynamics: the design's
+            :class:`~flexarm_mj.model.trajectory.ReferenceMotion`) or "flexible" (the stable
+            inverse of the assumed-modes arm, :func:`~flexarm_mj.model.inversion.stable_inversion`).
+        modes: modes per link of the model the flexible inverse is computed on (None: the
+            design model's).  control_dt: s, the period its torque is averaged over.
+    """
+    from dataclasses import replace
+
+    if feedforward not in FEEDFORWARDS:
+        raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
+    if feedforward == "rigid":
+        return arm_design(design).ref
+    from flexarm_mj.model.inversion import InversionSettings, stable_inversion
+
+    params = design.params if modes is None else replace(design.params, n_modes=modes)
+    # The torque limits are a run's (checked by simulate, naming time and joint), not the cache's.
+    return stable_inversion(params, design.line, InversionSettings(control_dt=control_dt, torque_limits=None))
 
 
 class ControllerBank:
@@ -84,13 +110,15 @@ class ControllerBank:
                                                 table=self.table, W2=self.design.W2)
         return self._sched[key]
 
-    def feedback(self, controller: ControllerSpec | str, schedule_on: str = "measured") -> FeedbackController:
-        """A fresh runtime controller of the scheme (its own state, the shared table)."""
-        return FeedbackController(self.design.ref, self.schedule(controller), self.design.spec.outputs, schedule_on)
+    def feedback(self, controller: ControllerSpec | str, schedule_on: str = "measured", nominal=None) -> FeedbackController:
+        """A fresh runtime controller of the scheme (its own state, the shared table)
+        around ``nominal`` (default: the rigid reference; see :func:`nominal_motion`)."""
+        return FeedbackController(self.design.ref if nominal is None else nominal, self.schedule(controller),
+                                  self.design.spec.outputs, schedule_on)
 
-    def feedforward(self) -> FeedForward:
-        """The rigid feed-forward alone."""
-        return FeedForward(self.design.ref, self.control_dt)
+    def feedforward(self, nominal=None) -> FeedForward:
+        """The feed-forward alone (default: the rigid one)."""
+        return FeedForward(self.design.ref if nominal is None else nominal, self.control_dt)
 
 
 @dataclass(frozen=True)
@@ -100,7 +128,9 @@ class ControllerContext:
     Attributes:
         controller: the typed name being built.  design: the design spec (model, loop
             shape, points, γ, the reference line).  control_dt: s.  table: gain-table
-            points (0: exact).  schedule_on: "measured" or "nominal".
+            points (0: exact).  schedule_on: "measured" or "nominal".  feedforward:
+            "rigid" or "flexible".  feedforward_modes: modes per link of the flexible
+            inverse's model (None: the design model's).
     """
 
     controller: ControllerSpec
@@ -108,6 +138,8 @@ class ControllerContext:
     control_dt: float = CONTROL_DT
     table: int = GAIN_TABLE_POINTS
     schedule_on: str = "measured"
+    feedforward: str = "rigid"
+    feedforward_modes: int | None = None
 
     def arm_design(self) -> ArmDesign:
         """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""
@@ -119,18 +151,21 @@ class ControllerContext:
 
     @property
     def reference(self):
-        """The reference motion (:class:`~flexarm_mj.model.trajectory.ReferenceMotion`):
-        ``sample(t)`` gives tip, joint angles, rates, accelerations and the rigid
-        feed-forward torque at times t (s)."""
-        return self.arm_design().ref
+        """The nominal motion of the run's feed-forward (:func:`nominal_motion`): its
+        ``sample(t)`` gives the tip (T, 2) m, joint angles theta, rates theta_d and
+        accelerations theta_dd (T, 2) rad, rad/s, rad/s² and the feed-forward torque u
+        (T, 2) N m at times t (T,) s: the rigid arm's, or the flexible inverse's (whose
+        joint angles are those of the bent arm)."""
+        return nominal_motion(self.design, self.feedforward, self.feedforward_modes, self.control_dt)
 
 
 def make_feedforward(ctx: ControllerContext) -> FeedForward:
-    """Factory of ``ff``."""
+    """Factory of ``ff``: the run's feed-forward alone."""
     return FeedForward(ctx.reference, ctx.control_dt)
 
 
 def make_feedback(ctx: ControllerContext) -> FeedbackController:
-    """Factory of every built-in feedback scheme: the bank's controller for ctx.controller."""
-    return ctx.bank().feedback(ctx.controller, ctx.schedule_on)
+    """Factory of every built-in feedback scheme: the bank's controller for ctx.controller,
+    around the run's feed-forward."""
+    return ctx.bank().feedback(ctx.controller, ctx.schedule_on, ctx.reference)
 

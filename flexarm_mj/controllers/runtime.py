@@ -134,24 +134,34 @@ class DiscreteSchedule:
 
 
 class FeedForward:
-    """u = u_n(t): the rigid inverse-dynamics torque alone (controller ``ff``).
+    """u = u_n(t): a nominal torque alone (controller ``ff``).
 
     A :class:`~flexarm_mj.protocols.Controller`: called with t (s, a multiple of
-    ``control_dt``) and the sensors (6,), returns u_n(t) (2,) N m.
+    ``control_dt``; negative during a flexible nominal's pre-actuation) and the sensors
+    (6,), returns u_n(t) (2,) N m.
+
+    Args:
+        ref: the nominal motion: a :class:`~flexarm_mj.model.trajectory.ReferenceMotion`
+            (the rigid arm's inverse dynamics) or a
+            :class:`~flexarm_mj.model.inversion.FlexibleNominal` (the flexible arm's stable
+            inverse); anything whose ``sample(t)`` gives ``u`` (T, 2) N m, ``tip`` (T, 2) m
+            and ``theta`` (T, 2) rad at times t (T,).
+        dt: control period, s.
     """
 
     name = "ff"
 
     _BLOCK = 1024  # ticks of the reference computed at once (vectorised)
 
-    def __init__(self, ref: ReferenceMotion, dt: float):
+    def __init__(self, ref, dt: float):
         self.ref = ref
         self.control_dt = float(dt)
+        self.feedforward = "rigid" if isinstance(ref, ReferenceMotion) else "flexible"
         self._blocks: dict[int, tuple] = {}
 
     def metadata(self) -> dict:
-        """Name of the scheme."""
-        return {"scheme": self.name}
+        """Name of the scheme and of its feed-forward."""
+        return {"scheme": self.name, "feedforward": self.feedforward}
 
     def nominal(self, k: int):
         """(u_n, y_n = [tip, θ], θ_n) at tick k (t = k·dt), from vectorised blocks."""
@@ -176,9 +186,12 @@ class FeedForward:
 
 
 class FeedbackController(FeedForward):
-    """u = u_n(t) + δu with δu from a scheduled observer-based compensator.
+    """u = u_n(t) + δu with δu from a scheduled observer-based compensator acting on the
+    deviation from the nominal (its tip and joint angles: the rigid ones, or the flexible
+    nominal's).
 
     Args:
+        ref: the nominal motion (see :class:`FeedForward`).
         schedule: the DiscreteSchedule of one scheme.
         outputs: which measured outputs δy holds ("tip", "joints", "both"), matching the
             design.
@@ -186,7 +199,7 @@ class FeedbackController(FeedForward):
             the reference at that time).
     """
 
-    def __init__(self, ref: ReferenceMotion, schedule: DiscreteSchedule, outputs: str = "both",
+    def __init__(self, ref, schedule: DiscreteSchedule, outputs: str = "both",
                  schedule_on: str = "measured"):
         super().__init__(ref, schedule.dt)
         if outputs not in OUTPUTS:
@@ -207,7 +220,8 @@ class FeedbackController(FeedForward):
 
     def metadata(self) -> dict:
         """Scheme, outputs, what θ2 is scheduled on, table size and controller order."""
-        return {"scheme": self.name, "outputs": self.outputs, "schedule_on": self.schedule_on,
+        return {"scheme": self.name, "feedforward": self.feedforward, "outputs": self.outputs,
+                "schedule_on": self.schedule_on,
                 "table": self.schedule.table, "n_states": int(self.z.size)}
 
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:

@@ -11,8 +11,9 @@ from flexarm_mj.design.loopshape import (
     paper_spec,
     robust_weight,
     seed_weight,
+    trim_weight,
     weight_ss,
 )
 
-__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "weight_ss", "output_weight", "ArmDesign",
-           "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS", "SNAP_DEG"]
+__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight",
+           "ArmDesign", "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS", "SNAP_DEG"]

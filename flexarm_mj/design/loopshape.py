@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import control
 import numpy as np
 
-from flexarm_mj.constants import OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
+from flexarm_mj.constants import LINEARIZATIONS, OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.arm import AssumedModesArm
-from flexarm_mj.model.linearize import frozen_matrices, frozen_plant
+from flexarm_mj.model.linearize import frozen_matrices, motion_matrices, output_names, state_names
 from flexarm_mj.model.params import ArmParams, seed_params
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
 from flexarm_mj.progress import progress
@@ -21,7 +22,7 @@ from flexarm_mj.robust.design_points import DesignPointSelection, select_design_
 from flexarm_mj.robust.ncf import shape_matrices
 from flexarm_mj.scheduling.domain import SchedulingDomain
 
-__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "weight_ss", "output_weight", "ArmDesign",
+__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight", "ArmDesign",
            "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS"]
 
 #: Design points this close (deg) outside the θ2 range snap to its end.
@@ -48,10 +49,29 @@ def robust_weight() -> control.TransferFunction:
     return 5 * (s + 1) / s * 10 / (s + 10)
 
 
+def trim_weight() -> control.TransferFunction:
+    """W_t = 0.1 (s + 0.3)/s · 10/(s + 10): a low-gain shape for a loop around an accurate
+    feed-forward (the flexible stable inverse), with joint outputs weighted 0.05. Its loop
+    amplifies the 2-8 rad/s band, where the feed-forward's residual on MuJoCo lives, less
+    than the robust shape's (σ̄(S) ≤ 1.4 against 2.8 at θ2 = −65°) and acts little: on the
+    nominal plant it keeps the feed-forward's own error, but it holds the arm far worse than
+    the robust shape against a payload the model does not know (README, measured by
+    scripts/bench_feedforward.py). A trade-off to choose knowingly, not a better design.
+
+    Chosen from a screening of seven shapes k (s + z)/s · 10/(s + 10), (k, z) = (0.1, 0.3),
+    (0.2, 0.3), (0.3, 1), (0.5, 1), (1, 1), (2, 0.3), (5, 1) (the last is the robust shape),
+    each with joint-output weights 0.05 and 0.3, by the tip RMS of the scheduled loop around
+    the flexible feed-forward on model12 and MuJoCo (README).
+    """
+    s = control.tf("s")
+    return 0.1 * (s + 0.3) / s * 10 / (s + 10)
+
+
 #: Named precompensators (per input) and their output weights on [X_p, Y_p, θ1, θ2].
 WEIGHTS = {  # keys: constants.WEIGHT_NAMES (a test keeps them equal)
     "seed": (seed_weight, None),
     "robust": (robust_weight, (1.0, 1.0, 0.3, 0.3)),
+    "trim": (trim_weight, (1.0, 1.0, 0.05, 0.05)),
     "none": (None, None),
 }
 
@@ -59,7 +79,8 @@ WEIGHTS = {  # keys: constants.WEIGHT_NAMES (a test keeps them equal)
 def weight_ss(name: str = "seed", n_inputs: int = 2) -> control.StateSpace:
     """The precompensator W1 = diag(W, ..., W) as a StateSpace.
 
-    name: "seed" (Eq. 41), "robust" (:func:`robust_weight`) or "none" (identity).
+    name: "seed" (Eq. 41), "robust" (:func:`robust_weight`), "trim" (:func:`trim_weight`)
+    or "none" (identity).
     """
     if name not in WEIGHTS:
         raise ParameterError(f"weight must be one of {tuple(WEIGHTS)}, got {name!r}")
@@ -96,6 +117,10 @@ class DesignSpec:
             seed weight.
         factor: γ/γ_min when gamma is None.
         line: the reference tip line.
+        linearization: "rest" (the frozen plants at rest at each θ2: the paper's family)
+            or "motion" (linearised along the flexible nominal motion of the design model,
+            the stable inverse of :mod:`flexarm_mj.model.inversion`, at the time the tip
+            passes each θ2: Eq. 3 with its velocity, acceleration and deflection terms).
     """
 
     params: ArmParams = field(default_factory=seed_params)
@@ -105,8 +130,12 @@ class DesignSpec:
     gamma: float | None = None
     factor: float = 1.1
     line: TipLine = field(default_factory=TipLine)
+    linearization: str = "rest"
 
     def __post_init__(self):
+        if self.linearization not in LINEARIZATIONS:
+            raise ParameterError(f"DesignSpec.linearization must be one of {LINEARIZATIONS}, "
+                                 f"got {self.linearization!r}")
         try:  # a tuple of floats, so that equal specs hash alike (designs are cached by spec)
             object.__setattr__(self, "points_deg", tuple(float(p) for p in self.points_deg))
         except (TypeError, ValueError):
@@ -159,9 +188,27 @@ class ArmDesign:
         self.domain = SchedulingDomain.of_points(self.points)
         self._syn: dict[float, NCFSynthesis] = {}
 
+    @cached_property
+    def nominal(self):
+        """The flexible nominal motion of the design model along the line (its stable
+        inverse), which ``linearization="motion"`` linearises along."""
+        from flexarm_mj.model.inversion import InversionSettings, stable_inversion
+
+        return stable_inversion(self.spec.params, self.spec.line, InversionSettings(torque_limits=None))
+
+    def plant_matrices(self, theta2: float):
+        """(A, B, C) of the unshaped plant at θ2 (rad): at rest, or along the flexible
+        nominal motion (``spec.linearization``)."""
+        if self.spec.linearization == "motion":
+            return motion_matrices(self.arm, self.nominal, theta2, self.spec.outputs, self.ref)
+        return frozen_matrices(self.arm, theta2, self.spec.outputs, self.ref)
+
     def plant(self, theta2: float) -> control.StateSpace:
-        """Unshaped frozen plant P(θ2) (8 states for 1 mode per link)."""
-        return frozen_plant(self.arm, theta2, self.spec.outputs, self.ref)
+        """Unshaped frozen plant P(θ2) (8 states for 1 mode per link), a python-control
+        StateSpace with inputs [u1, u2] (N m) and the design's outputs (m, rad)."""
+        A, B, C = self.plant_matrices(theta2)
+        return control.ss(A, B, C, np.zeros((C.shape[0], 2)), states=state_names(self.arm), inputs=["u1", "u2"],
+                          outputs=output_names(self.spec.outputs), name=f"P_theta2_{math.degrees(theta2):+.0f}deg")
 
     def shaped(self, theta2: float) -> control.StateSpace:
         """Shaped plant Gs = P(θ2) W1, states [plant; weight] (10 states, seed weight)."""
@@ -170,8 +217,7 @@ class ArmDesign:
     def shaped_matrices(self, theta2: float):
         """(A, B, C) of :meth:`shaped` as numpy arrays, without building StateSpace objects
         (the scheduler calls this every control tick)."""
-        plant = frozen_matrices(self.arm, theta2, self.spec.outputs, self.ref)
-        return shape_matrices(plant, self.W1_matrices, self.W2)
+        return shape_matrices(self.plant_matrices(theta2), self.W1_matrices, self.W2)
 
     def synthesis(self, theta2: float) -> NCFSynthesis:
         """NCF design at θ2 (cached): γ = spec.gamma, or factor·γ_min when that is None or

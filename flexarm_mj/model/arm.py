@@ -198,6 +198,55 @@ class AssumedModesArm:
             rows.append([0.0, -w1l * c * dof[j], 0.0, s * dof[j], 0.0, 2 * r2l2 * e2[j] + 2 * mp * w2l * a2[j]])
         return f, np.array(rows)
 
+    def _f_batch(self, q):
+        """(f, ∂f/∂q) of :meth:`_f` for a batch q (B, nq), real or complex (the stable
+        inversion differentiates through it by complex step): shapes (B, 6), (B, nq, 6).
+        The same formulas, element-wise; a test keeps the two equal."""
+        c1, c2 = self._consts
+        a1, b1, a2, dof = (np.asarray(v) for v in c1)
+        r1l1, r2l2, mp, m12 = c2
+        n = self.n
+        e1, e2 = q[:, 2:2 + n], q[:, 2 + n:]
+        w1l, w2l, off = e1 @ a1, e2 @ a2, e2 @ dof
+        beta = q[:, 1] + e1 @ b1
+        c, s = np.cos(beta), np.sin(beta)
+        f = np.stack([r1l1 * np.sum(e1 * e1, axis=1) + m12 * w1l * w1l, -w1l * c * off, w1l * s, s * off, c,
+                      r2l2 * np.sum(e2 * e2, axis=1) + mp * w2l * w2l], axis=1)
+        df = np.zeros((q.shape[0], self.nq, 6), dtype=q.dtype)
+        df[:, 1] = np.stack([0 * c, w1l * s * off, w1l * c, c * off, -s, 0 * c], axis=1)
+        col = lambda v: v[:, None]  # noqa: E731
+        df[:, 2:2 + n, 0] = 2 * r1l1 * e1 + 2 * m12 * col(w1l) * a1
+        df[:, 2:2 + n, 1] = -a1 * col(c * off) + col(w1l * s * off) * b1
+        df[:, 2:2 + n, 2] = a1 * col(s) + col(w1l * c) * b1
+        df[:, 2:2 + n, 3] = col(c * off) * b1
+        df[:, 2:2 + n, 4] = -col(s) * b1
+        df[:, 2 + n:, 1] = -col(w1l * c) * dof
+        df[:, 2 + n:, 3] = col(s) * dof
+        df[:, 2 + n:, 5] = 2 * r2l2 * e2 + 2 * mp * col(w2l) * a2
+        return f, df
+
+    def inverse_dynamics_batch(self, q, qd, qdd):
+        """M(q) q̈ + C(q, q̇) + D q̇ + K q for a batch of states, shapes (B, nq) each (real or
+        complex) -> (B, nq) generalised forces: the joint torques in columns 0-1, and the
+        residual of the unactuated (flexible) equations in the others."""
+        f, df = self._f_batch(q)
+        nb, nq = q.shape
+        M = self._M0 + (f @ self._Bflat).reshape(nb, nq, nq)
+        Bq = np.einsum("kij,bj->bki", self._B, qd)  # (B, 6, nq)
+        C = (np.einsum("bj,bjk,bki->bi", qd, df, Bq) - 0.5 * np.einsum("bjk,bk->bj", df, np.einsum("bki,bi->bk", Bq, qd)))
+        return np.einsum("bij,bj->bi", M, qdd) + C + qd @ self.D.T + q @ self.K.T
+
+    def tip_positions(self, q):
+        """Tip of link 2 for a batch q (B, nq), real or complex: (B, 2), m (the formula of
+        :meth:`tip_position`, element-wise)."""
+        m1, m2 = self.modes
+        eta1, eta2 = q[:, self.i_eta1], q[:, self.i_eta2]
+        w1, w2 = eta1 @ m1.tip, eta2 @ m2.tip
+        psi = q[:, 0] + q[:, 1] + eta1 @ m1.tip_slope
+        c0, s0, cp, sp = np.cos(q[:, 0]), np.sin(q[:, 0]), np.cos(psi), np.sin(psi)
+        l1, l2 = m1.length, m2.length
+        return np.stack([c0 * l1 - s0 * w1 + cp * l2 - sp * w2, s0 * l1 + c0 * w1 + sp * l2 + cp * w2], axis=1)
+
     def mass_matrix(self, q) -> np.ndarray:
         """M(q), kg m² / kg m / kg in the matching blocks, shape (nq, nq), symmetric PD."""
         f, _ = self._f(np.asarray(q, dtype=float))

@@ -1,12 +1,19 @@
 """The reference motion: a straight tip line with a Gaussian speed profile, its inverse
 kinematics (elbow down, θ2 < 0), and the rigid arm's feed-forward torque u_n(t).
 
-Speed profile (truncated Gaussian, so that the tip starts and ends exactly at rest):
+Speed profile, a Gaussian bell g(t) = exp(−(t − T/2)² / (2σ²)), σ = width·T, made to start
+and end exactly at rest (s(0) = 0, s(T) = 1, ṡ = 0 at both ends):
 
-    ṡ(t) = (g(t) − g(0)) / Z,   g(t) = exp(−(t − T/2)² / (2σ²)),   s(0) = 0, s(T) = 1,
+    "smooth" (default):  ṡ(t) = (g(t) − g(0) − g'(0) t (T − t) / T) / Z,
+    "truncated":         ṡ(t) = (g(t) − g(0)) / Z,
 
-with σ = width·T and Z = σ√(2π) erf(T / (2√2 σ)) − T g(0). Position, velocity and
-acceleration are closed form (erf); before t = 0 and after T the tip holds still.
+with Z the integral of the numerator over [0, T]. The truncated bell's acceleration jumps at
+both ends (by g'(0)/Z, 1.1 % of its peak at width 1/6); every inverse-dynamics torque jumps
+with it, and the flexible arm's stable inverse turns that jump into a torque step (2.5 N m
+at the end of the default move with one mode per link, 147 N m with two), so the default
+profile subtracts the parabola that makes s̈(0) = s̈(T) = 0 (acceleration continuous, 5 % of
+the peak speed at mid-move). Position, velocity and acceleration are closed form (erf);
+before t = 0 and after T the tip holds still.
 """
 
 from __future__ import annotations
@@ -18,15 +25,17 @@ from functools import cached_property
 import numpy as np
 from scipy.special import erf
 
-from flexarm_mj.constants import DEFAULT_DURATION_S
+from flexarm_mj.constants import DEFAULT_DURATION_S, SPEED_PROFILES
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.rigid import RigidArm
 
-__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S"]
+__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S", "PROFILES"]
 
 #: Default σ/T of the Gaussian speed profile: ±3σ spans the move.
 DEFAULT_WIDTH = 1.0 / 6.0
+#: Speed profiles of a TipLine (see the module docstring).
+PROFILES = SPEED_PROFILES
 
 
 def _finite_point(name, p):
@@ -43,15 +52,20 @@ class TipLine:
     Attributes:
         start, end: (x, y) in the base frame, m.
         duration: T, s, > 0.
-        width: σ/T of the speed profile, in (0.05, 1].
+        width: σ/T of the speed profile, in [0.05, 1].
+        speed_profile: "smooth" (acceleration continuous, zero at both ends) or "truncated"
+            (the bell cut at its ends; acceleration jumps there).
     """
 
     start: tuple = (1.0, -1.0)
     end: tuple = (1.9, 0.0)
     duration: float = DEFAULT_DURATION_S
     width: float = DEFAULT_WIDTH
+    speed_profile: str = "smooth"
 
     def __post_init__(self):
+        if self.speed_profile not in PROFILES:
+            raise ParameterError(f"TipLine.speed_profile must be one of {PROFILES}, got {self.speed_profile!r}")
         # tuples of floats, so that equal lines hash alike (designs are cached by spec)
         object.__setattr__(self, "start", tuple(float(v) for v in _finite_point("start", self.start)))
         object.__setattr__(self, "end", tuple(float(v) for v in _finite_point("end", self.end)))
@@ -75,13 +89,14 @@ class TipLine:
         t = np.asarray(t, dtype=float)
         tc = np.clip(t, 0.0, T)
         g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
-        Z = sig * math.sqrt(2 * math.pi) * math.erf(T / (2 * math.sqrt(2) * sig)) - T * g0
+        c = (T / 2) / sig**2 * g0 / T if self.speed_profile == "smooth" else 0.0  # g'(0)/T: the parabola's weight
+        Z = sig * math.sqrt(2 * math.pi) * math.erf(T / (2 * math.sqrt(2) * sig)) - T * g0 - c * T**3 / 6
         g = np.exp(-((tc - T / 2) ** 2) / (2 * sig**2))
         s = (sig * math.sqrt(math.pi / 2) * (erf((tc - T / 2) / (math.sqrt(2) * sig))
-             + math.erf(T / (2 * math.sqrt(2) * sig))) - g0 * tc) / Z
+             + math.erf(T / (2 * math.sqrt(2) * sig))) - g0 * tc - c * (T * tc**2 / 2 - tc**3 / 3)) / Z
         inside = (t > 0) & (t < T)
-        sd = np.where(inside, (g - g0) / Z, 0.0)
-        sdd = np.where(inside, -(tc - T / 2) / sig**2 * g / Z, 0.0)
+        sd = np.where(inside, (g - g0 - c * tc * (T - tc)) / Z, 0.0)
+        sdd = np.where(inside, (-(tc - T / 2) / sig**2 * g - c * (T - 2 * tc)) / Z, 0.0)
         return s, sd, sdd
 
     def tip(self, t):

@@ -145,9 +145,10 @@ def fig_tracking(results: dict, path, title: str = ""):
     return _save(fig, path)
 
 
-def fig_error_torque(by_plant: dict, path, title: str = ""):
+def fig_error_torque(by_plant: dict, path, title: str = "", log_error: bool = False):
     """Tip error (mm) and joint torques (N m) against time (s): one column per plant, one
-    curve per controller (``by_plant[plant][controller]`` is a LoopResult)."""
+    curve per controller (``by_plant[plant][controller]`` is a LoopResult); log_error: the
+    error on a log axis (to show cm and sub-mm errors together)."""
     plants = list(by_plant)
     fig, axes = plt.subplots(3, len(plants), figsize=(4.6 * len(plants), 8), sharex=True, squeeze=False)
     for j, plant in enumerate(plants):
@@ -160,6 +161,9 @@ def fig_error_torque(by_plant: dict, path, title: str = ""):
             axes[1, j].plot(r.t[k], r.torque[k, 0], lw=1.0, label=lab)
             axes[2, j].plot(r.t[k], r.torque[k, 1], lw=1.0, label=lab)
         axes[0, j].set_title(f"plant {plant}")
+        if log_error:
+            axes[0, j].set_yscale("log")
+            axes[0, j].set_ylim(bottom=1e-3)
         axes[2, j].set_xlabel("time (s)")
         for ax in axes[:, j]:
             ax.grid(True, alpha=0.3)

@@ -173,7 +173,7 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
     w, h = size
     sc = _Scene(params, segments, w, h)
     t = result.t
-    times = np.arange(0.0, t[-1] + 1e-9, 1.0 / fps) if times is None else np.asarray(times, float)
+    times = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps) if times is None else np.asarray(times, float)
     idx = np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
     line = (result.tip_ref[0], result.tip_ref[-1]) if result.tip_ref.size else ((0, 0), (0, 0))
     tip = result.sensors[:, :2]
@@ -213,7 +213,7 @@ def render_result(result: LoopResult, path, params: ArmParams | None = None, seg
     t0 = time.perf_counter()
     frames = render_frames(result, params, segments, fps, size, ghost, caption=labels[0])
     if other is not None:
-        times = np.arange(0.0, result.t[-1] + 1e-9, 1.0 / fps)
+        times = np.arange(result.t[0], result.t[-1] + 1e-9, 1.0 / fps)
         frames2 = render_frames(other, params, segments, fps, size, ghost, times=times, caption=labels[1])
         frames = [np.concatenate([a, b], axis=1) for a, b in zip(frames, frames2)]
     out = write_video(path, frames, fps)

@@ -99,25 +99,38 @@ class LoopResult:
         return np.linalg.norm(self.sensors[:, :2] - self.tip_ref, axis=1)
 
     def metrics(self) -> dict:
-        """RMS, max and final tip error (m), peak |torque| (N m), stability."""
+        """Tip error (m) RMS, max and final over the move and the settle (t >= 0; a
+        flexible nominal's pre-actuation before t = 0 is reported apart, as
+        ``max_tip_error_pre_m``), RMS over the move and over the settle apart when the run
+        records its move duration, peak |torque| (N m) over the whole run, stability."""
         e = self.tip_error
-        return {
+        after = self.t >= -1e-12
+        ea = e[after]
+        out = {
             "stable": self.stable,
             "diverged_at_s": self.diverged_at,
-            "rms_tip_error_m": float(np.sqrt(np.mean(e**2))) if e.size else float("nan"),
-            "max_tip_error_m": float(np.max(e)) if e.size else float("nan"),
+            "rms_tip_error_m": float(np.sqrt(np.mean(ea**2))) if ea.size else float("nan"),
+            "max_tip_error_m": float(np.max(ea)) if ea.size else float("nan"),
             "final_tip_error_m": float(e[-1]) if e.size else float("nan"),
             "peak_torque_Nm": float(np.max(np.abs(self.torque))) if e.size else float("nan"),
             "saturated_fraction": self.meta.get("saturated_ticks", 0) / max(e.size, 1),
             "duration_s": float(self.t[-1]) if e.size else 0.0,
+            "max_tip_error_pre_m": float(np.max(e[~after])) if (~after).any() else 0.0,
         }
+        move = self.meta.get("run", {}).get("design", {}).get("line", {}).get("duration_s")
+        if move is not None:
+            for key, sel in (("rms_move_tip_error_m", after & (self.t <= move + 1e-12)),
+                             ("rms_settle_tip_error_m", self.t > move + 1e-12)):
+                out[key] = float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else None
+        return out
 
 
 def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=None,
-             options: LoopOptions | None = None, raise_on_divergence: bool = False) -> LoopResult:
-    """Run ``controller`` on ``plant`` every plant.control_dt for t_final seconds.
+             options: LoopOptions | None = None, raise_on_divergence: bool = False,
+             t_start: float = 0.0) -> LoopResult:
+    """Run ``controller`` on ``plant`` every plant.control_dt from t_start to t_final.
 
-    At tick k (t = k·dt) the loop reads ``plant.sensors()`` (6,), applies noise and delay,
+    At tick k (t = t_start + k·dt) the loop reads ``plant.sensors()`` (6,), applies noise and delay,
     calls ``controller(t, seen)`` -> torque (2,) N m, saturates it and holds it for one
     period (``plant.step``). A divergence ends the run: the result keeps what was logged
     up to it and records when and why (or re-raises with raise_on_divergence).
@@ -125,7 +138,8 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     Args:
         plant: a :class:`~flexarm_mj.protocols.Plant`.  controller: a
             :class:`~flexarm_mj.protocols.Controller` with the plant's control period.
-        t_final: s, > 0.
+        t_final: s, > t_start.  t_start: s, <= 0, a multiple of the control period (a
+            flexible nominal's pre-actuation starts before the move at t = 0).
         reference: anything with ``sample(t) -> {"tip": (T, 2) m, "theta": (T, 2) rad}``
             (a ReferenceMotion), logged beside the run and used for the tip-error limit;
             None: no reference (tip_ref and theta_ref are zeros, no tip-error limit).
@@ -136,12 +150,16 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     _check_protocols(plant, controller)
     if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
         raise ParameterError(f"t_final must be a finite number > 0 s, got {t_final!r}")
-    opts = options or LoopOptions()
     dt = plant.control_dt
-    n = int(round(t_final / dt))
+    if not (isinstance(t_start, (int, float)) and math.isfinite(t_start) and t_start <= 0
+            and abs(t_start / dt - round(t_start / dt)) < 1e-6):
+        raise ParameterError(f"t_start must be <= 0 s and a multiple of the control period {dt:g} s, got {t_start!r}")
+    opts = options or LoopOptions()
+    k0 = int(round(t_start / dt))
+    n = int(round(t_final / dt)) - k0
     rng = np.random.default_rng(opts.seed)
     noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
-    times = np.arange(n + 1) * dt
+    times = (k0 + np.arange(n + 1)) * dt
     if reference is not None:
         ref = reference.sample(times)
         tip_ref, theta_ref = np.asarray(ref["tip"], float), np.asarray(ref["theta"], float)
@@ -161,7 +179,7 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     diverged_at, reason = None, ""
     controller.reset()
     for k in range(n + 1):
-        t = k * dt
+        t = (k0 + k) * dt
         s = plant.sensors()
         seen = s if noise is None else s + noise * rng.standard_normal(6)
         if opts.delay:

@@ -19,6 +19,7 @@ import numpy as np
 from flexarm_mj.constants import (
     CONTROL_DT,
     DEFAULT_SEGMENTS,
+    FEEDFORWARDS,
     GAIN_TABLE_POINTS,
     SCHEDULE_ON,
     SETTLE_S,
@@ -26,12 +27,13 @@ from flexarm_mj.constants import (
 )
 from flexarm_mj.design import DesignSpec
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.model.params import ArmParams
+from flexarm_mj.model.params import MAX_MODES, ArmParams
 from flexarm_mj.protocols import Controller, Plant
 from flexarm_mj.registry import ControllerSpec, PlantSpec, parse_controller, parse_plant, resolve_factory
 from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
 
-__all__ = ["RunSpec", "make_plant", "make_controller", "initial_q", "simulate", "with_duration", "design_dict"]
+__all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "start_time", "initial_q", "simulate", "with_duration",
+           "design_dict"]
 
 def _number(name: str, value, lo: float, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -58,6 +60,11 @@ class RunSpec:
         table: gain-table points (0: exact online evaluation every tick).
         segments: MuJoCo segments per link, 2..100.  options: sampled-data effects; by
             default the actuator limits TORQUE_LIMITS on every plant alike.
+        feedforward: "rigid" (the rigid arm's inverse dynamics, from t = 0) or "flexible"
+            (the design model's stable inverse: the run starts at −pre_s, the
+            pre-actuation, and the feedback acts on deviations from the flexible nominal).
+        feedforward_modes: modes per link of the model the flexible inverse is computed on,
+            1..MAX_MODES (None: the design model's).
     """
 
     plant: PlantSpec | str = "model8"
@@ -70,8 +77,15 @@ class RunSpec:
     table: int = GAIN_TABLE_POINTS
     segments: int = DEFAULT_SEGMENTS
     options: LoopOptions = field(default_factory=lambda: LoopOptions(torque_limit=TORQUE_LIMITS))
+    feedforward: str = "rigid"
+    feedforward_modes: int | None = None
 
     def __post_init__(self):
+        if self.feedforward not in FEEDFORWARDS:
+            raise ParameterError(f"RunSpec.feedforward must be one of {FEEDFORWARDS}, got {self.feedforward!r}")
+        m = self.feedforward_modes
+        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_MODES):
+            raise ParameterError(f"RunSpec.feedforward_modes must be None or an integer in 1..{MAX_MODES}, got {m!r}")
         object.__setattr__(self, "plant", parse_plant(self.plant))
         object.__setattr__(self, "controller", parse_controller(self.controller))
         if not isinstance(self.design, DesignSpec):
@@ -109,7 +123,8 @@ class RunSpec:
         return {"plant": str(self.plant), "controller": str(self.controller), "design": design_dict(self.design),
                 "plant_params": self.evaluation_params.to_dict(), "control_dt_s": self.control_dt,
                 "settle_s": self.settle, "schedule_on": self.schedule_on, "table": self.table,
-                "segments": self.segments,
+                "segments": self.segments, "feedforward": self.feedforward,
+                "feedforward_modes": self.feedforward_modes,
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
                             "delay": self.options.delay,
                             "torque_limit_Nm": (None if self.options.torque_limits is None
@@ -120,10 +135,11 @@ class RunSpec:
 
 @functools.lru_cache(maxsize=256)
 def _design_dict(d: DesignSpec) -> str:
-    return json.dumps({"outputs": d.outputs, "weight": d.weight, "points_deg": list(d.points_deg), "gamma": d.gamma,
+    return json.dumps({"outputs": d.outputs, "weight": d.weight, "linearization": d.linearization,
+                       "points_deg": list(d.points_deg), "gamma": d.gamma,
                        "factor": d.factor, "params": d.params.to_dict(),
                        "line": {"start": list(d.line.start), "end": list(d.line.end), "duration_s": d.line.duration,
-                                "width": d.line.width}})
+                                "width": d.line.width, "speed_profile": d.line.speed_profile}})
 
 
 def design_dict(d: DesignSpec) -> dict:
@@ -145,28 +161,58 @@ def make_controller(spec: RunSpec) -> Controller:
     """The run's controller (from the registry), at the spec's control period."""
     from flexarm_mj.controllers.builtin import ControllerContext
 
-    ctx = ControllerContext(spec.controller, spec.design, spec.control_dt, spec.table, spec.schedule_on)
+    ctx = ControllerContext(spec.controller, spec.design, spec.control_dt, spec.table, spec.schedule_on,
+                            spec.feedforward, spec.feedforward_modes)
     return resolve_factory(spec.controller.entry)(ctx)
 
 
-def initial_q(spec: RunSpec) -> np.ndarray:
-    """[θ1, θ2] at the reference's start, rad (flexible coordinates at rest: zero)."""
-    from flexarm_mj.controllers.builtin import arm_design
+def nominal(spec: RunSpec):
+    """The run's nominal motion (rigid reference or flexible inverse, cached); for the
+    flexible one, its torque is checked against the run's actuator limits here, before
+    any tick (ParameterError naming the time and the joint)."""
+    from flexarm_mj.controllers.builtin import nominal_motion
 
-    return np.asarray(arm_design(spec.design).ref.joints(0.0)[0], dtype=float)
+    nom = nominal_motion(spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt)
+    lim = spec.options.torque_limits
+    if spec.feedforward == "flexible" and lim is not None:
+        nom.check_torque_limits(lim)
+    return nom
+
+
+def start_time(spec: RunSpec) -> float:
+    """When the run starts, s: 0 with the rigid feed-forward, −pre_s (the flexible
+    inverse's pre-actuation) with the flexible one."""
+    return 0.0 if spec.feedforward == "rigid" else nominal(spec).t_start
+
+
+def initial_q(spec: RunSpec) -> np.ndarray:
+    """Assumed-modes coordinates [θ1, θ2, η...] at the run's start (rad, modal amplitudes):
+    the reference's start at rest (rigid), or the flexible nominal's first point."""
+    nom = nominal(spec)
+    if spec.feedforward == "rigid":
+        return np.asarray(nom.joints(0.0)[0], dtype=float)
+    return np.asarray(nom.q[0], dtype=float)
 
 
 def simulate(spec: RunSpec) -> LoopResult:
     """Run one (plant, controller) pair as the spec describes; returns the LoopResult, its
-    metrics in ``.metrics()`` and the full run description in ``.meta["run"]``."""
-    from flexarm_mj.controllers.builtin import arm_design
-
+    metrics in ``.metrics()`` and the full run description in ``.meta["run"]``. With the
+    flexible feed-forward the run starts at −pre_s; the metrics cover t ≥ 0."""
+    nom = nominal(spec)  # refuses a move beyond the torque limits before anything is built
     plant = make_plant(spec)
     controller = make_controller(spec)
     plant.reset(initial_q(spec))
-    res = run_loop(plant, controller, spec.t_final, reference=arm_design(spec.design).ref, options=spec.options)
+    res = run_loop(plant, controller, spec.t_final, reference=nom, options=spec.options, t_start=start_time(spec))
     res.meta.update({"plant": str(spec.plant), "controller": str(spec.controller), "run": spec.to_dict()})
+    if spec.feedforward == "flexible":
+        res.meta["inverse"] = nom.summary()
     return res
+
+
+def run_label(controller: str, feedforward: str | None = "rigid") -> str:
+    """How tables and figures name a run: the controller, with ``+flexible`` when it runs
+    with the flexible feed-forward (``ff+flexible`` is that feed-forward alone)."""
+    return str(controller) if feedforward in (None, "rigid") else f"{controller}+{feedforward}"
 
 
 def with_duration(spec: RunSpec, duration: float) -> RunSpec:

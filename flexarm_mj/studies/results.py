@@ -12,7 +12,7 @@ import numpy as np
 
 from flexarm_mj.storage import atomic_path, atomic_write_text
 
-__all__ = ["write_outputs", "summarize", "regenerate"]
+__all__ = ["write_outputs", "summarize", "regenerate", "curve"]
 
 
 def _status(r: dict) -> str:
@@ -21,13 +21,21 @@ def _status(r: dict) -> str:
     return "stable" if r.get("stable") else "diverged"
 
 
+def curve(r: dict) -> str:
+    """The label a row is grouped under: its controller, with "+flexible" when it ran with
+    the flexible feed-forward (:func:`~flexarm_mj.simulation.runs.run_label`)."""
+    from flexarm_mj.simulation.runs import run_label
+
+    return run_label(r["controller"], r.get("feedforward"))
+
+
 def summarize(rows: list[dict]) -> list[dict]:
-    """Per (plant, controller): runs, how many were stable, diverged (a result) and raised
-    (an error), the stable fraction, and the median and 95th percentile of the tip RMS
-    error over the stable runs (m; None when no run was stable)."""
+    """Per (plant, controller and feed-forward): runs, how many were stable, diverged (a
+    result) and raised (an error), the stable fraction, and the median and 95th percentile
+    of the tip RMS error over the stable runs (m; None when no run was stable)."""
     out = []
-    for plant, ctrl in sorted({(r["plant"], r["controller"]) for r in rows}):
-        sel = [r for r in rows if r["plant"] == plant and r["controller"] == ctrl]
+    for plant, ctrl in sorted({(r["plant"], curve(r)) for r in rows}):
+        sel = [r for r in rows if r["plant"] == plant and curve(r) == ctrl]
         st = [_status(r) for r in sel]
         ok = [r["rms_tip_error_m"] for r, s in zip(sel, st) if s == "stable" and r.get("rms_tip_error_m") is not None]
         out.append({"plant": plant, "controller": ctrl, "runs": len(sel), "stable": st.count("stable"),
@@ -72,13 +80,18 @@ def write_outputs(rows: list[dict], spec, out) -> None:
     atomic_write_text(out / "summary.csv", _csv(summ))
     atomic_write_text(out / "summary.json", json.dumps(summ, indent=1, allow_nan=False))
     dims = [d.name for d in spec.dimensions]
-    ctrls = list(spec.controllers)
+    from flexarm_mj.simulation.runs import run_label
+
+    ctrls = [run_label(c, f) for c in spec.controllers for f in spec.feedforwards]
+    # one colour per controller, solid with the rigid feed-forward and dashed with the flexible one
+    color = {run_label(c, f): f"C{i % 10}" for i, c in enumerate(spec.controllers) for f in spec.feedforwards}
+    dash = {run_label(c, f): ("--" if f == "flexible" else "-") for c in spec.controllers for f in spec.feedforwards}
     for plant in spec.plants:
         for dim in dims:
             others = [d for d in dims if d != dim and len({r.get(d) for r in rows}) > 1]
             fig, (ax, axs) = plt.subplots(2, 1, figsize=(6.5, 4.8), sharex=True, height_ratios=(4, 1))
             for ci, c in enumerate(ctrls):
-                sel = [r for r in rows if r["plant"] == plant and r["controller"] == c and dim in r]
+                sel = [r for r in rows if r["plant"] == plant and curve(r) == c and dim in r]
                 groups = sorted({tuple(r.get(d) for d in others) for r in sel}, key=str)
                 for gi, g in enumerate(groups):
                     grp = [r for r in sel if tuple(r.get(d) for d in others) == g]
@@ -86,13 +99,15 @@ def write_outputs(rows: list[dict], spec, out) -> None:
                     ys = np.array([r["rms_tip_error_m"] if r["status"] == "stable" else np.nan for r in grp], float)
                     order = np.argsort(xs, kind="stable")
                     tag = ", ".join(f"{d} = {v:g}" for d, v in zip(others, g))
-                    ax.plot(xs[order], 100 * ys[order], "o-" if not spec.samples else "o", ms=3,
-                            color=f"C{ci}", alpha=1.0 if len(groups) == 1 else 0.35 + 0.65 * gi / (len(groups) - 1),
+                    ax.plot(xs[order], 1000 * ys[order], "o" + dash[c] if not spec.samples else "o", ms=3,
+                            color=color[c], alpha=1.0 if len(groups) == 1 else 0.35 + 0.65 * gi / (len(groups) - 1),
                             label=f"{c}{' (' + tag + ')' if tag else ''}")
                     bad = np.array([r["status"] != "stable" for r in grp])
                     if bad.any():
-                        axs.plot(xs[bad], np.full(bad.sum(), ci), "x", color=f"C{ci}")
-            ax.set_ylabel("tip RMS error, stable runs (cm)")
+                        axs.plot(xs[bad], np.full(bad.sum(), ci), "x", color=color[c])
+            ax.set_ylabel("tip RMS error, stable runs (mm)")
+            if any(r["status"] == "stable" for r in rows):
+                ax.set_yscale("log")  # rigid and flexible feed-forwards differ by decades
             ax.set_title(f"{spec.name}: {plant}")
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=6, ncol=2)
@@ -108,7 +123,7 @@ def write_outputs(rows: list[dict], spec, out) -> None:
             a, b = dims[:2]
             fig, axes = plt.subplots(1, len(ctrls), figsize=(3.6 * len(ctrls), 3.4), squeeze=False)
             for ax, c in zip(axes[0], ctrls):
-                sel = [r for r in rows if r["plant"] == plant and r["controller"] == c]
+                sel = [r for r in rows if r["plant"] == plant and curve(r) == c]
                 st = np.array([r["status"] == "stable" for r in sel])
                 xa = np.array([r[a] for r in sel], dtype=float)
                 xb = np.array([r[b] for r in sel], dtype=float)

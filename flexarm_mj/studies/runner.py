@@ -39,7 +39,8 @@ _WALL_PER_SIM_S = {"mujoco": 0.12, "model": 0.3}
 
 @dataclass(frozen=True)
 class Job:
-    """One run of a study: id, plant, controller, the point's inputs, seed, design."""
+    """One run of a study: id, plant, controller, the point's inputs, seed, design, and
+    the feed-forward it runs with."""
 
     id: str
     plant: str
@@ -48,12 +49,14 @@ class Job:
     seed: int
     design: dict
     plugins: tuple = ()
+    feedforward: str = "rigid"
+    feedforward_modes: int | None = None
 
 
 def count_runs(spec: StudySpec) -> int:
     """Number of runs of a study, computed without expanding it."""
     n = math.prod(len(d.grid) for d in spec.dimensions if d.grid is not None)
-    return n * max(spec.samples, 1) * len(spec.plants) * len(spec.controllers)
+    return n * max(spec.samples, 1) * len(spec.plants) * len(spec.controllers) * len(spec.feedforwards)
 
 
 def estimate_seconds(spec: StudySpec, runs: int, workers: int) -> float:
@@ -94,6 +97,8 @@ def job_key(job: "Job") -> str:
 
 def expand_jobs(spec: StudySpec) -> list[Job]:
     """All runs of a study, in a fixed order (the same spec gives the same jobs)."""
+    from flexarm_mj.simulation.runs import run_label
+
     grid_dims = [d for d in spec.dimensions if d.grid is not None]
     dist_dims = [d for d in spec.dimensions if d.dist is not None]
     combos = list(itertools.product(*[d.grid for d in grid_dims])) if grid_dims else [()]
@@ -110,8 +115,10 @@ def expand_jobs(spec: StudySpec) -> list[Job]:
     for i, pt in enumerate(points):
         for plant in spec.plants:
             for ctrl in spec.controllers:
-                jobs.append(Job(id=f"{plant}/{ctrl}/{i:05d}", plant=plant, controller=ctrl, inputs=pt,
-                                seed=spec.seed + i, design=dict(spec.design), plugins=spec.plugins))
+                for ff in spec.feedforwards:
+                    jobs.append(Job(id=f"{plant}/{run_label(ctrl, ff)}/{i:05d}", plant=plant, controller=ctrl, inputs=pt,
+                                    seed=spec.seed + i, design=dict(spec.design), plugins=spec.plugins,
+                                    feedforward=ff, feedforward_modes=spec.feedforward_modes))
     return jobs
 
 
@@ -149,7 +156,8 @@ def _design_spec(items: tuple, duration: float):
     d = dict(items)
     if d.get("weight") == "seed" and "gamma" not in d:
         d["gamma"] = PAPER_GAMMA
-    return DesignSpec(line=TipLine(duration=duration), **d)
+    profile = d.pop("speed_profile", "smooth")
+    return DesignSpec(line=TipLine(duration=duration, speed_profile=profile), **d)
 
 
 def run_spec(job: Job):
@@ -170,7 +178,8 @@ def run_spec(job: Job):
     return RunSpec(plant=job.plant, controller=job.controller,
                    design=design_spec(job.design, float(x.get("duration", DEFAULT_DURATION_S))),
                    plant_params=perturbed_params(x), control_dt=dt,
-                   segments=int(x.get("segments", DEFAULT_SEGMENTS)), options=opts)
+                   segments=int(x.get("segments", DEFAULT_SEGMENTS)), options=opts,
+                   feedforward=job.feedforward, feedforward_modes=job.feedforward_modes)
 
 
 def run_job(job: Job) -> dict:
@@ -180,7 +189,8 @@ def run_job(job: Job) -> dict:
     from flexarm_mj.simulation.runs import simulate
 
     t0 = time.perf_counter()
-    row = {"id": job.id, "plant": job.plant, "controller": job.controller, "seed": job.seed, **job.inputs}
+    row = {"id": job.id, "plant": job.plant, "controller": job.controller, "feedforward": job.feedforward,
+           "seed": job.seed, **job.inputs}
     try:
         load_plugins(job.plugins)  # a Dask worker process registers the study's own names too
         res = simulate(run_spec(job))

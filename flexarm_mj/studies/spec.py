@@ -5,6 +5,9 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     name = "payload_stiffness"          # the study's name (required)
     plants = ["model12"]                # evaluation plants: model8, model12, mujoco, yours
     controllers = ["scheduled", "naive", "lti-65"]   # any registered name, yours too
+    feedforwards = ["rigid", "flexible"] # feed-forwards each controller runs with (default rigid)
+    feedforward_modes = 2               # modes per link of the flexible inverse's model (default:
+                                        # the design model's)
     plugins = ["my_controllers"]        # modules that register your controllers/plants
                                         # (imported here and in every Dask worker)
     samples = 0                         # 0: full grid over the grid dimensions;
@@ -13,6 +16,8 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     [design]                            # the design model (never perturbed)
     weight = "robust"                   # seed | robust | none
     outputs = "both"                    # tip | joints | both
+    linearization = "rest"              # rest | motion (plants along the flexible nominal)
+    speed_profile = "smooth"            # smooth | truncated
     gamma = 4.6                         # optional absolute γ (else factor·γ_min)
     [dimensions.payload_mass]           # one table per swept dimension, either
     grid = [0.0, 0.1, 0.3]              #   a grid of values, or
@@ -122,8 +127,11 @@ MAX_SAMPLES = 1_000_000
 def _check_design(design: dict) -> None:
     """The [design] table's values, checked as the command line checks --weight,
     --outputs, --gamma (and the factor γ/γ_min)."""
-    from flexarm_mj.constants import OUTPUTS, WEIGHT_NAMES
+    from flexarm_mj.constants import LINEARIZATIONS, OUTPUTS, SPEED_PROFILES, WEIGHT_NAMES
 
+    for key, allowed in (("linearization", LINEARIZATIONS), ("speed_profile", SPEED_PROFILES)):
+        if key in design and design[key] not in allowed:
+            raise ParameterError(f"design.{key} must be one of {allowed}, got {design[key]!r}")
     if "weight" in design and design["weight"] not in WEIGHT_NAMES:
         raise ParameterError(f"design.weight must be one of {WEIGHT_NAMES}, got {design['weight']!r}")
     if "outputs" in design and design["outputs"] not in OUTPUTS:
@@ -147,8 +155,21 @@ class StudySpec:
     seed: int = 0
     design: dict = field(default_factory=dict)
     plugins: tuple = ()
+    feedforwards: tuple = ("rigid",)
+    feedforward_modes: int | None = None
 
     def __post_init__(self):
+        from flexarm_mj.constants import FEEDFORWARDS
+        from flexarm_mj.model.params import MAX_MODES
+
+        ff = self.feedforwards
+        if isinstance(ff, str) or not isinstance(ff, (list, tuple)) or not ff or any(f not in FEEDFORWARDS for f in ff) \
+                or len(set(ff)) != len(ff):
+            raise ParameterError(f"feedforwards must be a non-empty list of distinct names from {FEEDFORWARDS}, got {ff!r}")
+        object.__setattr__(self, "feedforwards", tuple(ff))
+        m = self.feedforward_modes
+        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_MODES):
+            raise ParameterError(f"feedforward_modes must be an integer in 1..{MAX_MODES}, got {m!r}")
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("name: required, a non-empty string")
         if isinstance(self.plugins, str) or not all(isinstance(m, str) for m in self.plugins):
@@ -180,7 +201,7 @@ class StudySpec:
             raise ParameterError("a dimension with 'dist' needs samples > 0")
         if not isinstance(self.design, dict):
             raise ParameterError(f"design must be a table (weight, outputs, gamma, factor), got {self.design!r}")
-        allowed = {"weight", "outputs", "gamma", "factor"}
+        allowed = {"weight", "outputs", "gamma", "factor", "linearization", "speed_profile"}
         unknown = set(self.design) - allowed
         if unknown:
             raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
@@ -189,13 +210,14 @@ class StudySpec:
     @classmethod
     def from_dict(cls, data: dict) -> "StudySpec":
         """A StudySpec from the TOML schema's data (see the module docstring)."""
-        known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design", "plugins"}
+        known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design", "plugins", "feedforwards",
+                 "feedforward_modes"}
         unknown = set(data) - known
         if unknown:
             raise ParameterError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
         if "name" not in data:
             raise ParameterError("name: missing required field")
-        for key in ("plants", "controllers", "plugins"):
+        for key in ("plants", "controllers", "plugins", "feedforwards"):
             if key in data and not isinstance(data[key], list):
                 raise ParameterError(f"{key} must be a list of names, e.g. {key} = [\"...\"], got {data[key]!r}")
         if "dimensions" in data and not isinstance(data["dimensions"], dict):
@@ -216,7 +238,9 @@ class StudySpec:
         return cls(name=data["name"], plants=tuple(data.get("plants", cls.plants)),
                    controllers=tuple(data.get("controllers", cls.controllers)), dimensions=tuple(dims),
                    samples=data.get("samples", 0), seed=data.get("seed", 0),
-                   design=data.get("design", {}), plugins=tuple(data.get("plugins", ())))
+                   design=data.get("design", {}), plugins=tuple(data.get("plugins", ())),
+                   feedforwards=tuple(data.get("feedforwards", cls.feedforwards)),
+                   feedforward_modes=data.get("feedforward_modes"))
 
     def to_dict(self) -> dict:
         """The spec as plain data (what spec.json records; :meth:`from_dict` reads it)."""
@@ -224,9 +248,12 @@ class StudySpec:
         for d in self.dimensions:
             dims[d.name] = ({"grid": list(d.grid)} if d.grid is not None else
                             {k: getattr(d, k) for k in ("dist", "low", "high", "mean", "std") if getattr(d, k) is not None})
-        return {"name": self.name, "plants": list(self.plants), "controllers": list(self.controllers),
-                "samples": self.samples, "seed": self.seed, "design": dict(self.design), "dimensions": dims,
-                "plugins": list(self.plugins)}
+        out = {"name": self.name, "plants": list(self.plants), "controllers": list(self.controllers),
+               "samples": self.samples, "seed": self.seed, "design": dict(self.design), "dimensions": dims,
+               "plugins": list(self.plugins)}
+        if self.feedforwards != ("rigid",) or self.feedforward_modes is not None:  # older specs keep their hash
+            out.update({"feedforwards": list(self.feedforwards), "feedforward_modes": self.feedforward_modes})
+        return out
 
 
 def load_spec(path) -> StudySpec:

@@ -1,0 +1,436 @@
+"""Stable (noncausal) inversion of the flexible arm: the torques and the full nominal state
+(deflections included) under which the assumed-modes model's tip follows the reference line.
+
+Method (Devasia, Chen & Paden, "Nonlinear inversion-based output tracking", IEEE TAC 41(7),
+1996; for elastic multi-link arms, Bayo, Papadopoulos, Stubbe & Serna, "Inverse dynamics and
+kinematics of multi-link elastic robots: an iterative frequency domain approach", IJRR 8(6),
+1989). The tip of an arm driven by joint torques is non-minimum phase: the zero dynamics
+(the flexible equations with the tip held on the line) have unstable as well as stable
+eigenvalues, so no causal torque tracks the line with bounded deflections. The bounded
+solution is noncausal: the arm starts to move *before* the tip does (pre-actuation, the
+unstable zeros run backwards in time) and keeps acting after the tip stops (post-actuation,
+the stable zeros decaying forwards).
+
+The bounded solution is computed in the time domain as a two-point boundary-value problem.
+On the grid t_i = −t_pre + i h, i = 0..N, h = control_dt / substeps, the unknowns are q_i (all
+nq coordinates) and the equations
+
+    tip(q_i) = p_d(t_i)                                    (2 per point, the output),
+    [M(q_i) q̈_i + C(q_i, q̇_i) + D q̇_i + K q_i]_flex = 0   (2n per interior point),
+    η_0 = η_N = 0                                          (the arm at rest outside the window),
+
+with central differences q̇_i = (q_{i+1} − q_{i−1}) / 2h, q̈_i = (q_{i+1} − 2 q_i + q_{i−1}) / h²
+(second order). The torques are the two actuated rows of the same equations, averaged over
+each control period (what a zero-order hold must apply). The Jacobian is exact (complex step
+through the model, three colours of grid points per coordinate) and banded (bandwidth
+2 nq − 1); a Newton step is one banded LU solve.
+
+Two methods (``InversionSettings.method``):
+
+- ``"linear"`` (default): one Newton step from the rigid motion, i.e. the exact stable inverse
+  of the model linearised about the rigid motion along the line (the linear time-varying
+  model of Eqs. 2-3, deflections to first order, as Bayo's method assumes). It always exists
+  when the zero dynamics at rest are hyperbolic, and costs one banded solve (0.4 s for the
+  default 4 s move, 1 mode per link; 1 s with 2). What it neglects, terms of second order in
+  the deflection, leaves a tip error on the nonlinear model that scales like T⁻⁴: 3.1 mm RMS
+  for the 4 s move, 0.16 mm for 8 s (README, ``scripts/bench_feedforward.py``).
+- ``"nonlinear"``: Newton with backtracking on the full model, with continuation on the
+  length of the move. It converges quadratically where the nonlinear inverse exists (the 12 s
+  move: 3 iterations, tip error on the model below 1e-3 mm), and stops with a NumericalError
+  where it does not: the decoupling matrix J M⁻¹ B of the truncated model (tip acceleration
+  per torque, a near-cancellation of rigid and modal terms: det = −0.021 at rest for the seed
+  arm) changes sign under about 1.7 cm of link-1 tip deflection, after which the
+  tip-constrained dynamics are singular (an impasse point of the differential-algebraic
+  equations). The 8 s move needs more than that at 69 % of its length, the 4 s move about
+  10 cm. A continuous beam has no instantaneous tip response to a joint torque at all; the
+  small non-zero J M⁻¹ B is an artefact of truncating the modes, which is why the
+  first-order method is the default.
+
+Windows. The zeros of u -> tip at rest are real (−27.4 and +30.6 rad/s, each twice, for the
+seed arm with one mode per link; −31.8, +38.2, −103.9, +94.4 with two); the boundary layer at
+each end decays like exp(−z_min t) with z_min the slowest |Re z|, so
+t_pre = t_post = ln(1/decay) / z_min, rounded up to the control period (decay 1e-6: 0.504 s).
+
+Assumptions: the model is the truth (it is not on model12 and MuJoCo: README), the line is
+reachable away from the singular configurations and has continuous acceleration (the
+"smooth" speed profile; with the truncated one the inverse torque steps at both ends of the
+move), and the torques stay inside the actuator limits (checked before any run:
+:class:`~flexarm_mj.errors.ParameterError` names the time and the joint).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+import scipy.linalg as sla
+
+from flexarm_mj.constants import CONTROL_DT, TORQUE_LIMITS
+from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.params import ArmParams
+from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+
+__all__ = ["InversionSettings", "FlexibleNominal", "stable_inversion", "zero_dynamics_rates"]
+
+_CS = 1e-30  # complex step
+#: "nonlinear": the full model; "linear": linearised about the rigid motion (see module doc).
+METHODS = ("nonlinear", "linear")
+
+
+@dataclass(frozen=True)
+class InversionSettings:
+    """How the stable inversion is computed.
+
+    Attributes:
+        control_dt: control period, s; the torque is given per period (its average over
+            the period, what a zero-order hold must apply).
+        substeps: grid points per control period (h = control_dt / substeps), 1..16.
+        decay: boundary decay that sets the pre/post windows, in (0, 0.1].
+        window_s: fixed pre/post window, s (None: from ``decay`` and the zeros).
+        tol: Newton stops when the largest residual is below this (m for the tip rows,
+            modal amplitude for the flexible rows, each divided by its stiffness), > 0.
+        max_iter: Newton iterations, >= 1.
+        torque_limits: |u1|, |u2| allowed, N m (None: unchecked).
+        method: "linear" (the inverse of the model linearised about the rigid motion) or
+            "nonlinear" (of the full model, where it exists); see the module docstring.
+    """
+
+    control_dt: float = CONTROL_DT
+    substeps: int = 2
+    decay: float = 1e-6
+    window_s: float | None = None
+    tol: float = 1e-9
+    max_iter: int = 30
+    torque_limits: tuple | None = TORQUE_LIMITS
+    method: str = "linear"
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ParameterError(f"InversionSettings.method must be one of {METHODS}, got {self.method!r}")
+        if not (isinstance(self.control_dt, (int, float)) and 1e-5 <= self.control_dt <= 0.05):
+            raise ParameterError(f"InversionSettings.control_dt must be in [1e-5, 0.05] s, got {self.control_dt!r}")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 1 <= self.substeps <= 16:
+            raise ParameterError(f"InversionSettings.substeps must be an integer in 1..16, got {self.substeps!r}")
+        if not (isinstance(self.decay, (int, float)) and 0 < self.decay <= 0.1):
+            raise ParameterError(f"InversionSettings.decay must be in (0, 0.1], got {self.decay!r}")
+        if self.window_s is not None and not (isinstance(self.window_s, (int, float)) and 0 < self.window_s <= 60):
+            raise ParameterError(f"InversionSettings.window_s must be in (0, 60] s or None, got {self.window_s!r}")
+        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
+            raise ParameterError(f"InversionSettings.tol must be > 0, got {self.tol!r}")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ParameterError(f"InversionSettings.max_iter must be an integer >= 1, got {self.max_iter!r}")
+        if self.torque_limits is not None:
+            lim = tuple(float(v) for v in self.torque_limits)
+            if len(lim) != 2 or not all(v > 0 for v in lim):
+                raise ParameterError(f"InversionSettings.torque_limits must be two numbers > 0 N m or None, "
+                                     f"got {self.torque_limits!r}")
+            object.__setattr__(self, "torque_limits", lim)
+
+
+def zero_dynamics_rates(params: ArmParams, theta: np.ndarray) -> np.ndarray:
+    """|Re z| of the transmission zeros u -> tip of the arm at rest at joint angles θ
+    (rad, (2,)), sorted, 1/s: the decay rates of the zero dynamics. Raises
+    ParameterError if a zero lies on the imaginary axis (no stable inverse)."""
+    import control
+
+    from flexarm_mj.model.linearize import output_matrix
+
+    arm = AssumedModesArm(params)
+    q = np.zeros(arm.nq)
+    q[:2] = theta
+    nq = arm.nq
+    Minv = np.linalg.inv(arm.mass_matrix(q))
+    A = np.zeros((2 * nq, 2 * nq))
+    A[:nq, nq:] = np.eye(nq)
+    A[nq:] = -Minv @ arm.KD
+    B = np.vstack([np.zeros((nq, 2)), Minv[:, :2]])
+    z = np.asarray(control.ss(A, B, output_matrix(arm, q, "tip"), np.zeros((2, 2))).zeros())
+    rates = np.sort(np.abs(z.real))
+    if rates.size == 0 or rates[0] < 1e-6 * max(1.0, np.abs(z).max()):
+        raise ParameterError("the tip output has zeros on the imaginary axis at this configuration: "
+                             "no bounded (stable) inverse exists")
+    return rates
+
+
+@dataclass(frozen=True)
+class FlexibleNominal:
+    """The flexible arm's nominal motion along a tip line, from :func:`stable_inversion`.
+
+    Times are those of the reference line (the move starts at t = 0); the grid starts at
+    ``t_start = −pre_s``. Arrays over the N + 1 grid points.
+
+    Attributes:
+        params: the arm it was computed on (its n_modes).  line: the tip line.
+        settings: how it was computed.  t: (N+1,) s.  q, qd, qdd: (N+1, nq) coordinates
+            [θ1, θ2, η1, η2] and their rates (rad, rad/s, rad/s²; modal amplitudes).
+        u_grid: (N+1, 2) N m, the torques at the grid points.  pre_s, post_s: the
+            windows before the move and after its end T, s.  zero_rate: slowest zero
+            decay rate z_min, 1/s.  iterations: Newton steps.  residual: largest residual
+            of the full model's equations at the solution (m, or modal amplitude): below
+            tol for "nonlinear", the neglected second-order terms for "linear".
+            start_rate: largest |q̇| at the first grid point (how far from rest the
+            nominal starts), 1/s.
+    """
+
+    params: ArmParams
+    line: TipLine
+    settings: InversionSettings
+    t: np.ndarray = field(repr=False)
+    q: np.ndarray = field(repr=False)
+    qd: np.ndarray = field(repr=False)
+    qdd: np.ndarray = field(repr=False)
+    u_grid: np.ndarray = field(repr=False)
+    pre_s: float = 0.0
+    post_s: float = 0.0
+    zero_rate: float = 0.0
+    iterations: int = 0
+    residual: float = 0.0
+    start_rate: float = 0.0
+
+    @property
+    def t_start(self) -> float:
+        """First time of the nominal (−pre_s), s."""
+        return float(self.t[0])
+
+    @property
+    def t_end(self) -> float:
+        """Last time of the nominal (T + post_s), s."""
+        return float(self.t[-1])
+
+    @cached_property
+    def _tick_u(self) -> np.ndarray:
+        # Average of u over each control period [t_k, t_k + dt]: Simpson on the grid when the
+        # substeps are even, trapezoid otherwise (what a zero-order hold must apply).
+        m = self.settings.substeps
+        u = self.u_grid
+        nt = (u.shape[0] - 1) // m
+        blocks = u[: nt * m + 1]
+        if m % 2 == 0:
+            w = np.ones(m + 1)
+            w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+            w /= 3 * m
+        else:
+            w = np.ones(m + 1)
+            w[1:-1] = 2.0
+            w /= 2 * m
+        idx = np.arange(nt)[:, None] * m + np.arange(m + 1)[None, :]
+        return np.einsum("kij,j->ki", blocks[idx].transpose(0, 2, 1), w)
+
+    def sample(self, t) -> dict:
+        """Vectorised over times t (shape (T,)), for the runtime controllers: tip (T, 2) m
+        (the line), theta (T, 2) rad and theta_d (T, 2) rad/s of the flexible nominal, q
+        (T, nq), and u (T, 2) N m: the torque averaged over [t, t + control_dt] (t on the
+        control grid), theta_dd (T, 2) rad/s². Outside the window the arm is at rest with
+        zero torque."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        dt = self.settings.control_dt
+        k = np.rint((t - self.t_start) / dt).astype(int)
+        ku = self._tick_u
+        inside = (k >= 0) & (k < ku.shape[0])
+        u = np.zeros((t.size, 2))
+        u[inside] = ku[k[inside]]
+        q = np.column_stack([np.interp(t, self.t, self.q[:, j]) for j in range(self.q.shape[1])])
+        qd = np.column_stack([np.interp(t, self.t, self.qd[:, j], left=0.0, right=0.0) for j in range(2)])
+        tip, _, _ = self.line.tip(t)
+        qdd = np.column_stack([np.interp(t, self.t, self.qdd[:, j], left=0.0, right=0.0) for j in range(2)])
+        return {"tip": tip, "theta": q[:, :2], "theta_d": qd, "theta_dd": qdd, "q": q, "u": u}
+
+    def state(self, t: float):
+        """(q, q̇, q̈, u) of the nominal at time t (s), linearly interpolated on the grid;
+        shapes (nq,) x 3 and (2,)."""
+        t = float(t)
+        col = lambda a: np.array([np.interp(t, self.t, a[:, j]) for j in range(a.shape[1])])  # noqa: E731
+        return col(self.q), col(self.qd), col(self.qdd), col(self.u_grid)
+
+    def check_torque_limits(self, limits) -> None:
+        """Raise ParameterError, naming the time and the joint, if the nominal torque
+        exceeds ``limits`` = (|u1|, |u2|) N m anywhere."""
+        lim = np.asarray(limits, dtype=float)
+        over = np.abs(self.u_grid) > lim
+        if over.any():
+            i, j = np.argwhere(over)[0]
+            peak = np.abs(self.u_grid[:, j]).max()
+            raise ParameterError(
+                f"the flexible feed-forward of this {self.line.duration:g} s move needs |u{j + 1}| = "
+                f"{abs(self.u_grid[i, j]):.3g} N m at t = {self.t[i]:.3f} s (peak {peak:.3g} N m), above the "
+                f"actuator limit {lim[j]:g} N m of joint {j + 1}: slow the move (duration) or raise the limits")
+
+    def max_deflection(self) -> tuple[float, float]:
+        """Largest tip deflection of link 1 and link 2 along the nominal, m: how far the
+        inverse asks the arm to bend (the small-deflection model's validity)."""
+        arm = AssumedModesArm(self.params)
+        return tuple(float(np.max(np.abs(self.q[:, sl] @ md.tip)))
+                     for sl, md in ((arm.i_eta1, arm.modes[0]), (arm.i_eta2, arm.modes[1])))
+
+    def summary(self) -> dict:
+        """Convergence and window facts as plain data (s, 1/s, N m, m)."""
+        return {"method": self.settings.method, "max_deflection_m": list(self.max_deflection()),
+                "n_modes": self.params.n_modes, "pre_s": self.pre_s, "post_s": self.post_s,
+                "zero_rate_per_s": self.zero_rate, "iterations": self.iterations, "residual": self.residual,
+                "start_rate": self.start_rate, "grid_step_s": float(self.t[1] - self.t[0]),
+                "peak_torque_Nm": np.abs(self.u_grid).max(axis=0).tolist()}
+
+
+def _window(params: ArmParams, ref: ReferenceMotion, s: InversionSettings) -> tuple[float, float]:
+    """(window length, z_min): the slowest zero-dynamics decay over the line's two ends."""
+    rates = min(zero_dynamics_rates(params, ref.joints(tt)[0])[0] for tt in (0.0, ref.line.duration))
+    w = s.window_s if s.window_s is not None else math.log(1.0 / s.decay) / rates
+    return math.ceil(w / s.control_dt - 1e-9) * s.control_dt, float(rates)
+
+
+class _Collocation:
+    """The discretised boundary-value problem on one grid: residual, banded Newton solve,
+    torques. Q is (N+1, nq) throughout."""
+
+    def __init__(self, arm: AssumedModesArm, t: np.ndarray, h: float):
+        self.arm, self.t, self.h = arm, t, h
+        self.N, self.nq = t.size - 1, arm.nq
+        # merit weights: each flexible force divided by its modal stiffness (the static
+        # deflection it would cause), comparable with the tip rows (m) on any grid
+        self.w_merit = np.ones(arm.nq)
+        self.w_merit[2:] = 1.0 / (h * h * np.diag(arm.K)[2:])
+        nq, N = self.nq, self.N
+        # Banded Jacobian: unknown (i, j) touches residual rows of points i-1, i, i+1, so
+        # with unknowns ordered point by point the bandwidth is 2 nq - 1 on either side.
+        self.bw = 2 * nq - 1
+        rows = np.arange(N + 1)
+        self.gather = []
+        for c in range(3):
+            d = (c - rows) % 3
+            kcol = rows + np.where(d == 2, -1, d)  # the perturbed point each residual point sees
+            ok = (kcol >= 0) & (kcol <= N)
+            self.gather.append((ok, rows[ok, None] * nq + np.arange(nq)[None, :], kcol[ok] * nq))
+
+    def rates(self, Q):
+        """(q̇, q̈) at the interior points by central differences, (N-1, nq) each."""
+        h = self.h
+        return (Q[2:] - Q[:-2]) / (2 * h), (Q[2:] - 2 * Q[1:-1] + Q[:-2]) / (h * h)
+
+    def residual(self, Q, tip_d):
+        # The flexible rows are multiplied by h²: their q̈ part becomes a second difference of
+        # Q, of the size of the tip rows, which keeps the banded solve accurate (the torques
+        # are second differences of its solution). Convergence is judged on :meth:`merit`.
+        R = np.empty_like(Q)
+        R[:, :2] = self.arm.tip_positions(Q) - tip_d
+        qd, qdd = self.rates(Q)
+        R[1:-1, 2:] = (self.h * self.h) * self.arm.inverse_dynamics_batch(Q[1:-1], qd, qdd)[:, 2:]
+        R[0, 2:], R[-1, 2:] = Q[0, 2:], Q[-1, 2:]
+        return R
+
+    def solve_linear(self, Q, tip_d, R):
+        """The Newton step S with J(Q) S = −R (exact Jacobian by complex step, banded LU)."""
+        bw, nq, N = self.bw, self.nq, self.N
+        ab = np.zeros((2 * bw + 1, (N + 1) * nq))
+        for c, (ok, r_idx, cbase) in enumerate(self.gather):
+            for j in range(nq):
+                P = Q.astype(complex)
+                P[c::3, j] += 1j * _CS
+                dR = self.residual(P, tip_d).imag / _CS
+                c_idx = np.broadcast_to((cbase + j)[:, None], r_idx.shape)
+                ab[bw + r_idx - c_idx, c_idx] = dR[ok]
+        try:
+            x = sla.solve_banded((bw, bw), ab, -R.ravel(), overwrite_ab=True, check_finite=False)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise NumericalError(f"stable inversion: singular Newton system ({exc})") from None
+        return x.reshape(N + 1, nq)
+
+    def merit(self, R):
+        """The residual in m (tip rows) and modal amplitude (flexible rows), (N+1, nq)."""
+        return R * self.w_merit
+
+    def newton(self, Q, tip_d, tol: float, max_iter: int):
+        """Damped Newton from Q: (Q, iterations, largest merit residual, converged).
+        Converged when the largest :meth:`merit` residual is below ``tol``."""
+        R = self.residual(Q, tip_d)
+        for k in range(1, max_iter + 1):
+            if float(np.max(np.abs(self.merit(R)))) < tol:
+                return Q, k - 1, float(np.max(np.abs(self.merit(R)))), True
+            S = self.solve_linear(Q, tip_d, R)
+            r0, a = np.linalg.norm(self.merit(R)), 1.0
+            while True:  # backtracking on the merit norm
+                Qn = Q + a * S
+                Rn = self.residual(Qn, tip_d)
+                if np.all(np.isfinite(Rn)) and np.linalg.norm(self.merit(Rn)) <= (1 - 1e-4 * a) * r0:
+                    break
+                a *= 0.5
+                if a < 1e-6:
+                    return Q, k, float(np.max(np.abs(self.merit(R)))), False
+            Q, R = Qn, Rn
+        res = float(np.max(np.abs(self.merit(R))))
+        return Q, max_iter, res, res < tol
+
+    def torques(self, Q):
+        """(q̇, q̈, u) on the grid: rates (N+1, nq) (zero at the two ends) and the joint
+        torques (N+1, 2), N m (the ends copy their neighbours)."""
+        qd, qdd = np.zeros_like(Q), np.zeros_like(Q)
+        qd[1:-1], qdd[1:-1] = self.rates(Q)
+        U = np.zeros((self.N + 1, 2), dtype=Q.dtype)
+        U[1:-1] = self.arm.inverse_dynamics_batch(Q[1:-1], qd[1:-1], qdd[1:-1])[:, :2]
+        U[0], U[-1] = U[1], U[-2]
+        return qd, qdd, U
+
+
+def stable_inversion(params: ArmParams, line: TipLine | None = None,
+                     settings: InversionSettings | None = None) -> FlexibleNominal:
+    """The flexible nominal motion and torques along ``line`` for the arm ``params``
+    (``params.n_modes`` modes per link); see the module docstring for the method.
+
+    Raises:
+        ParameterError: the motion needs more torque than ``settings.torque_limits``
+            (the message names the time and the joint), or the tip has no stable inverse.
+        NumericalError: Newton did not converge (the message gives iterations and residual).
+    """
+    line = line or TipLine()
+    s = settings or InversionSettings()
+    arm = AssumedModesArm(params)
+    ref = ReferenceMotion(params, line)
+    window, zmin = _window(params, ref, s)
+    h = s.control_dt / s.substeps
+    T = line.duration
+    n_pre = int(round(window / h))
+    t = np.arange(-n_pre, int(round((T + window) / h)) + 1) * h
+    col = _Collocation(arm, t, h)
+    tip_full = line.tip(t)[0]
+    p0 = np.asarray(line.start, dtype=float)
+
+    def rigid_guess(lam):
+        sub = replace(line, end=tuple(p0 + lam * (np.asarray(line.end) - p0)))
+        Q = np.zeros((t.size, arm.nq))
+        Q[:, :2] = ReferenceMotion(params, sub).sample(np.clip(t, 0.0, T))["theta"]
+        return Q
+
+    Q = rigid_guess(1.0)
+    if s.method == "linear":  # one Newton step from the rigid motion is the linearised inverse
+        Q = Q + col.solve_linear(Q, tip_full, col.residual(Q, tip_full))
+        it = 1
+    else:
+        # Continuation on the length of the move (fraction lam of the line): short moves
+        # bend the arm little, and each solution starts Newton close to the next.
+        lam, dlam, it, Q = 0.0, 1.0, 0, None
+        while lam < 1.0:
+            target = min(1.0, lam + dlam)
+            start = rigid_guess(target) if Q is None else Q
+            Qn, k, res, ok = col.newton(start, p0 + target * (tip_full - p0), s.tol, s.max_iter)
+            it += k
+            if ok:
+                Q, lam = Qn, target
+                dlam = min(2 * dlam, 1.0 - lam) if lam < 1.0 else dlam
+            else:
+                dlam /= 2
+                if dlam < 1.0 / 64:
+                    raise NumericalError(
+                        f"stable inversion (nonlinear) failed at {100 * target:.1f} % of the line (residual "
+                        f"{res:.3g} after {k} Newton iterations): the tip's decoupling matrix J M⁻¹ B of the "
+                        f"truncated model turns singular under the deflections this {T:g} s move needs; use "
+                        "method='linear' or slow the move")
+    res = float(np.max(np.abs(col.merit(col.residual(Q, tip_full)))))
+    qd, qdd, U = col.torques(Q)
+    nominal = FlexibleNominal(params=params, line=line, settings=s, t=t, q=Q, qd=qd, qdd=qdd, u_grid=U,
+                           pre_s=n_pre * h, post_s=t[-1] - T, zero_rate=zmin, iterations=it, residual=res,
+                           start_rate=float(np.max(np.abs(qd[1]))))
+    if s.torque_limits is not None:
+        nominal.check_torque_limits(s.torque_limits)
+    return nominal

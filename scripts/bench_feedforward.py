@@ -1,0 +1,233 @@
+"""Benchmark and report: the flexible arm's stable inverse as a feed-forward, against the
+rigid one, alone and with the scheduled loop, on every plant; the time to compute it; the
+design on plants linearised along the motion. Every number is measured by this run.
+
+    python scripts/bench_feedforward.py [--readme] [--json]
+
+With --readme it rewrites the README blocks ``flexible-ff`` (targets), ``flexible-ff-loop``
+(why the loop does not help) and ``flexible-ff-design`` (linearisation at rest vs along the motion).
+"""
+
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _bench import timeit, update_readme  # noqa: E402
+
+from flexarm_mj.design import ArmDesign, DesignSpec  # noqa: E402
+from flexarm_mj.model.inversion import InversionSettings, stable_inversion  # noqa: E402
+from flexarm_mj.model.params import seed_params  # noqa: E402
+from flexarm_mj.model.trajectory import TipLine  # noqa: E402
+from flexarm_mj.robust import gamma_min  # noqa: E402
+from flexarm_mj.simulation.runs import RunSpec, simulate, with_duration  # noqa: E402
+
+PLANTS = ("model8", "model12", "mujoco")
+
+
+def rms_mm(spec: RunSpec):
+    """(tip RMS over the move and settle, mm, or None if diverged; the result)."""
+    try:
+        res = simulate(spec)
+    except Exception as exc:  # a refused move (torque limits) is a result here
+        return None, str(exc).split(":")[0]
+    m = res.metrics()
+    return (1e3 * m["rms_tip_error_m"] if m["stable"] else None), (res.reason or "")
+
+
+def cell(v, why=""):
+    return f"{v:.2f} mm" if v is not None else f"fails ({why[:60]})" if why else "fails"
+
+
+def decoupling_along(nom) -> dict:
+    """det(J M⁻¹ B) of the design model along a nominal: at rest, its range, and the first
+    sign change (time, s; link-1 tip deflection there, m)."""
+    import numpy as np
+
+    from flexarm_mj.model.arm import AssumedModesArm
+
+    arm = AssumedModesArm(nom.params)
+    idx = np.arange(0, nom.t.size, 10)
+    det = np.array([np.linalg.det(arm.tip_jacobian(q) @ np.linalg.solve(arm.mass_matrix(q), arm.B))
+                    for q in nom.q[idx]])
+    flip = np.nonzero(np.sign(det) != np.sign(det[0]))[0]
+    i = idx[flip[0]] if flip.size else None
+    return {"at_rest": float(det[0]), "min": float(det.min()), "max": float(det.max()),
+            "first_sign_change_s": float(nom.t[i]) if i is not None else float("nan"),
+            "deflection_at_change_m": float(abs(nom.q[i, arm.i_eta1] @ arm.modes[0].tip)) if i is not None
+            else float("nan")}
+
+
+def why_the_loop_does_not_help() -> str:
+    """Where the flexible feed-forward's error on MuJoCo has its energy, and the output
+    sensitivity of the default design's frozen loop (tip rows) there, at θ2 = −65°."""
+    import control
+    import numpy as np
+
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.controllers.runtime import controller_state_space
+
+    res = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"))
+    keep = res.t >= 0
+    e = res.sensors[keep, :2] - res.tip_ref[keep]
+    P = np.sum(np.abs(np.fft.rfft(e - e.mean(axis=0), axis=0)) ** 2, axis=1)
+    w = 2 * np.pi * np.fft.rfftfreq(int(keep.sum()), res.t[1] - res.t[0])
+    frac = lambda lo, hi: float(P[(w >= lo) & (w < hi)].sum() / P.sum())  # noqa: E731
+    ws = (0.5, 1.0, 2.0, 3.0, 4.7, 8.0)
+
+    def tip_sensitivity(spec):
+        bank = controller_bank(spec)
+        d, th = bank.design, math.radians(-65.0)
+        AK, BK, CK = controller_state_space(*bank.scheduler("scheduled").controller(th), d.W1_matrices, d.W2)
+        L = control.ss(*d.plant_matrices(th), 0) * control.ss(AK, BK, CK, 0)
+        p = L.noutputs
+        S = control.feedback(control.ss(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((p, 0)), np.eye(p)), L, sign=1)
+        return [float(np.linalg.norm(np.atleast_2d(S(1j * x))[:2, :2], 2)) for x in ws]
+
+    sig, sig_t = tip_sensitivity(DesignSpec()), tip_sensitivity(DesignSpec(weight="trim"))
+    return (f"Tip error of the flexible feed-forward alone on MuJoCo (model8 inverse, 4 s move): "
+            f"{100 * frac(0, 2):.0f} % of its energy below 2 rad/s, {100 * frac(2, 8):.0f} % in 2-8 rad/s, "
+            f"{100 * frac(8, 1e9):.0f} % above. The default design's frozen loop at θ2 = −65° has output "
+            f"sensitivity σ̄(S) on the tip rows of " + ", ".join(f"{v:.2f} at {x:g}" for v, x in zip(sig, ws))
+            + f" rad/s: it attenuates the slow part only to {max(sig[:2]):.2f} and amplifies, by up to "
+            f"{max(sig):.1f}×, the 2-8 rad/s band where the first flexible mode (4.7 rad/s) and the model's "
+            "frequency error put the rest of the error. The `trim` shape's loop has "
+            + ", ".join(f"{v:.2f}" for v in sig_t) + " at the same frequencies: less amplification in that band, "
+            "more below it.")
+
+
+def main():
+    t0 = time.perf_counter()
+    out = {"inverse_time_s": {}, "runs": {}}
+    free = InversionSettings(torque_limits=None)
+    for modes in (1, 2):
+        out["inverse_time_s"][modes] = timeit(lambda m=modes: stable_inversion(seed_params(m), TipLine(), free),
+                                              repeat=3)
+    nonlin = replace(free, control_dt=5e-3, substeps=1, method="nonlinear")
+    out["inverse_time_s"]["nonlinear_12s"] = timeit(
+        lambda: stable_inversion(seed_params(), TipLine(duration=12.0), nonlin), repeat=2)
+
+    runs = {}
+    for T in (2.0, 4.0, 8.0):
+        for ff, modes in (("rigid", None), ("flexible", None), ("flexible", 2)):
+            for plant in PLANTS:
+                for ctrl in ("ff", "scheduled"):
+                    spec = with_duration(RunSpec(plant=plant, controller=ctrl, feedforward=ff,
+                                                 feedforward_modes=modes), T)
+                    runs[(T, ff, modes, plant, ctrl)] = rms_mm(spec)
+                    v, why = runs[(T, ff, modes, plant, ctrl)]
+                    print(f"  {T:4.1f} s {ff:8s} modes {modes or 1} {plant:8s} {ctrl:10s} {cell(v, why)}", flush=True)
+    trim = {}
+    for modes in (None, 2):
+        for plant in PLANTS:
+            trim[(modes, plant)] = rms_mm(RunSpec(plant=plant, controller="scheduled", feedforward="flexible",
+                                                  feedforward_modes=modes, design=DesignSpec(weight="trim")))[0]
+    out["runs"] = {f"{T}/{ff}/{m or 1}/{p}/{c}": v for (T, ff, m, p, c), (v, _) in runs.items()}
+    out["trim"] = {f"{m or 1}/{p}": v for (m, p), v in trim.items()}
+    payload = {}
+    for pm in (0.05, 0.2):
+        pp = seed_params().with_overrides({"payload_mass": pm})
+        for w in ("robust", "trim"):
+            payload[(pm, w)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
+                                              design=DesignSpec(weight=w), plant_params=pp))[0]
+        payload[(pm, "ff")] = rms_mm(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", plant_params=pp))[0]
+    out["payload"] = {f"{pm}/{w}": v for (pm, w), v in payload.items()}
+    nom4 = stable_inversion(seed_params(), TipLine(), free)
+    defl = {T: stable_inversion(seed_params(), TipLine(duration=T), free).max_deflection() for T in (2.0, 4.0, 8.0)}
+
+    def r(T, ff, modes, plant, ctrl):
+        return runs[(T, ff, modes, plant, ctrl)][0]
+
+    rows = [
+        ("flexible ff alone on model8, model8 inverse, 4 s", "≤ 0.5 mm", r(4.0, "flexible", None, "model8", "ff")),
+        ("flexible ff alone on model12, model8 inverse", "≤ 10 mm", r(4.0, "flexible", None, "model12", "ff")),
+        ("flexible ff alone on MuJoCo, model8 inverse", "≤ 10 mm", r(4.0, "flexible", None, "mujoco", "ff")),
+        ("flexible ff alone on MuJoCo, 2-mode (model12) inverse", "≤ 5 mm", r(4.0, "flexible", 2, "mujoco", "ff")),
+        ("scheduled loop + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", r(4.0, "flexible", None, "mujoco", "scheduled")),
+        ("scheduled loop + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", r(4.0, "flexible", 2, "mujoco", "scheduled")),
+        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", trim[(None, "mujoco")]),
+        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", trim[(2, "mujoco")]),
+        ("rigid ff alone on MuJoCo (for scale)", "", r(4.0, "rigid", None, "mujoco", "ff")),
+        ("scheduled loop + rigid ff on MuJoCo (for scale)", "", r(4.0, "rigid", None, "mujoco", "scheduled")),
+    ]
+
+    def verdict(v, target):
+        if not target:
+            return ""
+        lim = float(target.split()[1])
+        return "met" if v is not None and v <= lim else "**not met**"
+
+    lines = ["| figure (tip RMS over the move and the 1 s settle; default `robust` design unless named) | target | "
+             "measured | |", "|---|---|---|---|"]
+    lines += [f"| {n} | {t} | {cell(v)} | {verdict(v, t)} |" for n, t, v in rows]
+    two = [p for p in PLANTS if any(r(2.0, ff, m, p, c) is not None
+                                    for ff, m in (("flexible", None), ("flexible", 2)) for c in ("ff", "scheduled"))]
+    lines.append(f"| 2 s move tracked on every plant (flexible ff, with or without the loop) | all three | "
+                 f"{', '.join(two) or 'none'} | {'met' if len(two) == 3 else '**not met**'} |")
+    t1, t2 = out["inverse_time_s"][1], out["inverse_time_s"][2]
+    lines.append(f"| inverse of the 4 s move (1 / 2 modes per link) | ≤ 2 s | {t1:.2f} s / {t2:.2f} s | "
+                 f"{'met' if max(t1, t2) <= 2 else '**not met**'} |")
+    lines += ["", "| move | link-1 / link-2 tip deflection the inverse asks for | rigid ff alone, MuJoCo | "
+              "flexible ff alone, MuJoCo (model8 / 2-mode inverse) | with the scheduled loop (model8 / 2-mode) |",
+              "|---|---|---|---|---|"]
+    for T in (2.0, 4.0, 8.0):
+        d1, d2 = defl[T]
+        lines.append(f"| {T:g} s | {100 * d1:.1f} / {100 * d2:.1f} cm | {cell(r(T, 'rigid', None, 'mujoco', 'ff'))} | "
+                     f"{cell(r(T, 'flexible', None, 'mujoco', 'ff'))} / {cell(r(T, 'flexible', 2, 'mujoco', 'ff'))} | "
+                     f"{cell(r(T, 'flexible', None, 'mujoco', 'scheduled'))} / "
+                     f"{cell(r(T, 'flexible', 2, 'mujoco', 'scheduled'))} |")
+    lines += ["", "| MuJoCo payload (the model's: 0.1 kg), flexible ff (model8 inverse) | alone | robust loop | "
+              "trim loop |", "|---|---|---|---|"]
+    lines += [f"| {pm:g} kg | {cell(payload[(pm, 'ff')])} | {cell(payload[(pm, 'robust')])} | "
+              f"{cell(payload[(pm, 'trim')])} |" for pm in (0.05, 0.2)]
+    sing = decoupling_along(nom4)
+    out["decoupling"] = sing
+    lines += ["", f"Decoupling matrix J M⁻¹ B (tip acceleration per torque) of model8 along the 4 s nominal: det "
+              f"{sing['at_rest']:.4f} at rest, between {sing['min']:.3f} and {sing['max']:.3f}; it first changes sign "
+              f"at t = {sing['first_sign_change_s']:.2f} s with link 1's tip deflected by "
+              f"{100 * sing['deflection_at_change_m']:.1f} cm, so the exact nonlinear inverse does not exist there."]
+    lines += ["", f"Inverse of the 4 s move: `linear` method, windows {nom4.pre_s:.3f} / {nom4.post_s:.3f} s, peak torque "
+              f"{max(nom4.summary()['peak_torque_Nm']):.2f} N m (rigid: 0.60 N m); the `nonlinear` method on a 12 s move: "
+              f"{out['inverse_time_s']['nonlinear_12s']:.2f} s."]
+
+    loop_md = why_the_loop_does_not_help()
+    out["loop"] = loop_md
+    # Design plants at rest vs along the flexible nominal motion.
+    dl = []
+    res_design = {}
+    for lin in ("rest", "motion"):
+        d = ArmDesign(DesignSpec(linearization=lin))
+        g = [gamma_min(d.shaped(p)) for p in d.points]
+        grid = d.theta2_grid(25)
+        gmax = max(gamma_min(d.shaped(float(t))) for t in grid)
+        tr = {p: rms_mm(RunSpec(plant=p, controller="scheduled", feedforward="flexible",
+                                design=DesignSpec(linearization=lin)))[0] for p in PLANTS}
+        res_design[lin] = {"gamma_min_points": g, "gamma_min_max": gmax, "rms_mm": tr}
+        dl.append(f"| {lin} | {', '.join(f'{x:.3f}' for x in g)} | {gmax:.3f} | "
+                  + " | ".join(cell(tr[p]) for p in PLANTS) + " |")
+    out["design"] = res_design
+    design_md = ["| design plants | γ_min at −90°, −65°, −36.4° | max γ_min on the path (25 points) | "
+                 + " | ".join(f"scheduled + flexible ff, {p}" for p in PLANTS) + " |",
+                 "|---|---|---|" + "---|" * len(PLANTS)] + dl
+    out["wall_s"] = time.perf_counter() - t0
+    if "--json" in sys.argv:
+        print(json.dumps(out, indent=1, default=str))
+    else:
+        print("\n".join(lines))
+        print()
+        print("\n".join(design_md))
+        print()
+        print(loop_md)
+        print(f"(bench_feedforward: {out['wall_s']:.0f} s)")
+    update_readme("flexible-ff", "\n".join(lines))
+    update_readme("flexible-ff-design", "\n".join(design_md))
+    update_readme("flexible-ff-loop", loop_md)
+    return out
+
+
+if __name__ == "__main__":
+    main()
+    sys.exit(0)

@@ -1,0 +1,256 @@
+"""The flexible arm's stable inversion (flexarm_mj.model.inversion) and the flexible
+feed-forward in runs: the must-holds of the feed-forward issue, each a test."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from flexarm_mj.design import ArmDesign, DesignSpec
+from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.inversion import InversionSettings, stable_inversion, zero_dynamics_rates
+from flexarm_mj.model.linearize import frozen_matrices, linearize, motion_matrices
+from flexarm_mj.model.params import seed_params
+from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+from flexarm_mj.plants.analytic import AnalyticPlant
+from flexarm_mj.simulation.runs import RunSpec, simulate, with_duration
+
+FREE = InversionSettings(torque_limits=None)
+
+
+@pytest.fixture(scope="module")
+def nominal4():
+    """The default 4 s move's inverse on the design model (1 mode per link)."""
+    return stable_inversion(seed_params(), TipLine(), FREE)
+
+
+def open_loop_error(nom, params, dt, settle=1.0):
+    """(times, tip error) of the nominal's torque applied open loop to the analytic arm."""
+    plant = AnalyticPlant(params, dt)
+    plant.reset(nom.q[0])
+    times = nom.t_start + np.arange(int(round((nom.line.duration + settle - nom.t_start) / dt)) + 1) * dt
+    S = nom.sample(times)
+    err = np.empty(times.size)
+    for k in range(times.size):
+        s = plant.sensors()
+        err[k] = math.hypot(*(s[:2] - S["tip"][k]))
+        plant.step(S["u"][k])
+    return times, err
+
+
+def rms_after(times, err):
+    return float(np.sqrt(np.mean(err[times >= 0] ** 2)))
+
+
+def test_batch_dynamics_equal_the_scalar_model():
+    rng = np.random.default_rng(3)
+    for n in (1, 2):
+        arm = AssumedModesArm(seed_params(n))
+        q, qd, qdd = (rng.normal(size=(4, arm.nq)) * s for s in (0.2, 1.0, 1.0))
+        R = arm.inverse_dynamics_batch(q, qd, qdd)
+        for i in range(4):
+            M, C = arm._mass_and_velocity_terms(q[i], qd[i])
+            np.testing.assert_allclose(R[i], M @ qdd[i] + C + arm.D @ qd[i] + arm.K @ q[i], atol=1e-12)
+            np.testing.assert_allclose(arm.tip_positions(q)[i], arm.tip_position(q[i]), atol=1e-14)
+
+
+def test_zero_dynamics_are_hyperbolic_and_set_the_windows(nominal4):
+    z = zero_dynamics_rates(seed_params(), np.radians([0.0, -65.0]))
+    assert z[0] == pytest.approx(27.43, abs=0.01)  # the slowest zero, 1/s
+    assert nominal4.zero_rate == pytest.approx(z[0], rel=1e-3)
+    assert nominal4.pre_s == pytest.approx(math.log(1e6) / z[0], abs=1e-3)
+
+
+def test_exact_nonlinear_inverse_tracks_the_line_on_its_model():
+    """Where the nonlinear inverse exists (a 12 s move), its torque applied open loop to
+    the model it was computed on reproduces the line to 1e-3 mm RMS."""
+    s = replace(FREE, control_dt=5e-3, substeps=1, method="nonlinear")
+    nom = stable_inversion(seed_params(), TipLine(duration=12.0), s)
+    assert nom.residual < s.tol and nom.iterations <= 10
+    t, e = open_loop_error(nom, seed_params(), 5e-3)
+    assert rms_after(t, e) < 1e-6
+
+
+def test_linear_inverse_on_the_nonlinear_model_to_the_stated_tolerance(nominal4):
+    """The default (first-order) inverse leaves the neglected second-order terms: 3.1 mm
+    RMS for the 4 s move (README), falling like T⁻⁴ (0.16 mm at 8 s); the rigid
+    feed-forward leaves 58 mm."""
+    t, e = open_loop_error(nominal4, seed_params(), 1e-3)
+    r4 = rms_after(t, e)
+    assert r4 < 3.5e-3
+    nom8 = stable_inversion(seed_params(), TipLine(duration=8.0), FREE)
+    t8, e8 = open_loop_error(nom8, seed_params(), 1e-3)
+    r8 = rms_after(t8, e8)
+    assert r8 < 0.2e-3 and r4 / r8 > 12  # T⁻⁴ would be 16
+    rigid = simulate(RunSpec(plant="model8", controller="ff")).metrics()["rms_tip_error_m"]
+    assert rigid > 10 * r4
+
+
+def test_nominal_starts_and_ends_at_rest_and_its_torque_is_smooth(nominal4):
+    nom = nominal4
+    assert np.all(nom.q[0, 2:] == 0) and np.all(nom.q[-1, 2:] == 0)
+    assert nom.start_rate < 1e-5 and np.max(np.abs(nom.qd[-2])) < 1e-5  # rad/s (decay 1e-6)
+    peak = np.abs(nom.u_grid).max()
+    assert np.all(np.abs(nom.u_grid[[0, -1]]) < 1e-5 * peak)  # no step at the window ends
+    assert np.abs(np.diff(nom.u_grid, axis=0)).max() < 0.03 * peak  # no step anywhere
+    # the truncated bell's acceleration jump becomes a torque step: the check above can fail
+    cut = stable_inversion(seed_params(), TipLine(speed_profile="truncated"), FREE)
+    assert np.abs(np.diff(cut.u_grid, axis=0)).max() > 0.5 * np.abs(cut.u_grid).max()
+    # the tip holds still during the pre-actuation on the model
+    t, e = open_loop_error(nom, seed_params(), 1e-3)
+    assert e[t < 0].max() < 1e-6
+
+
+def test_rigid_inverse_recovered_as_the_links_stiffen():
+    p = seed_params()
+    gaps = []
+    for f in (1e2, 1e4):
+        ps = replace(p, link1=replace(p.link1, EI=p.link1.EI * f), link2=replace(p.link2, EI=p.link2.EI * f))
+        nom = stable_inversion(ps, TipLine(), FREE)
+        rigid = ReferenceMotion(ps, TipLine()).sample(nom.t)
+        gaps.append(np.abs(nom.u_grid - rigid["u"]).max() / np.abs(rigid["u"]).max())
+        theta = ReferenceMotion(ps, TipLine()).sample(np.clip(nom.t, 0, 4))["theta"]
+        assert np.abs(nom.q[:, :2] - theta).max() < 0.2 / f  # rad; 1.0e-3 at 1e2, 1.0e-5 at 1e4
+    assert gaps[1] < 2e-3 and gaps[0] / gaps[1] > 10  # ∝ 1/EI
+
+
+def test_move_too_fast_for_the_actuators_is_refused_before_running(monkeypatch):
+    import flexarm_mj.simulation.runs as runs
+
+    def no_plant(spec):
+        raise AssertionError("a plant was built")
+
+    monkeypatch.setattr(runs, "make_plant", no_plant)
+    spec = with_duration(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"), 0.5)
+    with pytest.raises(ParameterError, match=r"t = -?\d+\.\d+ s .*joint [12]"):
+        runs.simulate(spec)
+
+
+def test_nonlinear_inverse_stops_at_the_decoupling_singularity(nominal4):
+    """The 4 s move bends link 1 by ~10 cm; J M⁻¹ B changes sign along it, and the
+    nonlinear method says so instead of returning a wrong answer."""
+    arm = AssumedModesArm(seed_params())
+
+    def det(q):
+        return np.linalg.det(arm.tip_jacobian(q) @ np.linalg.solve(arm.mass_matrix(q), arm.B))
+
+    d = np.array([det(q) for q in nominal4.q[::50]])
+    assert det(nominal4.q[0]) == pytest.approx(-0.0210, abs=2e-4) and d.max() > 0
+    assert 0.08 < nominal4.max_deflection()[0] < 0.12
+    with pytest.raises(NumericalError, match="decoupling"):
+        stable_inversion(seed_params(), TipLine(), replace(FREE, control_dt=5e-3, substeps=1, method="nonlinear",
+                                                           max_iter=8))
+
+
+def test_linearization_along_the_flexible_nominal_matches_finite_differences(nominal4):
+    arm = AssumedModesArm(seed_params())
+    nq = arm.nq
+    for t in (0.8, 2.0, 3.1):
+        q, qd, qdd, u = nominal4.state(t)
+        assert np.abs(q[2:]).max() > 1e-3 and np.abs(qd).max() > 0.05  # bent and moving
+        lin = linearize(arm, q, qd, u, qdd_nominal=qdd)
+        x = np.concatenate([q, qd])
+
+        def f(x, u=u):
+            return np.concatenate([x[nq:], arm.forward_dynamics(x[:nq], x[nq:], u)])
+
+        h = 1e-6
+        A = np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(2 * nq)])
+        B = np.column_stack([(f(x, u + h * e) - f(x, u - h * e)) / (2 * h) for e in np.eye(2)])
+        np.testing.assert_allclose(lin.A, A, rtol=1e-5, atol=1e-5 * np.abs(A).max())
+        np.testing.assert_allclose(lin.B, B, rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(lin.W[nq:], f(x)[nq:] - qdd, atol=1e-2 * np.abs(qdd).max())
+
+
+def test_motion_linearization_at_rest_is_the_frozen_family():
+    arm = AssumedModesArm(seed_params())
+    ref = ReferenceMotion(seed_params())
+
+    class AtRest:  # a nominal that stands still at each path configuration
+        def state(self, t):
+            q = np.zeros(arm.nq)
+            q[:2] = ref.joints(t)[0]
+            return q, np.zeros(arm.nq), np.zeros(arm.nq), np.zeros(2)
+
+    for deg in (-80.0, -50.0):
+        th = math.radians(deg)
+        for a, b in zip(motion_matrices(arm, AtRest(), th, "both", ref), frozen_matrices(arm, th, "both", ref)):
+            np.testing.assert_allclose(a, b, atol=1e-6 * np.abs(b).max())
+
+
+def test_design_on_plants_along_the_motion_changes_gamma_min():
+    rest, motion = ArmDesign(DesignSpec()), ArmDesign(DesignSpec(linearization="motion"))
+    th = math.radians(-65.0)
+    from flexarm_mj.robust import gamma_min
+
+    g0, g1 = gamma_min(rest.shaped(th)), gamma_min(motion.shaped(th))
+    assert abs(g1 - g0) > 0.05 and 1 < g1 < 10
+    with pytest.raises(ParameterError, match="linearization"):
+        DesignSpec(linearization="moving")
+
+
+def test_flexible_feedforward_run_starts_before_the_move_and_is_reproducible():
+    spec = RunSpec(plant="model8", controller="ff", feedforward="flexible", settle=0.5)
+    a, b = simulate(spec), simulate(spec)
+    assert a.t[0] == pytest.approx(-a.meta["inverse"]["pre_s"]) and a.t[0] < -0.4
+    assert a.metrics() == b.metrics()
+    m = a.metrics()
+    assert m["rms_tip_error_m"] < 3.5e-3 and m["max_tip_error_pre_m"] < 1e-5
+    assert a.meta["feedforward"] == "flexible" and spec.to_dict()["feedforward"] == "flexible"
+    # the feedback acts on deviations from the flexible nominal's joint angles, not the rigid ones
+    fb = simulate(RunSpec(plant="model8", controller="scheduled", feedforward="flexible", settle=0.5))
+    assert fb.stable and np.abs(fb.theta_ref - ReferenceMotion(seed_params()).sample(fb.t)["theta"]).max() > 1e-3
+
+
+def test_run_spec_refuses_bad_feedforward_values():
+    with pytest.raises(ParameterError, match="feedforward must be one of"):
+        RunSpec(feedforward="exact")
+    with pytest.raises(ParameterError, match="feedforward_modes"):
+        RunSpec(feedforward="flexible", feedforward_modes=7)
+    with pytest.raises(ParameterError, match="method"):
+        InversionSettings(method="fast")
+
+
+def test_smooth_profile_starts_and_ends_with_zero_acceleration():
+    for prof in ("smooth", "truncated"):
+        line = TipLine(speed_profile=prof)
+        t = np.linspace(0.0, line.duration, 200001)
+        s, sd, sdd = line.profile(t)
+        assert s[0] == 0 and s[-1] == pytest.approx(1.0, abs=1e-12) and np.all(sd >= 0)
+        assert np.trapezoid(sd, t) == pytest.approx(1.0, abs=1e-9)
+        np.testing.assert_allclose(np.gradient(sd, t)[1:-1], sdd[1:-1], atol=1e-6)
+        edge = abs(line.profile(np.array([1e-9]))[2][0])
+        assert (edge < 1e-6) if prof == "smooth" else (edge > 0.01)
+    with pytest.raises(ParameterError, match="speed_profile"):
+        TipLine(speed_profile="cubic")
+
+
+def test_a_study_runs_both_feedforwards_side_by_side(tmp_path):
+    from flexarm_mj.studies import StudySpec, sweep
+
+    spec = StudySpec.from_dict({"name": "ff_both", "plants": ["model8"], "controllers": ["ff"],
+                                "feedforwards": ["rigid", "flexible"], "dimensions": {"duration": {"grid": [6.0]}}})
+    rows = sweep(spec, tmp_path, workers=1, progress=False)
+    by = {r["feedforward"]: r for r in rows}
+    assert set(by) == {"rigid", "flexible"} and all(r["status"] == "stable" for r in rows)
+    assert by["flexible"]["rms_tip_error_m"] < 0.1 * by["rigid"]["rms_tip_error_m"]
+    assert "model8,ff+flexible," in (tmp_path / "summary.csv").read_text()
+    for bad, msg in (({"feedforwards": ["exact"]}, "feedforwards"), ({"feedforward_modes": 9}, "feedforward_modes"),
+                     ({"design": {"linearization": "x"}}, "design.linearization")):
+        with pytest.raises(ParameterError, match=msg):
+            StudySpec.from_dict({"name": "bad", **bad})
+
+
+def test_cli_runs_the_flexible_feedforward_and_refuses_a_move_too_fast(capsys):
+    import json
+
+    from flexarm_mj.apps.cli import main
+
+    assert main(["simulate", "--ff", "flexible", "--controller", "ff", "--settle", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["run"]["feedforward"] == "flexible" and out["rms_tip_error_m"] < 5e-3
+    assert main(["simulate", "--ff", "flexible", "--controller", "ff", "--duration", "0.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "joint" in err[0] and "t = " in err[0]
