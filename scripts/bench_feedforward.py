@@ -55,7 +55,13 @@ def decoupling_along(nom) -> dict:
                     for q in nom.q[idx]])
     flip = np.nonzero(np.sign(det) != np.sign(det[0]))[0]
     i = idx[flip[0]] if flip.size else None
-    return {"at_rest": float(det[0]), "min": float(det.min()), "max": float(det.max()),
+    sv = []  # smallest singular value at rest (θ2 = −65°) as modes are added
+    for n in (1, 2, 3, 4):
+        a = AssumedModesArm(replace(nom.params, n_modes=n))
+        q = np.zeros(a.nq)
+        q[1] = math.radians(-65.0)
+        sv.append(float(np.linalg.svd(a.tip_jacobian(q) @ np.linalg.solve(a.mass_matrix(q), a.B))[1][-1]))
+    return {"at_rest": float(det[0]), "min": float(det.min()), "max": float(det.max()), "smallest_sv_by_modes": sv,
             "first_sign_change_s": float(nom.t[i]) if i is not None else float("nan"),
             "deflection_at_change_m": float(abs(nom.q[i, arm.i_eta1] @ arm.modes[0].tip)) if i is not None
             else float("nan")}
@@ -188,7 +194,10 @@ def main():
     lines += ["", f"Decoupling matrix J M⁻¹ B (tip acceleration per torque) of model8 along the 4 s nominal: det "
               f"{sing['at_rest']:.4f} at rest, between {sing['min']:.3f} and {sing['max']:.3f}; it first changes sign "
               f"at t = {sing['first_sign_change_s']:.2f} s with link 1's tip deflected by "
-              f"{100 * sing['deflection_at_change_m']:.1f} cm, so the exact nonlinear inverse does not exist there."]
+              f"{100 * sing['deflection_at_change_m']:.1f} cm, so the exact nonlinear inverse does not exist there. "
+              "Its smallest singular value at rest with 1, 2, 3, 4 modes per link: "
+              + ", ".join(f"{v:.1e}" for v in sing["smallest_sv_by_modes"])
+              + ": it vanishes as the model approaches the continuous beams."]
     lines += ["", f"Inverse of the 4 s move: `linear` method, windows {nom4.pre_s:.3f} / {nom4.post_s:.3f} s, peak torque "
               f"{max(nom4.summary()['peak_torque_Nm']):.2f} N m (rigid: 0.60 N m); the `nonlinear` method on a 12 s move: "
               f"{out['inverse_time_s']['nonlinear_12s']:.2f} s."]

@@ -58,7 +58,7 @@ def main():
                     cells.append("refused" if "actuator limit" in r["exception"] else "error")
                 else:
                     at = r.get("diverged_at_s")
-                    cells.append(f"div. {at:.2f}" if at is not None else "error")
+                    cells.append(f"div. {at:.3g}" if at is not None else "error")
         print(f"| {c} | " + " | ".join(cells) + " |")
     text = "\n".join(out)
     sys.stdout.write(text + "\n")

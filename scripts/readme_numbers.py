@@ -67,7 +67,7 @@ def _mm(x) -> str:
 def _cell(run) -> str:
     if run is None:
         return "–"
-    return _mm(run["rms_tip_error_m"]) if run["stable"] else f"div. {run['diverged_at_s']:.2f}"
+    return _mm(run["rms_tip_error_m"]) if run["stable"] else f"div. {run['diverged_at_s']:.3g}"
 
 
 def render(n: dict) -> dict[str, str]:

@@ -254,3 +254,16 @@ def test_cli_runs_the_flexible_feedforward_and_refuses_a_move_too_fast(capsys):
     assert main(["simulate", "--ff", "flexible", "--controller", "ff", "--duration", "0.5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "joint" in err[0] and "t = " in err[0]
+
+
+def test_decoupling_matrix_tends_to_singular_as_modes_are_added():
+    """The tip's instantaneous response to the torques, J M⁻¹ B at rest, loses a direction
+    as the assumed-modes model approaches the continuous beams (why the exact nonlinear
+    inverse of the truncated model is fragile)."""
+    sv = []
+    for n in (1, 2, 3, 4):
+        arm = AssumedModesArm(seed_params(n))
+        q = np.zeros(arm.nq)
+        q[1] = math.radians(-65.0)
+        sv.append(np.linalg.svd(arm.tip_jacobian(q) @ np.linalg.solve(arm.mass_matrix(q), arm.B))[1][-1])
+    assert all(b < 0.2 * a for a, b in zip(sv, sv[1:])) and sv[-1] < 1e-5 < sv[0]  # 8.2e-3 ... 1.3e-6

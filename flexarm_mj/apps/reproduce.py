@@ -315,7 +315,7 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
         if r is None:
             return "–"
         return (f"{1000 * r['rms_tip_error_m']:.2f} mm" if r["stable"]
-                else f"diverged {r['diverged_at_s']:.2f} s")
+                else f"diverged {r['diverged_at_s']:.3g} s")
 
     order_p = plant_names()
     order_c = controller_names(next(iter(specs.values()))["points_deg"])

@@ -238,7 +238,8 @@ class AssumedModesArm:
 
     def tip_positions(self, q):
         """Tip of link 2 for a batch q (B, nq), real or complex: (B, 2), m (the formula of
-        :meth:`tip_position`, element-wise)."""
+        :meth:`tip_position`, element-wise; the scalar one stays, at half the cost per call,
+        for the plants' every tick; a test keeps the two equal)."""
         m1, m2 = self.modes
         eta1, eta2 = q[:, self.i_eta1], q[:, self.i_eta2]
         w1, w2 = eta1 @ m1.tip, eta2 @ m2.tip

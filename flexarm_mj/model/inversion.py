@@ -39,12 +39,13 @@ Two methods (``InversionSettings.method``):
   move: 3 iterations, tip error on the model below 1e-3 mm), and stops with a NumericalError
   where it does not: the decoupling matrix J M⁻¹ B of the truncated model (tip acceleration
   per torque, a near-cancellation of rigid and modal terms: det = −0.021 at rest for the seed
-  arm) changes sign under about 1.7 cm of link-1 tip deflection, after which the
+  arm) changes sign under about 1.8 cm of link-1 tip deflection, after which the
   tip-constrained dynamics are singular (an impasse point of the differential-algebraic
   equations). The 8 s move needs more than that at 69 % of its length, the 4 s move about
-  10 cm. A continuous beam has no instantaneous tip response to a joint torque at all; the
-  small non-zero J M⁻¹ B is an artefact of truncating the modes, which is why the
-  first-order method is the default.
+  10 cm. The smallest singular value of J M⁻¹ B at rest falls from 8e-3 to 1.3e-6 as the
+  modes per link go from 1 to 4 (tested): in that direction the continuous beams have no
+  instantaneous tip response, and the truncated model's small one is an artefact, which is
+  why the first-order method is the default.
 
 Windows. The zeros of u -> tip at rest are real (−27.4 and +30.6 rad/s, each twice, for the
 seed arm with one mode per link; −31.8, +38.2, −103.9, +94.4 with two); the boundary layer at
