@@ -13,8 +13,29 @@ from flexarm_mj.output.render import render_frames, write_video  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
+def raw_fps(size=(640, 480), n: int = 20) -> float:
+    """Frames per second of MuJoCo's own Renderer (update_scene + render) on the same scene."""
+    import mujoco
+
+    from flexarm_mj.model.params import seed_params
+    from flexarm_mj.output.render import _Scene
+
+    sc = _Scene(seed_params(), 10, *size)
+    mujoco.mj_forward(sc.model, sc.data)
+    sc.renderer.update_scene(sc.data, camera="overview")
+    sc.renderer.render()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        sc.renderer.update_scene(sc.data, camera="overview")
+        sc.renderer.render()
+    fps = n / (time.perf_counter() - t0)
+    sc.renderer.close()
+    return fps
+
+
 def main():
     r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
+    raw = raw_fps()
     t0 = time.perf_counter()
     frames = render_frames(r, fps=30, size=(640, 480))
     t_r = time.perf_counter() - t0
@@ -29,7 +50,8 @@ def main():
         ("frames per second", len(frames) / t_r, "fps"),
         ("H.264 encode time", t_w, "s"),
         (f"total for the {clip:.0f} s clip", t_r + t_w, "s"),
-    ], [("total / 60 s target", (t_r + t_w) / 60.0)])
+        ("raw mujoco.Renderer on the same scene (update_scene + render)", raw, "fps"),
+    ], [("total / 60 s target", (t_r + t_w) / 60.0), ("project's frames / raw renderer", len(frames) / t_r / raw)])
 
 
 if __name__ == "__main__":

@@ -142,3 +142,11 @@ def test_study_plots_group_by_the_other_dimension_and_label_units(tmp_path):
     assert _label("payload_mass") == "payload mass at link 2's tip, kg (payload_mass)"
     prov = json.loads((tmp_path / "provenance.json").read_text())
     assert prov["flexarm_mj"] and prov["study"] == "plots"
+
+
+def test_a_flexible_feedforward_panel_says_so_and_shows_the_pre_actuation():
+    r = simulate(RunSpec(plant="model8", controller="ff", feedforward="flexible", settle=0.0))
+    assert r.t[0] < 0
+    assert "flexible feed-forward" in " ".join(t for t, _ in caption_lines(r, 0))
+    frames = render_frames(r, fps=2, size=(64, 48))
+    assert len(frames) == int((r.t[-1] - r.t[0]) * 2 + 1e-9) + 1  # from the start of the pre-actuation

@@ -48,6 +48,22 @@ def _add_segment(scene, a, b, width, rgba):
     scene.ngeom += 1
 
 
+def _add_line(scene, a, b, width_px: float, rgba):
+    """A line geom (drawn as a GL line, width in pixels, unlit): the tip trace's hundreds of
+    segments cost the renderer almost nothing as lines, where as capsules they cut its frame
+    rate by two thirds."""
+    import mujoco
+
+    if scene.ngeom >= scene.maxgeom:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
+                        np.asarray(rgba, dtype=np.float32))
+    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px, np.asarray(a, float), np.asarray(b, float))
+    g.emission = 1.0  # its own colour, whatever the lights
+    scene.ngeom += 1
+
+
 #: Scene colours of the overlays (RGBA): the reference line, the achieved tip trace, and the
 #: undeformed rigid arm at the reference configuration ("ghost", faint on purpose).
 REFERENCE_RGBA = (0.10, 0.62, 0.18, 0.95)
@@ -104,9 +120,11 @@ def panel_label(result: LoopResult, label: str = "") -> str:
     record (``label`` replaces the controller's name when given)."""
     run = result.meta.get("run") or {}
     design = run.get("design", {})
-    weight = {"seed": "paper (W_s)", "robust": "robust", "none": "no loop shape"}.get(design.get("weight"), "?")
+    weight = {"seed": "paper (W_s)", "robust": "robust", "trim": "trim", "none": "no loop shape"}.get(
+        design.get("weight"), "?")
     ctrl = label or run.get("controller", "?")
-    return f"{run.get('plant', result.meta.get('plant', '?'))} · design {weight} · {ctrl} · rigid feed-forward"
+    ff = run.get("feedforward") or result.meta.get("feedforward") or "rigid"
+    return f"{run.get('plant', result.meta.get('plant', '?'))} · design {weight} · {ctrl} · {ff} feed-forward"
 
 
 def caption_lines(result: LoopResult, i: int, label: str = "") -> list[tuple[str, tuple]]:
@@ -134,6 +152,7 @@ class _Scene:
         self.data = mujoco.MjData(self.model)
         self.plant = MujocoPlant(params, segments, model=self.model, control_dt=self.model.opt.timestep)
         self.renderer = make_renderer(self.model, width, height)
+        self.trace_px = max(2.0, height / 120)  # the trace's line width, px
         self.l1, self.l2 = params.link1.length, params.link2.length
 
     def qpos(self, q):
@@ -150,7 +169,7 @@ class _Scene:
         z = 0.03
         _add_segment(sc, [*line[0], z], [*line[1], z], 0.006, REFERENCE_RGBA)
         for a, b in zip(trace[:-1], trace[1:]):
-            _add_segment(sc, [*a, z + 0.005], [*b, z + 0.005], 0.008, TRACE_RGBA)
+            _add_line(sc, [*a, z + 0.005], [*b, z + 0.005], self.trace_px, TRACE_RGBA)
         if ghost_theta is not None:
             t1, t2 = ghost_theta
             e = np.array([self.l1 * np.cos(t1), self.l1 * np.sin(t1)])
@@ -177,7 +196,7 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
     idx = np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
     line = (result.tip_ref[0], result.tip_ref[-1]) if result.tip_ref.size else ((0, 0), (0, 0))
     tip = result.sensors[:, :2]
-    stride = max(1, t.size // 400)
+    stride = max(1, t.size // 150)  # at most ~150 trace segments: smooth at video sizes
     frames = []
     for i in progress(idx, f"rendering {caption or 'frames'}", unit="frame"):
         trace = tip[: i + 1 : stride] if i >= stride else tip[: i + 1]
