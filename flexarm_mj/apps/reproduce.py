@@ -170,16 +170,16 @@ def _mm(x) -> str:
 
 
 def _inverse_section(specs: dict, feedforward_modes, log) -> dict:
-    """The flexible feed-forward of each design: how it was computed and how long it took."""
+    """The flexible feed-forward of each design: how it was computed and how long it took
+    (designs on the same arm and line share one inverse)."""
     from flexarm_mj.controllers.builtin import nominal_motion
 
     out = {}
     for tag, sp in specs.items():
-        t0 = time.perf_counter()
         nom = nominal_motion(sp, "flexible", feedforward_modes)
-        out[tag] = {**nom.summary(), "wall_s": time.perf_counter() - t0}
-        log(f"flexible inverse ({tag}): {out[tag]['method']}, {nom.params.n_modes} mode(s) per link, windows "
-            f"{nom.pre_s:.3f} / {nom.post_s:.3f} s, residual {nom.residual:.2g}, {out[tag]['wall_s']:.2f} s")
+        out[tag] = nom.summary()
+        log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link, windows "
+            f"{nom.pre_s:.3f} / {nom.post_s:.3f} s, residual {nom.residual:.2g}, {nom.compute_s:.2f} s")
     return out
 
 
@@ -361,7 +361,7 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
             lines += ["", f"Flexible feed-forward ({tag}): stable inverse, method `{inv['method']}`, "
                       f"{inv['n_modes']} mode(s) per link, pre-/post-actuation {inv['pre_s']:.3f} / {inv['post_s']:.3f} s "
                       f"(slowest zero {inv['zero_rate_per_s']:.1f} 1/s), residual {inv['residual']:.2g}, peak torque "
-                      f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, computed in {inv['wall_s']:.2f} s. "
+                      f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, computed in {inv['compute_s']:.2f} s. "
                       "Its runs start at −pre_s; the RMS covers t ≥ 0 as for the rigid one."]
         mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen[tag].items()}
         lines += ["", "Smallest frozen NCF margin between design points: "

@@ -48,10 +48,9 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
     return ControllerBank(arm_design(design), control_dt, table)
 
 
-@lru_cache(maxsize=32)
 def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
                    control_dt: float = CONTROL_DT):
-    """The nominal motion a feed-forward follows, built once per process and shared.
+    """The nominal motion a feed-forward follows (each built once per process and shared).
 
     Args:
         design: its arm (the design model) and tip line.
@@ -67,11 +66,10 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
         raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
     if feedforward == "rigid":
         return arm_design(design).ref
-    from flexarm_mj.model.inversion import InversionSettings, stable_inversion
+    from flexarm_mj.model.inversion import flexible_nominal
 
     params = design.params if modes is None else replace(design.params, n_modes=modes)
-    # The torque limits are a run's (checked by simulate, naming time and joint), not the cache's.
-    return stable_inversion(params, design.line, InversionSettings(control_dt=control_dt, torque_limits=None))
+    return flexible_nominal(params, design.line, float(control_dt))
 
 
 class ControllerBank:

@@ -24,7 +24,6 @@ import scipy.linalg as sla
 
 from flexarm_mj.constants import GAIN_TABLE_POINTS, OUTPUTS, SCHEDULE_ON
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.model.trajectory import ReferenceMotion
 from flexarm_mj.robust.linalg import closed_loop_matrix
 from flexarm_mj.scheduling import Scheduler
 
@@ -145,7 +144,8 @@ class FeedForward:
             (the rigid arm's inverse dynamics) or a
             :class:`~flexarm_mj.model.inversion.FlexibleNominal` (the flexible arm's stable
             inverse); anything whose ``sample(t)`` gives ``u`` (T, 2) N m, ``tip`` (T, 2) m
-            and ``theta`` (T, 2) rad at times t (T,).
+            and ``theta`` (T, 2) rad at times t (T,); its ``feedforward_kind`` ("rigid",
+            "flexible"; "custom" when it has none) is recorded in the run's metadata.
         dt: control period, s.
     """
 
@@ -156,7 +156,7 @@ class FeedForward:
     def __init__(self, ref, dt: float):
         self.ref = ref
         self.control_dt = float(dt)
-        self.feedforward = "rigid" if isinstance(ref, ReferenceMotion) else "flexible"
+        self.feedforward = getattr(ref, "feedforward_kind", "custom")  # the nominal says which it is
         self._blocks: dict[int, tuple] = {}
 
     def metadata(self) -> dict:

@@ -13,7 +13,7 @@ import numpy as np
 from flexarm_mj.constants import LINEARIZATIONS, OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.arm import AssumedModesArm
-from flexarm_mj.model.linearize import frozen_matrices, motion_matrices, output_names, state_names
+from flexarm_mj.model.linearize import frozen_matrices, motion_matrices, plant_statespace
 from flexarm_mj.model.params import ArmParams, seed_params
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
 from flexarm_mj.progress import progress
@@ -192,9 +192,9 @@ class ArmDesign:
     def nominal(self):
         """The flexible nominal motion of the design model along the line (its stable
         inverse), which ``linearization="motion"`` linearises along."""
-        from flexarm_mj.model.inversion import InversionSettings, stable_inversion
+        from flexarm_mj.model.inversion import flexible_nominal
 
-        return stable_inversion(self.spec.params, self.spec.line, InversionSettings(torque_limits=None))
+        return flexible_nominal(self.spec.params, self.spec.line)
 
     def plant_matrices(self, theta2: float):
         """(A, B, C) of the unshaped plant at θ2 (rad): at rest, or along the flexible
@@ -206,9 +206,7 @@ class ArmDesign:
     def plant(self, theta2: float) -> control.StateSpace:
         """Unshaped frozen plant P(θ2) (8 states for 1 mode per link), a python-control
         StateSpace with inputs [u1, u2] (N m) and the design's outputs (m, rad)."""
-        A, B, C = self.plant_matrices(theta2)
-        return control.ss(A, B, C, np.zeros((C.shape[0], 2)), states=state_names(self.arm), inputs=["u1", "u2"],
-                          outputs=output_names(self.spec.outputs), name=f"P_theta2_{math.degrees(theta2):+.0f}deg")
+        return plant_statespace(self.arm, self.plant_matrices(theta2), self.spec.outputs, theta2)
 
     def shaped(self, theta2: float) -> control.StateSpace:
         """Shaped plant Gs = P(θ2) W1, states [plant; weight] (10 states, seed weight)."""

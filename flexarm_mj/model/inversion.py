@@ -62,8 +62,9 @@ move), and the torques stay inside the actuator limits (checked before any run:
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.linalg as sla
@@ -74,7 +75,7 @@ from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
 
-__all__ = ["InversionSettings", "FlexibleNominal", "stable_inversion", "zero_dynamics_rates"]
+__all__ = ["InversionSettings", "FlexibleNominal", "stable_inversion", "flexible_nominal", "zero_dynamics_rates"]
 
 _CS = 1e-30  # complex step
 #: "nonlinear": the full model; "linear": linearised about the rigid motion (see module doc).
@@ -173,7 +174,7 @@ class FlexibleNominal:
             of the full model's equations at the solution (m, or modal amplitude): below
             tol for "nonlinear", the neglected second-order terms for "linear".
             start_rate: largest |q̇| at the first grid point (how far from rest the
-            nominal starts), 1/s.
+            nominal starts), 1/s.  compute_s: wall time of the computation, s.
     """
 
     params: ArmParams
@@ -190,6 +191,10 @@ class FlexibleNominal:
     iterations: int = 0
     residual: float = 0.0
     start_rate: float = 0.0
+    compute_s: float = 0.0
+
+    #: What a feed-forward following this nominal is called (FeedForward.metadata).
+    feedforward_kind = "flexible"
 
     @property
     def t_start(self) -> float:
@@ -272,7 +277,7 @@ class FlexibleNominal:
                 "n_modes": self.params.n_modes, "pre_s": self.pre_s, "post_s": self.post_s,
                 "zero_rate_per_s": self.zero_rate, "iterations": self.iterations, "residual": self.residual,
                 "start_rate": self.start_rate, "grid_step_s": float(self.t[1] - self.t[0]),
-                "peak_torque_Nm": np.abs(self.u_grid).max(axis=0).tolist()}
+                "peak_torque_Nm": np.abs(self.u_grid).max(axis=0).tolist(), "compute_s": self.compute_s}
 
 
 def _window(params: ArmParams, ref: ReferenceMotion, s: InversionSettings) -> tuple[float, float]:
@@ -384,6 +389,7 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
             (the message names the time and the joint), or the tip has no stable inverse.
         NumericalError: Newton did not converge (the message gives iterations and residual).
     """
+    t_begin = time.perf_counter()
     line = line or TipLine()
     s = settings or InversionSettings()
     arm = AssumedModesArm(params)
@@ -431,7 +437,15 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
     qd, qdd, U = col.torques(Q)
     nominal = FlexibleNominal(params=params, line=line, settings=s, t=t, q=Q, qd=qd, qdd=qdd, u_grid=U,
                            pre_s=n_pre * h, post_s=t[-1] - T, zero_rate=zmin, iterations=it, residual=res,
-                           start_rate=float(np.max(np.abs(qd[1]))))
+                           start_rate=float(np.max(np.abs(qd[1]))), compute_s=time.perf_counter() - t_begin)
     if s.torque_limits is not None:
         nominal.check_torque_limits(s.torque_limits)
     return nominal
+
+
+@lru_cache(maxsize=32)
+def flexible_nominal(params: ArmParams, line: TipLine, control_dt: float = CONTROL_DT) -> FlexibleNominal:
+    """:func:`stable_inversion` with the default settings at this control period (s) and no
+    torque-limit check (a run checks its own limits), computed once per process: the
+    nominal that runs follow and that design plants along the motion are linearised about."""
+    return stable_inversion(params, line, InversionSettings(control_dt=control_dt, torque_limits=None))

@@ -26,7 +26,7 @@ from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.trajectory import ReferenceMotion
 
 __all__ = ["OUTPUTS", "Linearization", "linearize", "linearize_along", "nominal_state", "frozen_plant", "frozen_matrices",
-           "motion_matrices", "path_time",
+           "motion_matrices", "plant_statespace",
            "output_matrix", "state_names", "crossover_frequency"]
 
 #: Output sets of the frozen plant: the paper's tip position, the joint encoders, or both.
@@ -156,19 +156,6 @@ def frozen_matrices(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
     return A, B, output_matrix(arm, q, outputs)
 
 
-def path_time(ref: ReferenceMotion, theta2: float) -> float:
-    """The time (s, in [0, T]) at which the reference tip passes the path configuration
-    with this θ2 (rad, inside ``ref.theta2_range``)."""
-    th = ref.configuration_at_theta2(theta2)
-    l1, l2 = ref.rigid.l1, ref.rigid.l2
-    tip = np.array([l1 * math.cos(th[0]) + l2 * math.cos(th[0] + th[1]),
-                    l1 * math.sin(th[0]) + l2 * math.sin(th[0] + th[1])])
-    d = ref.line.delta
-    s = float(np.clip((tip - ref.line.p0) @ d / (d @ d), 0.0, 1.0))
-    t = np.linspace(0.0, ref.line.duration, 4001)
-    return float(np.interp(s, ref.line.profile(t)[0], t))
-
-
 def motion_matrices(arm: AssumedModesArm, nominal, theta2: float, outputs: str = "tip",
                     ref: ReferenceMotion | None = None):
     """(A, B, C) of the plant linearised along a nominal motion (Eqs. 2-3 with the velocity,
@@ -178,7 +165,7 @@ def motion_matrices(arm: AssumedModesArm, nominal, theta2: float, outputs: str =
     undeflected) it equals :func:`frozen_matrices`."""
     _check_outputs(outputs)
     ref = ref or ReferenceMotion(arm.params)
-    q, qd, qdd, u = nominal.state(path_time(ref, theta2))
+    q, qd, qdd, u = nominal.state(ref.time_at_theta2(theta2))
     lin = linearize(arm, q, qd, u, qdd_nominal=qdd, outputs=outputs)
     return lin.A, lin.B, lin.C
 
@@ -195,7 +182,13 @@ def frozen_plant(arm: AssumedModesArm, theta2: float, outputs: str = "tip",
     Returns:
         StateSpace with 2 nq states, inputs [u1, u2] (N m), named states and outputs.
     """
-    A, B, C = frozen_matrices(arm, theta2, outputs, ref)
+    return plant_statespace(arm, frozen_matrices(arm, theta2, outputs, ref), outputs, theta2)
+
+
+def plant_statespace(arm: AssumedModesArm, matrices, outputs: str, theta2: float) -> control.StateSpace:
+    """(A, B, C) of the arm's plant at θ2 (rad) as a python-control ``StateSpace`` with
+    named states, inputs [u1, u2] (N m) and the outputs' names (m, rad); D = 0."""
+    A, B, C = matrices
     return control.ss(A, B, C, np.zeros((C.shape[0], 2)), states=state_names(arm),
                       inputs=["u1", "u2"], outputs=output_names(outputs),
                       name=f"P_theta2_{math.degrees(theta2):+.0f}deg")

@@ -30,12 +30,10 @@ from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.rigid import RigidArm
 
-__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S", "PROFILES"]
+__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S", "SPEED_PROFILES"]
 
 #: Default σ/T of the Gaussian speed profile: ±3σ spans the move.
 DEFAULT_WIDTH = 1.0 / 6.0
-#: Speed profiles of a TipLine (see the module docstring).
-PROFILES = SPEED_PROFILES
 
 
 def _finite_point(name, p):
@@ -64,8 +62,8 @@ class TipLine:
     speed_profile: str = "smooth"
 
     def __post_init__(self):
-        if self.speed_profile not in PROFILES:
-            raise ParameterError(f"TipLine.speed_profile must be one of {PROFILES}, got {self.speed_profile!r}")
+        if self.speed_profile not in SPEED_PROFILES:
+            raise ParameterError(f"TipLine.speed_profile must be one of {SPEED_PROFILES}, got {self.speed_profile!r}")
         # tuples of floats, so that equal lines hash alike (designs are cached by spec)
         object.__setattr__(self, "start", tuple(float(v) for v in _finite_point("start", self.start)))
         object.__setattr__(self, "end", tuple(float(v) for v in _finite_point("end", self.end)))
@@ -133,6 +131,9 @@ class ReferenceMotion:
         params: the arm (lengths and mass distribution of the rigid counterpart).
         line: the tip line.
     """
+
+    #: What a feed-forward following this nominal is called (FeedForward.metadata).
+    feedforward_kind = "rigid"
 
     params: ArmParams
     line: TipLine = field(default_factory=TipLine)
@@ -231,6 +232,19 @@ class ReferenceMotion:
         lo_b, hi_b = min(b, e), max(b, e)
         lo, hi = min(a, e), max(a, e)
         return (max(lo, lo_b), min(hi, hi_b))
+
+    @cached_property
+    def _time_of_s(self):
+        t = np.linspace(0.0, self.line.duration, 4001)
+        return self.line.profile(t)[0], t
+
+    def time_at_theta2(self, theta2: float) -> float:
+        """The time (s, in [0, T]) at which the tip passes the path configuration with this
+        θ2 (rad, inside :attr:`theta2_range`)."""
+        tip = self.rigid.tip_position(self.configuration_at_theta2(theta2))
+        d = self.line.delta
+        s = float(np.clip((tip - self.line.p0) @ d / (d @ d), 0.0, 1.0))
+        return float(np.interp(s, *self._time_of_s))
 
     def configuration_at_theta2(self, theta2: float) -> np.ndarray:
         """(θ1, θ2) of the path configuration with this θ2 on the monotone part, rad.

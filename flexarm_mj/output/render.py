@@ -36,31 +36,20 @@ def make_renderer(model, width: int, height: int):
         ) from exc
 
 
-def _add_segment(scene, a, b, width, rgba):
+def _add_segment(scene, a, b, width, rgba, line: bool = False):
+    """A capsule from a to b (width: radius, m), or with ``line`` a GL line (width in px,
+    unlit so that it keeps its colour): the tip trace's hundreds of segments cost the
+    renderer almost nothing as lines, where as capsules they cut its frame rate by two thirds."""
     import mujoco
 
     if scene.ngeom >= scene.maxgeom:
         return
+    kind = mujoco.mjtGeom.mjGEOM_LINE if line else mujoco.mjtGeom.mjGEOM_CAPSULE
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
-                        np.asarray(rgba, dtype=np.float32))
-    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, np.asarray(a, float), np.asarray(b, float))
-    scene.ngeom += 1
-
-
-def _add_line(scene, a, b, width_px: float, rgba):
-    """A line geom (drawn as a GL line, width in pixels, unlit): the tip trace's hundreds of
-    segments cost the renderer almost nothing as lines, where as capsules they cut its frame
-    rate by two thirds."""
-    import mujoco
-
-    if scene.ngeom >= scene.maxgeom:
-        return
-    g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
-                        np.asarray(rgba, dtype=np.float32))
-    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px, np.asarray(a, float), np.asarray(b, float))
-    g.emission = 1.0  # its own colour, whatever the lights
+    mujoco.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
+    mujoco.mjv_connector(g, kind, width, np.asarray(a, float), np.asarray(b, float))
+    if line:
+        g.emission = 1.0
     scene.ngeom += 1
 
 
@@ -120,8 +109,8 @@ def panel_label(result: LoopResult, label: str = "") -> str:
     record (``label`` replaces the controller's name when given)."""
     run = result.meta.get("run") or {}
     design = run.get("design", {})
-    weight = {"seed": "paper (W_s)", "robust": "robust", "trim": "trim", "none": "no loop shape"}.get(
-        design.get("weight"), "?")
+    w = design.get("weight")
+    weight = {"seed": "paper (W_s)", "none": "no loop shape"}.get(w, w or "?")
     ctrl = label or run.get("controller", "?")
     ff = run.get("feedforward") or result.meta.get("feedforward") or "rigid"
     return f"{run.get('plant', result.meta.get('plant', '?'))} · design {weight} · {ctrl} · {ff} feed-forward"
@@ -169,7 +158,7 @@ class _Scene:
         z = 0.03
         _add_segment(sc, [*line[0], z], [*line[1], z], 0.006, REFERENCE_RGBA)
         for a, b in zip(trace[:-1], trace[1:]):
-            _add_line(sc, [*a, z + 0.005], [*b, z + 0.005], self.trace_px, TRACE_RGBA)
+            _add_segment(sc, [*a, z + 0.005], [*b, z + 0.005], self.trace_px, TRACE_RGBA, line=True)
         if ghost_theta is not None:
             t1, t2 = ghost_theta
             e = np.array([self.l1 * np.cos(t1), self.l1 * np.sin(t1)])

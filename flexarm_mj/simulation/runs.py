@@ -179,19 +179,23 @@ def nominal(spec: RunSpec):
     return nom
 
 
+def _start(spec: RunSpec, nom) -> tuple[float, np.ndarray]:
+    """(start time, s; coordinates there) of a run following the nominal ``nom``."""
+    if spec.feedforward == "rigid":
+        return 0.0, np.asarray(nom.joints(0.0)[0], dtype=float)
+    return nom.t_start, np.asarray(nom.q[0], dtype=float)
+
+
 def start_time(spec: RunSpec) -> float:
     """When the run starts, s: 0 with the rigid feed-forward, −pre_s (the flexible
     inverse's pre-actuation) with the flexible one."""
-    return 0.0 if spec.feedforward == "rigid" else nominal(spec).t_start
+    return _start(spec, nominal(spec))[0]
 
 
 def initial_q(spec: RunSpec) -> np.ndarray:
     """Assumed-modes coordinates [θ1, θ2, η...] at the run's start (rad, modal amplitudes):
     the reference's start at rest (rigid), or the flexible nominal's first point."""
-    nom = nominal(spec)
-    if spec.feedforward == "rigid":
-        return np.asarray(nom.joints(0.0)[0], dtype=float)
-    return np.asarray(nom.q[0], dtype=float)
+    return _start(spec, nominal(spec))[1]
 
 
 def simulate(spec: RunSpec) -> LoopResult:
@@ -199,10 +203,11 @@ def simulate(spec: RunSpec) -> LoopResult:
     metrics in ``.metrics()`` and the full run description in ``.meta["run"]``. With the
     flexible feed-forward the run starts at −pre_s; the metrics cover t ≥ 0."""
     nom = nominal(spec)  # refuses a move beyond the torque limits before anything is built
+    t0, q0 = _start(spec, nom)
     plant = make_plant(spec)
     controller = make_controller(spec)
-    plant.reset(initial_q(spec))
-    res = run_loop(plant, controller, spec.t_final, reference=nom, options=spec.options, t_start=start_time(spec))
+    plant.reset(q0)
+    res = run_loop(plant, controller, spec.t_final, reference=nom, options=spec.options, t_start=t0)
     res.meta.update({"plant": str(spec.plant), "controller": str(spec.controller), "run": spec.to_dict()})
     if spec.feedforward == "flexible":
         res.meta["inverse"] = nom.summary()
