@@ -62,7 +62,7 @@ if "mediapy" in sys.modules:
 elif not any(isinstance(f, _MediapyHook) for f in sys.meta_path):
     sys.meta_path.insert(0, _MediapyHook())
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 #: public name -> module that defines it
 _API = {
@@ -99,6 +99,8 @@ _API = {
     "LoopOptions": "flexarm_mj.simulation", "LoopResult": "flexarm_mj.simulation",
     # studies, outputs, apps
     "StudySpec": "flexarm_mj.studies", "load_spec": "flexarm_mj.studies", "sweep": "flexarm_mj.studies",
+    "ClaimsSpec": "flexarm_mj.studies.claims", "load_claims_spec": "flexarm_mj.studies.claims",
+    "claims_sweep": "flexarm_mj.studies.claims", "evaluate_candidate": "flexarm_mj.studies.claims",
     "render_result": "flexarm_mj.output.render", "certify_design": "flexarm_mj.analysis.certify",
     "reproduce": "flexarm_mj.apps.reproduce",
     # errors

@@ -47,9 +47,12 @@ FEEDFORWARDS = ("rigid", "flexible")
 #: How the design's frozen plants are linearised: at rest at each θ2 (the paper's family),
 #: or along the flexible nominal motion (Eq. 3 with its velocity and deflection terms).
 LINEARIZATIONS = ("rest", "motion")
+#: Damping models of the analytic arm (ArmParams.damping_model).
+DAMPING_MODELS = ("modal", "stiffness")
 #: Largest tip error, m, before a run is stopped as diverged.
 MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
-           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES"]
+           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES",
+           "DAMPING_MODELS"]

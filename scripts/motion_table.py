@@ -33,14 +33,15 @@ def main():
     _owner, rows, _meta = load(d)
     out = []
     print = out.append  # noqa: A001 - collect the lines, then print and write them
-    durations = sorted({r[dim] for r in rows})
+    durations = sorted({r[dim] for r in rows}, key=lambda v: (isinstance(v, str), v))
     order = plant_names()
     plants = sorted({r["plant"] for r in rows}, key=lambda p: order.index(p) if p in order else len(order))
     schemes = list(dict.fromkeys(r["controller"] for r in rows))
     labels = {curve(r) for r in rows}
     ctrls = [lab for c in schemes for lab in (c, f"{c}+flexible") if lab in labels]
     by = {(r["plant"], curve(r), r[dim]): r for r in rows}
-    col = (lambda p, t: f"{p} {t:g} s") if dim == "duration" else (lambda p, t: f"{p}, {dim} = {t:g}")
+    col = (lambda p, t: f"{p} {t:g} s") if dim == "duration" else (
+        lambda p, t: f"{p}, {dim} = {t:g}" if isinstance(t, (int, float)) else f"{p}, {t}")
     head = "| controller | " + " | ".join(col(p, t) for p in plants for t in durations) + " |"
     print(head)
     print("|---|" + "---|" * (len(plants) * len(durations)))

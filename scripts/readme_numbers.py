@@ -37,7 +37,8 @@ def extract(folder) -> dict:
     from flexarm_mj.simulation.runs import run_label
 
     runs = {f"{r['design']}/{r['plant']}/{run_label(r['controller'], r.get('feedforward'))}": {k: r.get(k) for k in (
-        "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m", "peak_torque_Nm", "reason")}
+        "stable", "diverged_at_s", "rms_tip_error_m", "max_tip_error_m", "peak_torque_Nm", "reason", "settle_s",
+        "rms_move_tip_error_m", "max_move_tip_error_m", "rms_settle_tip_error_m", "max_settle_tip_error_m")}
         for r in (by[k] for k in keys if k in by)}
     d, fz, curves = meta["design"], meta["frozen"], meta["frozen_curves"]
     same_theta = {}
@@ -132,20 +133,37 @@ def render(n: dict) -> dict[str, str]:
            else "unstable on " + ", ".join(p for p in PLANTS if not runs[f"robust/{p}/scheduled"]["stable"])) + " |",
     ]
     ff = {p: runs[f"paper/{p}/ff"] for p in PLANTS}
-    feedforward = ("On the flexible arm the same torque leaves the tip "
-                   + ", ".join(f"{_mm(ff[p]['max_tip_error_m'])} mm off at worst and {_mm(ff[p]['rms_tip_error_m'])} mm "
-                               f"RMS on {p}" for p in PLANTS)
-                   + " (over the 4 s move and the 1 s of settling that follows it)")
+    settle = ff["model8"]["settle_s"]
+    feedforward = ("On the flexible arm the same torque leaves the tip, during the 4 s move, "
+                   + ", ".join(f"{_mm(ff[p]['max_move_tip_error_m'])} mm off at worst ({_mm(ff[p]['rms_move_tip_error_m'])}"
+                               f" mm RMS) on {p}" for p in PLANTS)
+                   + f"; over the {settle:g} s of settling after it, where the arm coasts with zero torque and "
+                     "the error keeps growing with the settle's length, "
+                   + ", ".join(f"{_mm(ff[p]['max_settle_tip_error_m'])} mm at worst ({_mm(ff[p]['rms_settle_tip_error_m'])}"
+                               f" mm RMS)" for p in PLANTS)
+                   + ". Every figure over t ≥ 0 names its settle length for that reason")
     flex = {p: runs.get(f"paper/{p}/ff+flexible") for p in PLANTS}
     if all(flex.values()):
-        feedforward += ("; the flexible arm's stable inverse (below) "
-                        + ", ".join(f"{_mm(flex[p]['rms_tip_error_m'])} mm RMS on {p}" for p in PLANTS))
+        feedforward += (". The flexible arm's stable inverse (below) leaves "
+                        + ", ".join(f"{_mm(flex[p]['rms_tip_error_m'])} mm RMS on {p}" for p in PLANTS)
+                        + " over the move and the settle")
     feedforward += "."
     wall = n["total_wall_s"]
     timing = (f"`flexarm reproduce` took {int(wall // 60)} min {wall % 60:.0f} s for this README's numbers "
               f"on this 2-core machine ({n['wall_s']:.0f} s of design, certificates and runs, the rest figures "
               "and the video).")
+    split = [f"| run (settle {settle:g} s) | " + " | ".join(f"{t}: {p}" for t in ("paper", "robust") for p in PLANTS) + " |",
+             "|---" * 7 + "|"]
+    for lab in ("ff", "ff+flexible", "scheduled", "scheduled+flexible"):
+        cells = []
+        for t in ("paper", "robust"):
+            for p in PLANTS:
+                r = runs.get(f"{t}/{p}/{lab}")
+                cells.append(_cell(r) if r is None or not r["stable"] else
+                             f"{_mm(r['rms_move_tip_error_m'])} / {_mm(r['rms_settle_tip_error_m'])}")
+        split.append(f"| {lab} | " + " | ".join(cells) + " |")
     blocks = {"claims": "\n".join(claims), "tip-rms": "\n".join(table), "feedforward": feedforward,
+              "move-settle": "\n".join(split),
               "reproduce-time": timing}
     prof = n.get("certify_profile")
     if prof:

@@ -48,3 +48,31 @@ def test_every_benchmark_block_is_filled():
         assert blocks.get(key), f"README block {key!r} is empty: run python scripts/bench_feedforward.py --readme"
     for key, dim in (("motion", "duration"), ("ff-payload", "payload_mass"), ("ff-stiffness", "EI1_pct")):
         assert blocks.get(key), f"README block {key!r} is empty: run python scripts/motion_table.py DIR --dim {dim}"
+
+
+def _audit_script():
+    spec = importlib.util.spec_from_file_location("paper_audit", ROOT / "scripts" / "paper_audit.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_paper_audit_blocks_match_their_json():
+    mod = _audit_script()
+    blocks = _blocks((ROOT / "README.md").read_text())
+    numbers = json.loads((ROOT / "scripts" / "readme" / "paper_audit.json").read_text())
+    for key, body in mod.render(numbers).items():
+        assert blocks.get(key) == body.strip(), f"README block {key!r} differs: rerun python scripts/paper_audit.py --readme"
+    claims = json.loads((ROOT / "scripts" / "readme" / "unknown_arm.json").read_text())
+    assert blocks.get("unknown-arm") == mod.render_claims(claims).strip(), \
+        "README block 'unknown-arm' differs: rerun python scripts/paper_audit.py --claims DIR --readme"
+    # the README's conclusion is the study's
+    assert claims["all_hold"] == 0 and "No candidate in the box makes the statements true together" in \
+        (ROOT / "README.md").read_text()
+
+
+def test_damping_study_blocks_are_filled():
+    blocks = _blocks((ROOT / "README.md").read_text())
+    for key in ("damping-paper", "damping-robust"):
+        assert blocks.get(key), f"README block {key!r} is empty: run python scripts/motion_table.py DIR " \
+                                f"--dim damping_model --block {key} --readme"

@@ -19,6 +19,7 @@ from flexarm_mj.robust import (
     ncf_synthesis,
     nu_gap,
     right_ncf,
+    shape_plant,
 )
 
 s = control.tf("s")
@@ -142,3 +143,104 @@ def test_coprime_distance_zero_for_same_plant_and_hinf():
     assert coprime_distance(G, G) < 1e-10
     assert abs(hinf_norm(1 / (s + 1)) - 1.0) < 1e-8
     assert hinf_norm(1 / s) == float("inf")
+
+
+# --------------------------------------------------------------- shaped plants with D ≠ 0
+# SLICOT Library documentation, routine SB10ID ("Positive feedback controller for a
+# continuous-time system", loop shaping design), Program Data and Program Results: the
+# shaped plant below with FACTOR = 1 (the optimal controller) gives NK = 5 and these
+# controller matrices (printed to 4 decimals).
+SB10ID_A = [[-1, 0, 4, 5, -3, -2], [-2, 4, -7, -2, 0, 3], [-6, 9, -5, 0, 2, -1],
+            [-8, 4, 7, -1, -3, 0], [2, 5, 8, -9, 1, -4], [3, -5, 8, 0, 2, -6]]
+SB10ID_B = [[-3, -4], [2, 0], [-5, -7], [4, -6], [-3, 9], [1, -2]]
+SB10ID_C = [[1, -1, 2, -4, 0, -3], [-3, 0, 5, -1, 1, 1], [-7, 5, 0, -8, 2, -2]]
+SB10ID_D = [[1, -2], [0, 4], [5, -3]]
+SB10ID_AK = [[-39.0671, 9.9293, 22.2322, -27.4113, 43.8655],
+             [-6.6117, 3.0006, 11.0878, -11.4130, 15.4269],
+             [33.6805, -6.6934, -23.9953, 14.1438, -33.4358],
+             [-32.3191, 9.7316, 25.4033, -24.0473, 42.0517],
+             [-44.1655, 18.7767, 34.8873, -42.4369, 50.8437]]
+SB10ID_BK = [[-10.2905, -16.5382, -10.9782], [-4.3598, -8.7525, -5.1447], [6.5962, 1.8975, 6.2316],
+             [-9.8770, -14.7041, -11.8778], [-9.6726, -22.7309, -18.2692]]
+SB10ID_CK = [[-0.6647, -0.0599, -1.0376, 0.5619, 1.7297], [-8.4202, 3.9573, 7.3094, -7.6283, 10.6768]]
+SB10ID_DK = [[0.8466, 0.4979, -0.6993], [-1.2226, -4.8689, -4.5056]]
+
+
+def _sb10id_plant():
+    return control.ss(*(np.asarray(m, dtype=float) for m in (SB10ID_A, SB10ID_B, SB10ID_C, SB10ID_D)))
+
+
+def test_ncf_synthesis_with_feedthrough_matches_slicot_sb10id():
+    G = _sb10id_plant()
+    published = control.ss(*(np.asarray(m, dtype=float) for m in (SB10ID_AK, SB10ID_BK, SB10ID_CK, SB10ID_DK)))
+    r = ncf_synthesis(G, factor=1.0)
+    assert r.L is None and not r.observer_form
+    assert r.K_inf.nstates == 5  # the optimal controller loses a state, as SB10ID's NK = 5
+    # Realizations differ by a similarity; the transfer matrix and D_k are coordinate-free.
+    np.testing.assert_allclose(r.K_inf.D, SB10ID_DK, atol=1e-4)
+    for w in (0.01, 0.3, 1.0, 7.3, 30.0, 1e3):
+        Kw, Pw = r.K_inf(1j * w), published(1j * w)
+        assert np.abs(Kw - Pw).max() <= 5e-4 * np.abs(Pw).max()
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(r.K_inf.A)),
+                               np.sort_complex(np.linalg.eigvals(published.A)), rtol=5e-5)
+    # γ_min: the published controller's own NCF margin is the optimum, 1/γ_min, which the
+    # SLICOT page implies but does not print; both must agree.
+    b_published = ncf_margin(G, published, sign=+1)
+    assert abs(1 / b_published - r.gamma_min) < 2e-3 * r.gamma_min
+    assert abs(epsilon_max_hankel(G) - 1 / r.gamma_min) < 1e-8
+
+
+@pytest.mark.parametrize("factor", [1.05, 1.5])
+def test_suboptimal_controller_with_feedthrough_meets_its_gamma(factor):
+    G = _sb10id_plant()
+    r = ncf_synthesis(G, factor=factor)
+    assert r.observer_form is False and r.L is not None
+    b = ncf_margin(G, r.K_inf, sign=+1)
+    assert b > 0 and 1 / b <= r.gamma * (1 + 1e-6)
+    assert 1 / b >= r.gamma_min * (1 - 1e-6)
+
+
+def test_feedthrough_controller_reduces_to_eq17_for_d_zero():
+    G = random_plant(31, n=3)
+    r = ncf_synthesis(G, factor=1.2)
+    assert r.observer_form
+    np.testing.assert_allclose(r.K_inf.C, r.F)  # −BᵀX = F when D = 0
+    # the optimal controller is the limit of the suboptimal ones
+    r1 = ncf_synthesis(G, factor=1.0)
+    r2 = ncf_synthesis(G, factor=1.0 + 1e-7)
+    for w in (0.1, 1.0, 10.0):
+        np.testing.assert_allclose(r1.K_inf(1j * w), r2.K_inf(1j * w), rtol=1e-4, atol=1e-8)
+
+
+def test_shape_plant_with_feedthrough_matches_series_product():
+    G = random_plant(41, proper=True)
+    W1 = control.append(control.ss(3 / (s + 1)), control.ss((s + 2) / (s + 5)))
+    W2 = control.append(control.ss((s + 4) / (s + 1)), control.ss([], [], [], [[2.0]]))
+    Gs = shape_plant(G, W1, W2)
+    ref = W2 * G * W1
+    for w in (0.0, 0.5, 5.0, 50.0):
+        np.testing.assert_allclose(Gs(1j * w), ref(1j * w), rtol=1e-10, atol=1e-12)
+
+
+def test_scheduling_refuses_a_design_without_observer_form():
+    from flexarm_mj.errors import ParameterError
+    from flexarm_mj.scheduling.laws import DesignPoint
+
+    with pytest.raises(ParameterError, match="observer form"):
+        DesignPoint.from_synthesis(0.0, ncf_synthesis(_sb10id_plant(), factor=1.2))
+
+
+def test_a_suboptimal_design_keeps_its_observer_form_when_xz_is_badly_scaled():
+    """Found by the unknown-arm study: with the tip in mm, a heavy elbow and ζ = 0.075, XZ
+    spans many decades and a rank test on W = (1 − γ²)I + XZ called γ = 1.1 γ_min optimal."""
+    import math
+
+    from flexarm_mj.design import ArmDesign, paper_spec
+    from flexarm_mj.model.params import seed_params
+
+    p = seed_params(hub1_inertia=0.0401, elbow_mass=1.2964, hub2_inertia=0.2832, payload_mass=0.6268,
+                    payload_inertia=0.00797, damping_ratio=0.0745)
+    d = ArmDesign(paper_spec(params=p, outputs="tip", tip_scale=982.94, gamma=None))
+    for th in (-90.0, -65.0):
+        r = d.synthesis(math.radians(th))
+        assert r.observer_form and abs(r.gamma / r.gamma_min - 1.1) < 1e-12

@@ -77,11 +77,24 @@ def _assignment(s):
     name, eq, value = s.partition("=")
     if not eq or not name.strip():
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {s!r}")
+    if name.strip() == "damping_model":  # the one named (not numeric) arm parameter
+        if value not in constants.DAMPING_MODELS:
+            raise argparse.ArgumentTypeError(f"damping_model must be one of {constants.DAMPING_MODELS}, got {value!r}")
+        return "damping_model", value
     try:
         v = float(value)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{name.strip()}: value must be a number, got {value!r}") from None
     return name.strip(), (int(v) if name.strip() == "n_modes" and v == int(v) else v)
+
+
+def _delta_n(text):
+    if text == "eq24":
+        return text
+    try:
+        return _number("--delta-n", 0.0, 1.0)(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"--delta-n must be a number in [0, 1] or eq24, got {text!r}") from None
 
 
 #: Relative tolerance below which a computed zero's imaginary part is rounding (a real zero).
@@ -178,7 +191,8 @@ def _design_spec(args, params=None):
         gamma = constants.PAPER_GAMMA
     kw = {} if params is None else {"params": params}
     return DesignSpec(outputs=getattr(args, "outputs", "both") or "both", weight=weight, gamma=gamma,
-                      linearization=getattr(args, "linearization", "rest") or "rest", **kw)
+                      linearization=getattr(args, "linearization", "rest") or "rest",
+                      tip_scale=getattr(args, "tip_scale", 1.0), joint_scale=getattr(args, "joint_scale", 1.0), **kw)
 
 
 def _run_spec(args, controller, params, plant_params):
@@ -195,7 +209,7 @@ def _run_spec(args, controller, params, plant_params):
 
 # ------------------------------------------------------------------------ subcommands
 def cmd_modes(args):
-    import numpy as np
+    from dataclasses import replace
 
     from flexarm_mj.model.arm import AssumedModesArm
     from flexarm_mj.model.beam import beam_frequencies
@@ -206,23 +220,29 @@ def cmd_modes(args):
     th = _deg_in_range(args.theta2, ref)
     th1, th2 = ref.configuration_at_theta2(th)
     beam = beam_frequencies(p.link1, max(3, args.n_modes)).tolist()
-    if args.plant == "mujoco":
-        from flexarm_mj.plants.mjcf import build_model, rest_frequencies
+    plants = {}  # name -> (what, ω_n rad/s, ζ)
+    if args.plant in ("all", "model"):
+        for n in sorted({1, args.n_modes}):
+            w, z = AssumedModesArm(replace(p, n_modes=n)).damped_modes(th2, th1)
+            plants[f"model{4 + 4 * n}"] = (f"assumed-modes arm, {n} mode(s) per link, damping {p.damping_model}", w, z)
+    if args.plant in ("all", "mujoco"):
+        from flexarm_mj.plants.mjcf import build_model, rest_damped_modes
 
-        m = build_model(p, args.segments)
-        q = np.zeros(m.nq)
-        q[m.joint("theta1").qposadr[0]], q[m.joint("theta2").qposadr[0]] = th1, th2
-        arm_w = rest_frequencies(m, q)[: 2 * max(args.n_modes, 2)].tolist()
-        what = f"MuJoCo arm, {args.segments} segments per link"
-    else:
-        arm_w = AssumedModesArm(p).natural_frequencies(th2, th1).tolist()
-        what = f"assumed-modes arm, {args.n_modes} mode(s) per link"
-    data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": arm_w, "theta2_deg": args.theta2,
-            "plant": args.plant, "n_modes": args.n_modes, "params": p.to_dict(), "version": __version__,
-            "provenance": _prov()}
-    text = (f"clamped-free beam (link 1): {', '.join(f'{w:.3f}' for w in beam)} rad/s\n"
-            f"{what} at θ2 = {args.theta2:g}°: {', '.join(f'{w:.3f}' for w in arm_w)} rad/s")
-    _emit(args, data, text)
+        w, z = rest_damped_modes(build_model(p, args.segments), th1, th2)
+        k = 2 * max(args.n_modes, 2)
+        plants["mujoco"] = (f"MuJoCo arm, {args.segments} segments per link, hinge damping (Kelvin-Voigt)", w[:k], z[:k])
+    main_name = next(iter(plants)) if args.plant == "mujoco" else f"model{4 + 4 * args.n_modes}"
+    data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": plants[main_name][1].tolist(),
+            "plants": {n: {"description": d, "omega_rad_s": w.tolist(), "damping_ratio": z.tolist()}
+                       for n, (d, w, z) in plants.items()},
+            "theta2_deg": args.theta2, "plant": args.plant, "n_modes": args.n_modes, "params": p.to_dict(),
+            "version": __version__, "provenance": _prov()}
+    lines = [f"clamped-free beam (link 1): {', '.join(f'{w:.3f}' for w in beam)} rad/s",
+             f"coupled arm at rest at θ2 = {args.theta2:g}°, ζ = {p.damping_ratio:g} ({p.damping_model} damping "
+             f"on the analytic models): ω_n rad/s (ζ)"]
+    lines += [f"  {n:8s} " + ", ".join(f"{wi:.3f} ({zi:.4f})" for wi, zi in zip(w, z)) + f"   [{d}]"
+              for n, (d, w, z) in plants.items()]
+    _emit(args, data, "\n".join(lines))
 
 
 def cmd_plant(args):
@@ -259,10 +279,17 @@ def cmd_design(args):
     grid = d.theta2_grid(args.grid)
     g = d.gamma_min_curve(grid)
     dist = d.distance_curve(grid)
-    sel = d.select_points(grid, delta_n=args.delta_n)
+    delta_n = d.delta_n_curve(grid) if args.delta_n == "eq24" else args.delta_n
+    try:
+        sel = d.select_points(grid, delta_n=delta_n, metric=args.distance)
+        points, why = np.degrees(sel.points).tolist(), None
+    except ParameterError as exc:  # Eq. 25 admits no design point: a result, not a usage error
+        points, why = None, str(exc)
     syn = d.designs()
     data = {"theta2_deg": np.degrees(grid).tolist(), "gamma_min": g.tolist(),
-            "distance_from_first": dist.tolist(), "design_points_deg": np.degrees(sel.points).tolist(),
+            "distance_from_first": dist.tolist(), "design_points_deg": points, "selection_error": why,
+            "distance": args.distance, "delta_n": (np.where(np.isfinite(delta_n), delta_n, None).tolist()
+                                                  if args.delta_n == "eq24" else args.delta_n),
             "paper_points_deg": np.degrees(d.points).tolist(),
             "controllers": [{"theta2_deg": math.degrees(p), "gamma": s.gamma, "gamma_min": s.gamma_min,
                              "F": s.F.tolist(), "L": s.L.tolist()} for p, s in zip(d.points, syn)],
@@ -273,8 +300,8 @@ def cmd_design(args):
         atomic_write_text(out / "design.json", json.dumps(_clean(data), indent=1, allow_nan=False))
     text = (f"γ_min over θ2 ∈ [{np.degrees(grid[0]):.1f}, {np.degrees(grid[-1]):.1f}]°: "
             f"{g.min():.3f} .. {g.max():.3f} (outputs {d.spec.outputs})\n"
-            f"design points by Eq. {'25' if args.delta_n else '20'}: "
-            f"{', '.join(f'{x:.1f}' for x in np.degrees(sel.points))} deg\n"
+            f"design points by Eq. {'25' if args.delta_n else '20'} ({args.distance} distance): "
+            + (f"{', '.join(f'{x:.1f}' for x in points)} deg\n" if points is not None else f"none: {why}\n")
             + "\n".join(f"K at {math.degrees(p):.1f}°: γ = {s.gamma:.3f} (γ_min {s.gamma_min:.3f}), "
                         f"‖F‖ = {np.linalg.norm(s.F):.3g}, ‖L‖ = {np.linalg.norm(s.L):.3g}"
                         for p, s in zip(d.points, syn)))
@@ -393,6 +420,28 @@ def cmd_sweep(args):
                   f"diverged {r['diverged']:4d}  errors {r['errors']:3d}  median {_mm(r['median_rms_tip_error_m'])}  "
                   f"p95 {_mm(r['p95_rms_tip_error_m'])}")
         print(f"wrote {out}/results.sqlite (the store), runs.csv, summary.csv, summary.json and plots")
+
+
+def cmd_claims(args):
+    from flexarm_mj.studies.claims import STATEMENTS, claims_sweep, load_claims_spec
+
+    intent = _intent(args)
+    spec = load_claims_spec(args.spec)  # validated before any work
+    out = _outdir(args.out, create=False)
+    rows = claims_sweep(spec, out, quick=args.quick, workers=args.workers, intent=intent,
+                        progress=not args.json and not args.quiet, log=None if args.quiet else _stderr)
+    ok = [r for r in rows if not r.get("exception")]
+    counts = {k: sum(bool(r.get(f"holds_{k}")) for r in ok) for k in STATEMENTS}
+    all_hold = [r["candidate"] for r in ok if r.get("n_hold") == len(STATEMENTS)]
+    if args.json:
+        print(json.dumps(_clean({"study": spec.name, "out": str(out), "version": __version__, "candidates": len(rows),
+                                 "errors": len(rows) - len(ok), "holds": counts, "all_hold": all_hold}),
+                         indent=1, allow_nan=False))
+    else:
+        for k, what in STATEMENTS.items():
+            print(f"{counts[k]:5d} of {len(ok)}  {what}")
+        print(f"all statements together: {len(all_hold)} of {len(ok)} candidates; "
+              f"wrote {out}/report.md, claims.csv and results.sqlite")
 
 
 def cmd_report(args):
@@ -514,6 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--linearization", choices=c.LINEARIZATIONS, default="rest",
                         help="design plants at rest at each θ2 (the paper's family) or linearised along the flexible "
                              "nominal motion (velocity, acceleration and deflection terms)")
+        sp.add_argument("--tip-scale", type=_number("--tip-scale", 1e-6, 1e6), default=1.0,
+                        help="W2 per metre of tip position, in [1e-6, 1e6]: 1 = tip in m, 1000 = in mm "
+                             "(γ_min depends on it)")
+        sp.add_argument("--joint-scale", type=_number("--joint-scale", 1e-6, 1e6), default=1.0,
+                        help="W2 per radian of joint angle, in [1e-6, 1e6]: 1 = rad, 57.3 = deg")
 
     def add_run(sp, plant_default, why):
         sp.add_argument("--plant", type=_plant, default=plant_default, help=f"{plant_help}; default {why}")
@@ -542,12 +596,15 @@ def build_parser() -> argparse.ArgumentParser:
                         help="modes per link of the model the flexible inverse is computed on (default: the "
                              "design model's, 1)")
 
-    sp = sub.add_parser("modes", help="beam and arm natural frequencies")
+    sp = sub.add_parser("modes", help="natural frequencies and damping ratios of every plant",
+                        description="Clamped-free beam frequencies, and the coupled arm's modes at rest "
+                                    "(natural frequency and damping ratio of each) on every plant.")
     sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=2, metavar="{1..4}",
                     help="assumed modes per link")
     sp.add_argument("--theta2", type=float, default=-65.0, help="elbow angle, deg (inside the path's range)")
-    sp.add_argument("--plant", choices=("model", "mujoco"), default="model",
-                    help="model: assumed modes; mujoco: the hinge chains")
+    sp.add_argument("--plant", choices=("all", "model", "mujoco"), default="all",
+                    help="all: the 8-state model, the --n-modes model and MuJoCo; model: assumed modes; "
+                         "mujoco: the hinge chains")
     sp.add_argument("--segments", type=int, choices=range(2, 101), default=c.DEFAULT_SEGMENTS, metavar="{2..100}",
                     help="MuJoCo segments per link")
     add_params(sp)
@@ -571,8 +628,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("design", help="γ_min and distance curves, design points, controllers")
     sp.add_argument("--grid", type=_number("--grid", 2, 10_000, integer=True), default=200,
                     help="θ2 grid points, in [2, 10000]")
-    sp.add_argument("--delta-n", type=_number("--delta-n", 0.0, 1.0), default=0.0,
-                    help="unmodelled-dynamics bound ‖Δ_N‖∞ (Eq. 25), in [0, 1]")
+    sp.add_argument("--delta-n", type=_delta_n, default=0.0,
+                    help="unmodelled-dynamics bound ‖Δ_N‖∞ of Eq. 25: a number in [0, 1], or eq24 to compute "
+                         "Eq. 24 against the 12-state model at every grid point")
+    sp.add_argument("--distance", choices=("ncf", "gap", "nugap"), default="ncf",
+                    help="distance the design points are marched with: Eq. 20's ‖[ΔN, ΔM]‖∞, the gap metric "
+                         "or the ν-gap")
     sp.add_argument("--out", default=None, help="folder to save design.json in")
     add_design(sp)
     add_params(sp)
@@ -623,6 +684,20 @@ def build_parser() -> argparse.ArgumentParser:
     add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_sweep)
+
+    sp = sub.add_parser("claims", help="the unknown-arm study: which arms make the paper's statements true (resumable)",
+                        description="Evaluate the paper's checkable statements (Figs. 2a, 2b, 3, 4, 6) on candidate "
+                                    "arms drawn from a box of the unknowns (hubs, motor, payload, damping, output "
+                                    "units, duration); see flexarm_mj.studies.claims.")
+    sp.add_argument("spec", help="claims spec (TOML), e.g. scripts/studies/unknown_arm.toml")
+    sp.add_argument("--out", required=True, help="results folder")
+    sp.add_argument("--quick", action="store_true", help="the spec's quick_samples candidates on coarse θ2 grids")
+    sp.add_argument("--workers", type=_number("--workers", 1, 256, integer=True), default=2,
+                    help="local worker processes (1: serial, no Dask)")
+    add_intent(sp)
+    add_quiet(sp)
+    add_json(sp)
+    sp.set_defaults(func=cmd_claims)
 
     sp = sub.add_parser("report", help="rewrite a results folder's tables, report and figures from its store alone")
     sp.add_argument("folder", help="a folder written by flexarm sweep or flexarm reproduce")

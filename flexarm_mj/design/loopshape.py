@@ -20,10 +20,17 @@ from flexarm_mj.progress import progress
 from flexarm_mj.robust import NCFSynthesis, coprime_distance, gamma_min, ncf_synthesis, shape_plant
 from flexarm_mj.robust.design_points import DesignPointSelection, select_design_points
 from flexarm_mj.robust.ncf import shape_matrices
+from flexarm_mj.robust.norms import ncf_additive_perturbation
 from flexarm_mj.scheduling.domain import SchedulingDomain
 
 __all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight", "ArmDesign",
            "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS"]
+
+#: Modes per link of the evaluation model Eq. 24 measures the design model against.
+EVALUATION_MODES = 2
+
+#: Allowed output unit scales of W2 (DesignSpec.tip_scale / joint_scale).
+OUTPUT_SCALE_RANGE = (1e-6, 1e6)
 
 #: Design points this close (deg) outside the θ2 range snap to its end.
 SNAP_DEG = 0.5
@@ -92,13 +99,21 @@ def weight_ss(name: str = "seed", n_inputs: int = 2) -> control.StateSpace:
     return control.append(*([w] * n_inputs))
 
 
-def output_weight(name: str, outputs: str) -> np.ndarray | None:
-    """Static postcompensator W2 for the weight's outputs (None: identity)."""
-    w = WEIGHTS[name][1]
-    if w is None:
-        return None
+def output_weight(name: str, outputs: str, tip_scale: float = 1.0, joint_scale: float = 1.0) -> np.ndarray | None:
+    """Static postcompensator W2 = diag(weight · unit scale) on the design's outputs
+    (None: identity).
+
+    The weight's output weights (``WEIGHTS``, on [X_p, Y_p, θ1, θ2]) multiply the unit
+    scales: ``tip_scale`` per metre of tip position (1: the tip in m, 1000: in mm) and
+    ``joint_scale`` per radian (1: rad, 180/π: deg). γ_min depends on them: the NCF
+    problem is not invariant to output scaling (README, "Output units decide γ_min").
+    """
+    w = np.ones(4) if WEIGHTS[name][1] is None else np.asarray(WEIGHTS[name][1], dtype=float)
+    w = w * np.array([tip_scale, tip_scale, joint_scale, joint_scale], dtype=float)
     idx = {"tip": [0, 1], "joints": [2, 3], "both": [0, 1, 2, 3]}[outputs]
-    return np.diag(np.asarray(w, dtype=float)[idx])
+    if np.all(w[idx] == 1.0):
+        return None
+    return np.diag(w[idx])
 
 
 @dataclass(frozen=True)
@@ -117,6 +132,9 @@ class DesignSpec:
             seed weight.
         factor: γ/γ_min when gamma is None.
         line: the reference tip line.
+        tip_scale: W2's factor on the tip outputs, 1/m: 1 measures the tip in metres (the
+            default), 1000 in millimetres. joint_scale: on the joint outputs, 1/rad (1: rad).
+            Part of W2 (:func:`output_weight`), so of γ_min, the margins and the controllers.
         linearization: "rest" (the frozen plants at rest at each θ2: the paper's family)
             or "motion" (linearised along the flexible nominal motion of the design model,
             the stable inverse of :mod:`flexarm_mj.model.inversion`, at the time the tip
@@ -131,8 +149,16 @@ class DesignSpec:
     factor: float = 1.1
     line: TipLine = field(default_factory=TipLine)
     linearization: str = "rest"
+    tip_scale: float = 1.0
+    joint_scale: float = 1.0
 
     def __post_init__(self):
+        for name in ("tip_scale", "joint_scale"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not OUTPUT_SCALE_RANGE[0] <= v <= OUTPUT_SCALE_RANGE[1]:
+                raise ParameterError(f"DesignSpec.{name} must be a number in [{OUTPUT_SCALE_RANGE[0]:g}, "
+                                     f"{OUTPUT_SCALE_RANGE[1]:g}] (W2 per unit of output), got {v!r}")
+            object.__setattr__(self, name, float(v))
         if self.linearization not in LINEARIZATIONS:
             raise ParameterError(f"DesignSpec.linearization must be one of {LINEARIZATIONS}, "
                                  f"got {self.linearization!r}")
@@ -170,7 +196,7 @@ class ArmDesign:
         self.arm = AssumedModesArm(self.spec.params)
         self.ref = ReferenceMotion(self.spec.params, self.spec.line)
         self.W1 = weight_ss(self.spec.weight)
-        self.W2 = output_weight(self.spec.weight, self.spec.outputs)
+        self.W2 = output_weight(self.spec.weight, self.spec.outputs, self.spec.tip_scale, self.spec.joint_scale)
         #: (A_w, B_w, C_w, D_w) of W1 as arrays, for the runtime controller and the certificates.
         self.W1_matrices = tuple(np.asarray(m, dtype=float) for m in (self.W1.A, self.W1.B, self.W1.C, self.W1.D))
         lo, hi = self.ref.theta2_range
@@ -239,9 +265,27 @@ class ArmDesign:
         return np.array([coprime_distance(ref, self.shaped(float(t)))
                          for t in progress(grid, "distance curve (Fig. 4)", unit="θ2")])
 
-    def select_points(self, grid, delta_n: float = 0.0) -> DesignPointSelection:
-        """Design points by Eq. 20 (delta_n = 0) or Eq. 25 on a θ2 grid (rad)."""
-        return select_design_points(self.shaped, grid, delta_n=delta_n)
+    def select_points(self, grid, delta_n=0.0, metric: str = "ncf") -> DesignPointSelection:
+        """Design points on a θ2 grid (rad) by Eq. 20 (delta_n = 0) or Eq. 25 (delta_n: a
+        bound, or :meth:`delta_n_curve` on the same grid), marching with Eq. 20's distance
+        or, ``metric`` = "gap" / "nugap", with the gap or the ν-gap."""
+        return select_design_points(self.shaped, grid, delta_n=delta_n, metric=metric)
+
+    @cached_property
+    def evaluation_design(self) -> "ArmDesign":
+        """The same design on the evaluation model (2 modes per link: the paper's 12-state
+        model), whose shaped plants Eq. 24 compares with this design's."""
+        return ArmDesign(replace(self.spec, params=replace(self.spec.params, n_modes=EVALUATION_MODES)))
+
+    def delta_n(self, theta2: float) -> float:
+        """Eq. 24 at θ2 (rad): ‖Δ_N‖∞ = ‖M_s(G_s,12 − G_s)‖∞, M_s the normalized left
+        denominator of this design's shaped plant, G_s,12 the 12-state model's shaped with the
+        same W1, W2 (:func:`flexarm_mj.robust.norms.ncf_additive_perturbation`)."""
+        return ncf_additive_perturbation(self.shaped(theta2), self.evaluation_design.shaped(theta2))
+
+    def delta_n_curve(self, grid) -> np.ndarray:
+        """:meth:`delta_n` over θ2 values (rad), shape (G,)."""
+        return np.array([self.delta_n(float(t)) for t in progress(grid, "Eq. 24 ‖Δ_N‖∞", unit="θ2")])
 
     def theta2_grid(self, n: int = 200) -> np.ndarray:
         """n equally spaced θ2 (rad) over the path's monotone range (the plant family's,

@@ -61,15 +61,19 @@ class AssumedModesArm:
         self.i_eta1 = slice(2, 2 + n)
         self.i_eta2 = slice(2 + n, 2 + 2 * n)
 
-        # Stiffness and modal damping (ζ on each clamped-free mode: d = 2 ζ ω ρ l).
+        # Stiffness and damping: ζ on each clamped-free mode (d = 2 ζ ω ρ l, "modal"), or
+        # Kelvin-Voigt D = (2 ζ / ω_1) K per link ("stiffness", the MuJoCo plant's law).
         K = np.zeros((nq, nq))
         K[self.i_eta1, self.i_eta1] = m1.stiffness
         K[self.i_eta2, self.i_eta2] = m2.stiffness
         self.K = K
         D = np.zeros((nq, nq))
         z = params.damping_ratio
-        D[self.i_eta1, self.i_eta1] = np.diag(2 * z * m1.omega * m1.rho * m1.length)
-        D[self.i_eta2, self.i_eta2] = np.diag(2 * z * m2.omega * m2.rho * m2.length)
+        for sl, md in ((self.i_eta1, m1), (self.i_eta2, m2)):
+            if params.damping_model == "stiffness":
+                D[sl, sl] = 2 * z / md.omega[0] * md.stiffness
+            else:
+                D[sl, sl] = np.diag(2 * z * md.omega * md.rho * md.length)
         self.D = D
         self.KD = np.hstack([K, D])  # (nq, 2 nq), for the state matrix [−M⁻¹K, −M⁻¹D]
         # Joint torques do work on θ1 and θ2 only (the elbow stator sits on link 1's tip).
@@ -366,3 +370,26 @@ class AssumedModesArm:
         # hub inertia is huge (np.linalg.eigvals of M⁻¹K is not).
         w2 = sla.eigh(self.K, self.mass_matrix(q), eigvals_only=True)[2:]
         return np.sqrt(np.clip(w2, 0.0, None))
+
+    def damped_modes(self, theta2: float, theta1: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Coupled-arm modes at rest at (θ1, θ2) with the damping: (ω_n rad/s, ζ), each
+        shape (2n,), ascending in ω_n (:func:`damped_modes`)."""
+        q = np.zeros(self.nq)
+        q[0], q[1] = theta1, theta2
+        return damped_modes(self.mass_matrix(q), self.K, self.D)
+
+
+def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Natural frequencies ω_n (rad/s) and damping ratios ζ of M q̈ + D q̇ + K q = 0, from
+    the eigenvalues λ = −ζ ω_n ± j ω_n √(1 − ζ²) of its first-order form; the rigid-body
+    (zero) modes dropped, one entry per oscillatory pair (overdamped modes give ζ ≥ 1),
+    ascending in ω_n. M, K, D: (n, n)."""
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, D)]])
+    lam = np.linalg.eigvals(A)
+    scale = max(1.0, np.max(np.abs(lam)))
+    lam = lam[(np.abs(lam) > 1e-7 * scale) & (lam.imag >= 0)]
+    wn = np.abs(lam)
+    zeta = -lam.real / wn
+    order = np.argsort(wn)
+    return wn[order], zeta[order]

@@ -10,6 +10,7 @@ import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 
+from flexarm_mj.constants import DAMPING_MODELS
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
@@ -81,8 +82,15 @@ class ArmParams:
             root frame (θ1 + α1 + θ2), kg m².
         payload_mass: m_p at link 2's tip, kg.
         payload_inertia: J_p at link 2's tip, rotating with link 2's tip frame, kg m².
-        damping_ratio: ζ, modal damping ratio of every flexible coordinate, dimensionless,
-            in [0, 1).
+        damping_ratio: ζ, dimensionless, in [0, 1): the damping of each clamped-free link's
+            first mode.
+        damping_model: how ζ extends to the other modes (constants.DAMPING_MODELS):
+            "modal" (default; the paper's Sec. V assumption): ζ on every clamped-free
+            coordinate, d_i = 2 ζ ω_i ρ l; "stiffness" (Kelvin-Voigt): D = β K with
+            β = 2 ζ / ω_1, so clamped-free mode i gets ζ ω_i / ω_1. The MuJoCo plant's
+            hinge damping β k is the discretised Kelvin-Voigt law whatever this says (a
+            diagonal hinge damping cannot make every mode's ζ equal), so "stiffness" is the
+            model that gives the analytic and the MuJoCo plants the same modal damping.
         n_modes: assumed clamped-free modes per link, 1..MAX_MODES.
     """
 
@@ -96,6 +104,7 @@ class ArmParams:
     payload_inertia: float = 0.0
     damping_ratio: float = 0.02
     n_modes: int = 1
+    damping_model: str = "modal"
 
     def __post_init__(self) -> None:
         for name in ("link1", "link2"):
@@ -106,6 +115,8 @@ class ArmParams:
             _check_nonnegative(self, name)
         if self.damping_ratio >= 1.0:
             raise ParameterError(f"ArmParams.damping_ratio must be in [0, 1), got {self.damping_ratio!r}")
+        if self.damping_model not in DAMPING_MODELS:
+            raise ParameterError(f"ArmParams.damping_model must be one of {DAMPING_MODELS}, got {self.damping_model!r}")
         n = self.n_modes
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_MODES:
             raise ParameterError(f"ArmParams.n_modes must be an integer in 1..{MAX_MODES}, got {n!r}")
@@ -123,6 +134,8 @@ class ArmParams:
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "damping_model" and v == "modal":
+                continue  # the default is left out: records made before the option keep their keys
             out[f.name] = {g.name: getattr(v, g.name) for g in fields(v)} if isinstance(v, LinkParams) else v
         return out
 
@@ -169,7 +182,7 @@ class ArmParams:
 
 #: Scalar fields of ArmParams settable by name (the links are set as link1.NAME, link2.NAME).
 ARM_FIELDS = ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia", "payload_mass", "payload_inertia",
-              "damping_ratio", "n_modes")
+              "damping_ratio", "n_modes", "damping_model")
 #: Fields of each LinkParams.
 LINK_FIELDS = ("length", "EI", "rho", "area")
 

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 __all__ = ["coincident", "fig_error_torque", "loop_gain_data", "fig_loop_gains", "fig_gamma_min", "fig_distance",
-           "fig_tracking", "fig_frozen", "fig_gain_rates"]
+           "fig_tracking", "fig_frozen", "fig_gain_rates", "fig_output_scaling", "fig_distance_spectra", "fig_delta_n"]
 
 
 def _save(fig, path) -> Path:
@@ -214,4 +214,70 @@ def fig_gain_rates(profile: dict, path):
         ax.set_ylabel(lab)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def fig_output_scaling(rows: list[dict], path):
+    """γ_min along the path (band: min..max) and the frozen NCF margins of the paper's law
+    and of naive interpolation at its worst θ2, against the tip unit scale of W2, one line
+    per output set (rows of flexarm_mj.analysis.paper_audit.output_scaling_rows)."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for i, out in enumerate(dict.fromkeys(r["outputs"] for r in rows)):
+        sel = sorted((r for r in rows if r["outputs"] == out), key=lambda r: r["tip_scale"])
+        x = [r["tip_scale"] for r in sel]
+        a.fill_between(x, [r["gamma_min_min"] for r in sel], [r["gamma_min_max"] for r in sel], color=f"C{i}",
+                       alpha=0.3)
+        a.plot(x, [r["gamma_min_max"] for r in sel], "o-", color=f"C{i}", label=f"outputs {out}: max over θ2")
+        b.plot(x, [np.nan if r["margin_scheduled"] is None else r["margin_scheduled"] for r in sel], "o-",
+               color=f"C{i}", label=f"{out}: paper's law (gaps: law not built)")
+        b.plot(x, [r["margin_naive"] for r in sel], "s--", color=f"C{i}", label=f"{out}: naive")
+        b.plot(x, [r["design_margin"] for r in sel], ":", color=f"C{i}", label=f"{out}: 1/γ at the points")
+    a.axhline(4.6, color="k", lw=0.8, ls=":", label="γ = 4.6 (paper)")
+    for ax in (a, b):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("tip scale of W2, 1/m (1: metres, 1000: millimetres)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    a.set_ylabel("γ_min of the shaped plant (W_s)")
+    b.set_ylabel("frozen NCF margin at the law's worst θ2")
+    a.set_title("γ_min depends on the output units")
+    b.set_title("margins, same θ2 (γ = 1.1 γ_min)")
+    return _save(fig, path)
+
+
+def fig_distance_spectra(spectra: list[dict], path):
+    """Pointwise chordal distance κ(ω) (solid; its sup is the ν-gap) and σ̄([ΔN, ΔM](jω))
+    (dashed; its sup is Eq. 20's distance) from the −90° shaped plant, one panel per
+    output set (data of flexarm_mj.analysis.paper_audit.distance_spectra)."""
+    fig, axes = plt.subplots(1, len(spectra), figsize=(5.2 * len(spectra), 3.8), squeeze=False)
+    for ax, sp in zip(axes[0], spectra):
+        w = sp["omega_rad_s"]
+        for i, (th, c) in enumerate(sp["curves"].items()):
+            ax.semilogx(w, c["chordal"], color=f"C{i}", label=f"κ, θ2 = {th}°")
+            ax.semilogx(w, c["eq20"], "--", color=f"C{i}", label=f"Eq. 20 pointwise, {th}°")
+        ax.set_xlabel("ω (rad/s)")
+        ax.set_ylabel(f"distance from θ2 = {sp['ref_deg']:g}°")
+        ax.set_title(f"outputs {sp['outputs']}, weight {sp['weight']}")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def fig_delta_n(reports: list[dict], path):
+    """Eq. 24's ‖Δ_N‖∞ along θ2 against ε_max (Eq. 25 needs ‖Δ_N‖∞ < ε_max), one line per
+    design (data of flexarm_mj.analysis.paper_audit.delta_n_rows; unbounded ones are named
+    in the legend, not drawn)."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for i, r in enumerate(reports):
+        tag = f"{r['weight']}, outputs {r['outputs']}"
+        if r["unbounded"]:
+            ax.plot([], [], color=f"C{i}", label=f"‖Δ_N‖∞, {tag}: unbounded (pole at ω = 0)")
+        else:
+            ax.semilogy(r["theta2_deg"], r["delta_n"], color=f"C{i}", label=f"‖Δ_N‖∞, {tag}")
+        ax.semilogy(r["theta2_deg"], r["epsilon_max"], ":", color=f"C{i}", label=f"ε_max, {tag}")
+    ax.set_xlabel("θ2 (deg)")
+    ax.set_ylabel("Eq. 24 vs ε_max")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
     return _save(fig, path)

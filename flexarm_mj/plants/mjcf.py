@@ -199,6 +199,18 @@ def rest_frequencies(model: mujoco.MjModel, qpos=None) -> np.ndarray:
     return np.sqrt(w2[w2 > 1e-9 * max(1.0, w2.max())])
 
 
+def rest_damped_modes(model: mujoco.MjModel, theta1: float = 0.0, theta2: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Coupled modes of a compiled hinge-chain model at rest with the joints at (θ1, θ2)
+    rad and straight links, with its joint damping: (ω_n rad/s, ζ), ascending; rigid-body
+    modes dropped (:func:`flexarm_mj.model.arm.damped_modes`)."""
+    from flexarm_mj.model.arm import damped_modes
+
+    data = mujoco.MjData(model)
+    data.qpos[model.joint("theta1").qposadr[0]] = theta1
+    data.qpos[model.joint("theta2").qposadr[0]] = theta2
+    return damped_modes(*joint_space_matrices(model, data))
+
+
 #: The fixed camera of the scene: straight down over the workspace (the arm moves in the
 #: x-y plane, the reference line runs from (1, −1) to (1.9, 0)).
 CAMERA_POS = (0.9, -0.25, 3.3)

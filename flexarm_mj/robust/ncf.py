@@ -18,7 +18,8 @@ from flexarm_mj.errors import NumericalError, ParameterError
 from flexarm_mj.robust.linalg import spd_sqrt
 
 __all__ = ["RiccatiError", "left_ncf", "right_ncf", "normalized_coprime_factors",
-           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati", "shape_plant", "shape_matrices"]
+           "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati", "shape_plant", "shape_matrices",
+           "shaped_abcd"]
 
 
 class RiccatiError(NumericalError):
@@ -80,27 +81,26 @@ def _care(a, b, q, r, s=None, name=""):
 
 
 def shape_plant(G, W1=None, W2=None) -> control.StateSpace:
-    """Gs = W2 G W1 with a fixed state order [G's states, W1's, W2's] (strictly proper G).
+    """Gs = W2 G W1 with a fixed state order [G's states, W1's, W2's]; G may have a
+    feedthrough D (then Gs has D2 D D1).
 
     python-control's series products do not promise a state order; the scheduling law
     needs one, since it interpolates gains across plants in shared coordinates.
     """
     A, B, C, D = _abcd(G)
-    if np.any(D):
-        raise ParameterError("shape_plant needs a strictly proper plant G (D = 0)")
     m, p = B.shape[1], C.shape[0]
     w1 = _abcd(_static(np.eye(m)) if W1 is None else W1)
     w2 = _abcd(_static(np.eye(p)) if W2 is None else W2)
-    As, Bs, Cs = shape_matrices((A, B, C), w1, w2)
-    return control.ss(As, Bs, Cs, np.zeros((Cs.shape[0], Bs.shape[1])))
+    return control.ss(*shaped_abcd((A, B, C, D), w1, w2))
 
 
-def shape_matrices(plant, W1, W2=None):
-    """(A, B, C) of W2 G W1 as arrays, states [G's, W1's, W2's], for a strictly proper
-    G = (A, B, C) and weights W1, W2 given as (A, B, C, D) arrays (W2 may be a static
-    (p, p) matrix or None: identity). The one implementation behind :func:`shape_plant`
-    and the per-tick shaped plant of the scheduler."""
-    A, B, C = plant
+def shaped_abcd(plant, W1, W2=None):
+    """(A, B, C, D) of W2 G W1 as arrays, states [G's, W1's, W2's], for G = (A, B, C, D)
+    and weights W1, W2 given as (A, B, C, D) arrays (W2 may be a static (p, p) matrix or
+    None: identity). u -> W1 -> G -> W2:
+    x1' = A1 x1 + B1 u, v = C1 x1 + D1 u; x' = A x + B v, y = C x + D v; x2' = A2 x2 + B2 y.
+    """
+    A, B, C, D = plant
     A1, B1, C1, D1 = W1
     if W2 is None:
         W2 = np.eye(C.shape[0])
@@ -108,17 +108,24 @@ def shape_matrices(plant, W1, W2=None):
         W2 = (np.zeros((0, 0)), np.zeros((0, W2.shape[1])), np.zeros((W2.shape[0], 0)), W2)
     A2, B2, C2, D2 = W2
     n, n1, n2 = A.shape[0], A1.shape[0], A2.shape[0]
-    # u -> W1 -> G -> W2: x' = A x + B (C1 x1 + D1 u), x1' = A1 x1 + B1 u, x2' = A2 x2 + B2 C x.
     As = np.zeros((n + n1 + n2, n + n1 + n2))
     As[:n, :n] = A
     As[:n, n:n + n1] = B @ C1
     As[n:n + n1, n:n + n1] = A1
     if n2:
         As[n + n1:, :n] = B2 @ C
+        As[n + n1:, n:n + n1] = B2 @ D @ C1
         As[n + n1:, n + n1:] = A2
-    Bs = np.vstack([B @ D1, B1, np.zeros((n2, B1.shape[1]))])
-    Cs = np.hstack([D2 @ C, np.zeros((D2.shape[0], n1)), C2])
-    return As, Bs, Cs
+    Bs = np.vstack([B @ D1, B1, B2 @ D @ D1])
+    Cs = np.hstack([D2 @ C, D2 @ D @ C1, C2])
+    return As, Bs, Cs, D2 @ D @ D1
+
+
+def shape_matrices(plant, W1, W2=None):
+    """(A, B, C) of W2 G W1 for a strictly proper G = (A, B, C): :func:`shaped_abcd`
+    without the (zero) feedthrough, for the per-tick shaped plant of the scheduler."""
+    A, B, C = plant
+    return shaped_abcd((A, B, C, np.zeros((C.shape[0], B.shape[1]))), W1, W2)[:3]
 
 
 def ncf_riccati(G):
@@ -201,12 +208,14 @@ def gamma_min(G) -> float:
 class NCFSynthesis:
     """Result of :func:`ncf_synthesis` (cf. RobustAndOptimalControl.jl's glover_mcfarlane).
 
-    Sign convention: δu = F x̂,  x̂' = A x̂ + B δu + L(C x̂ − δy)  with A + BF, A + LC
-    Hurwitz (Eq. 17); K∞ and K map δy to δu in *positive* feedback.
+    Sign convention: for a strictly proper shaped plant, δu = F x̂,
+    x̂' = A x̂ + B δu + L(C x̂ − δy) with A + BF, A + LC Hurwitz (Eq. 17); K∞ and K map δy
+    to δu in *positive* feedback.
 
     Attributes:
-        A, B, C: the shaped plant's matrices, (n, n), (n, m), (p, n).
-        F: state-feedback gain, (m, n).  L: observer gain, (n, p).
+        A, B, C, D: the shaped plant's matrices, (n, n), (n, m), (p, n), (p, m).
+        F: state-feedback gain −S⁻¹(DᵀC + BᵀX), (m, n).  L: observer gain γ²W⁻ᵀZCᵀ, (n, p);
+            None for the optimal controller (γ = γ_min), which has no observer form.
         X, Z: control and filter Riccati solutions of Eq. 16, (n, n).
         gamma: the γ used; gamma_min: the optimum; epsilon_max = 1/gamma_min.
         shaped: Gs = W2 G W1, states [G, W1, W2] (:func:`shape_plant`).  K_inf: controller for Gs.  K = W1 K∞ W2: for G.
@@ -216,8 +225,9 @@ class NCFSynthesis:
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
+    D: np.ndarray
     F: np.ndarray
-    L: np.ndarray
+    L: np.ndarray | None
     X: np.ndarray
     Z: np.ndarray
     gamma: float
@@ -236,43 +246,86 @@ class NCFSynthesis:
     def epsilon(self) -> float:
         return 1.0 / self.gamma
 
+    @property
+    def observer_form(self) -> bool:
+        """True when the controller is the observer of Eq. 17 (D = 0 and γ > γ_min), the
+        form the scheduling laws interpolate."""
+        return self.L is not None and not np.any(self.D)
+
+
+def _descriptor_to_ss(E, A, B, C, D, rtol: float = 1e-9):
+    """A proper descriptor system E ξ' = A ξ + B y, u = C ξ + D y as (A, B, C, D):
+    singular directions of E (the optimal controller's, where W = (1 − γ²)I + XZ loses rank)
+    are algebraic equations, eliminated (their A block must be invertible: no impulsive modes)."""
+    U, s, Vt = np.linalg.svd(E)
+    r = int(np.sum(s > rtol * s[0]))
+    At, Bt, Ct = U.T @ A @ Vt.T, U.T @ B, C @ Vt.T
+    A11, B1, C1 = At[:r, :r], Bt[:r], Ct[:, :r]
+    if r < E.shape[0]:
+        A12, A21, A22 = At[:r, r:], At[r:, :r], At[r:, r:]
+        try:
+            X21, XB = np.linalg.solve(A22, A21), np.linalg.solve(A22, Bt[r:])
+        except np.linalg.LinAlgError:
+            raise NumericalError("the optimal NCF controller's descriptor form is impulsive "
+                                 "(its algebraic block is singular)") from None
+        A11, B1 = A11 - A12 @ X21, B1 - A12 @ XB
+        C1, D = C1 - Ct[:, r:] @ X21, D - Ct[:, r:] @ XB
+    Sinv = 1.0 / s[:r]
+    return Sinv[:, None] * A11, Sinv[:, None] * B1, C1, D
+
 
 def ncf_synthesis(G, W1=None, W2=None, gamma: float | None = None, factor: float = 1.1) -> NCFSynthesis:
-    """Glover–McFarlane loop-shaping design with the explicit central controller (Eqs. 14-17).
+    """Glover–McFarlane loop-shaping design with the explicit central controller (Eqs. 14-17),
+    for shaped plants with or without feedthrough.
+
+    With S = I + DᵀD, X, Z of :func:`ncf_riccati`, F = −S⁻¹(DᵀC + BᵀX) and
+    W = (1 − γ²)I + XZ, the central controller (McFarlane & Glover, IEEE TAC 37(6), 1992;
+    Skogestad & Postlethwaite Eq. 9.87), in positive feedback, is the descriptor system
+        Wᵀ ξ' = (Wᵀ(A + BF) + γ² Z Cᵀ(C + DF)) ξ + γ² Z Cᵀ y,   u = −BᵀX ξ − Dᵀ y
+    (ξ the negated state of the textbook's form): for γ > γ_min, K∞ = [A + BF + L(C + DF),
+    −L; −BᵀX, −Dᵀ] with L = γ² W⁻ᵀ Z Cᵀ, which for D = 0 is Eq. 17's observer; for
+    γ = γ_min (``factor=1``) W is singular and the optimal controller has fewer states, as
+    SLICOT's SB10ID returns it.
 
     Args:
-        G: plant, StateSpace (p outputs, m inputs).
+        G: plant, StateSpace (p outputs, m inputs); a feedthrough D is allowed.
         W1: precompensator (m × m), W2: postcompensator (p × p); identity when None.
-        gamma: absolute γ (the paper uses 4.6); must exceed γ_min of Gs = W2 G W1.
-        factor: γ = factor · γ_min when gamma is None; must be > 1.
+        gamma: absolute γ (the paper uses 4.6); must be ≥ γ_min of Gs = W2 G W1.
+        factor: γ = factor · γ_min when gamma is None; ≥ 1 (1: the optimal controller).
     Returns:
-        NCFSynthesis; K∞ = [A + BF + LC, −L; F, 0] (positive feedback), K = W1 K∞ W2.
+        NCFSynthesis; K = W1 K∞ W2.
     Raises:
-        ValueError: γ ≤ γ_min (the message gives γ_min), factor ≤ 1, or Gs not strictly
-            proper (the observer form of Eq. 17 needs D = 0).
+        ParameterError: γ < γ_min (the message gives γ_min) or factor < 1.
         RiccatiError: a Riccati equation has no stabilizing solution (it says which).
     """
     G = control.ss(G)
     W1 = _static(np.eye(G.ninputs)) if W1 is None else _as_ss(W1)
     W2 = _static(np.eye(G.noutputs)) if W2 is None else _as_ss(W2)
-    if np.any(np.asarray(G.D)):
-        raise ParameterError("ncf_synthesis needs a strictly proper plant (D = 0) for the "
-                         "observer form of Eq. 17; got a nonzero D")
     Gs = shape_plant(G, W1, W2)
-    A, B, C, _ = _abcd(Gs)
+    A, B, C, D = _abcd(Gs)
     X, Z = ncf_riccati(Gs)
-    gmin = float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)))
+    gmin = float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0))) if X.size else 1.0
     if gamma is None:
-        if not factor > 1.0:
-            raise ParameterError(f"factor must be > 1 (γ = factor·γ_min), got {factor!r}")
+        if not factor >= 1.0:
+            raise ParameterError(f"factor must be >= 1 (γ = factor·γ_min; 1 gives the optimal "
+                                 f"controller), got {factor!r}")
         gamma = factor * gmin
-    elif not gamma > gmin:
-        raise ParameterError(f"gamma = {gamma:.6g} must exceed gamma_min = {gmin:.6g} of the shaped plant")
+    elif not gamma >= gmin:
+        raise ParameterError(f"gamma = {gamma:.6g} must be at least gamma_min = {gmin:.6g} of the shaped plant")
     n = A.shape[0]
-    F = -B.T @ X
-    W = (1.0 - gamma**2) * np.eye(n) + X @ Z  # W = I + (XZ − γ²I), Eq. 15
-    L = gamma**2 * np.linalg.solve(W.T, Z @ C.T)
-    K_inf = control.ss(A + B @ F + L @ C, -L, F, np.zeros((F.shape[0], L.shape[1])))
+    S = np.eye(D.shape[1]) + D.T @ D
+    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
+    W = (1.0 - gamma**2) * np.eye(n) + X @ Z  # Eq. 15
+    ZC = gamma**2 * Z @ C.T
+    optimal = gamma <= gmin * (1.0 + 1e-9)  # W = (1 − γ²)I + XZ singular: no observer form
+    if optimal:
+        L = None
+        Ak, Bk, Ck, Dk = _descriptor_to_ss(W.T, W.T @ (A + B @ F) + ZC @ (C + D @ F), -ZC,
+                                           -B.T @ X, -D.T)
+    else:
+        L = np.linalg.solve(W.T, ZC)
+        Ak, Bk, Ck, Dk = A + B @ F + L @ (C + D @ F), -L, -B.T @ X, -D.T
+    K_inf = control.ss(Ak, Bk, Ck, Dk)
     K = control.ss(W1 * K_inf * W2)
-    return NCFSynthesis(A=A, B=B, C=C, F=F, L=L, X=X, Z=Z, gamma=float(gamma), gamma_min=gmin,
+    return NCFSynthesis(A=A, B=B, C=C, D=D, F=F, L=L, X=X, Z=Z, gamma=float(gamma), gamma_min=gmin,
                         shaped=Gs, K_inf=K_inf, K=K, W1=W1, W2=W2)

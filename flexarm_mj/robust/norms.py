@@ -7,6 +7,8 @@ Methods and tolerances:
 - ``gap_metric``: exact state-space method: each directed gap is a two-block Nehari problem
   solved by bisection on γ (Georgiou & Smith 1990), each step one Riccati equation (spectral
   factor) and one Hankel norm; absolute tolerance ``tol`` (default 1e-6) on the gap.
+- ``ncf_additive_perturbation``: ‖Δ_N‖∞ = ‖M(G_true − G_nominal)‖∞ of Eq. 24 on the
+  frequency axis, refined like the ν-gap.
 - ``nu_gap``: pointwise chordal distance on a frequency grid (Vinnicombe 1993) with the
   winding-number condition; the grid holds the systems' modal frequencies and the peak is
   refined by bounded scalar search, relative accuracy about 1e-6 on the sup.
@@ -23,7 +25,9 @@ from flexarm_mj.errors import ParameterError
 from flexarm_mj.robust.ncf import _abcd, _as_ss, _care, left_ncf, right_ncf
 
 __all__ = ["hinf_norm", "hankel_norm", "epsilon_max_hankel", "closed_loop_four_block",
-           "ncf_margin", "coprime_distance", "gap_metric", "directed_gap", "nu_gap"]
+           "ncf_margin", "coprime_distance", "gap_metric", "directed_gap", "nu_gap",
+           "ncf_additive_perturbation", "DISTANCES", "plant_distance", "chordal_distance",
+           "coprime_distance_response"]
 
 
 def hinf_norm(sys, tol: float = 1e-8) -> float:
@@ -68,22 +72,28 @@ def closed_loop_four_block(P, K, sign: int = +1):
     sign = +1: positive feedback u = K y (this package, Eq. 10 of the paper);
     sign = −1: negative feedback u = −K y (MATLAB's ncfmargin). Inputs: [d_y, d_u] (output
     and input disturbances), outputs: [y, v] (plant output and controller output).
-    P must be strictly proper.
+    P may have a feedthrough D_p when I − D_p D_k' is invertible (a well-posed loop).
     """
     if sign not in (1, -1):
         raise ParameterError(f"sign must be +1 (positive feedback) or -1 (negative feedback), got {sign!r}")
     Ap, Bp, Cp, Dp = _abcd(P)
     Ak, Bk, Ck, Dk = _abcd(K)
-    Ck, Dk, Bk = sign * Ck, sign * Dk, Bk
-    if np.any(Dp):
-        raise ParameterError("closed_loop_four_block needs a strictly proper plant (D = 0)")
+    Ck, Dk = sign * Ck, sign * Dk
     ny, nu = Cp.shape[0], Bp.shape[1]
-    nk = Ak.shape[0]
-    # y = Cp xp + dy; v = Ck xk + Dk y; u = v + du.
-    A = np.block([[Ap + Bp @ Dk @ Cp, Bp @ Ck], [Bk @ Cp, Ak]])
-    B = np.block([[Bp @ Dk, Bp], [Bk, np.zeros((nk, nu))]])
-    C = np.block([[Cp, np.zeros((ny, nk))], [Dk @ Cp, Ck]])
-    D = np.block([[np.eye(ny), np.zeros((ny, nu))], [Dk, np.zeros((nu, nu))]])
+    n, nk = Ap.shape[0], Ak.shape[0]
+    Iw = np.eye(ny) - Dp @ Dk
+    if np.linalg.cond(Iw) > 1e12:
+        raise ParameterError("the loop is ill-posed: I - D_p D_k is singular")
+    E = np.linalg.inv(Iw)
+    # y = Cp xp + Dp u + dy, v = Ck xk + Dk y, u = v + du: y = E(Cp xp + Dp Ck xk + dy + Dp du).
+    Cy, Dy = E @ np.hstack([Cp, Dp @ Ck]), E @ np.hstack([np.eye(ny), Dp])
+    Cv, Dv = np.hstack([np.zeros((nu, n)), Ck]) + Dk @ Cy, Dk @ Dy
+    Du = Dv + np.hstack([np.zeros((nu, ny)), np.eye(nu)])
+    Bpk = np.vstack([Bp, np.zeros((nk, nu))])
+    Bky = np.vstack([np.zeros((n, ny)), Bk])
+    A = sla.block_diag(Ap, Ak) + Bpk @ Cv + Bky @ Cy
+    B = Bpk @ Du + Bky @ Dy
+    C, D = np.vstack([Cy, Cv]), np.vstack([Dy, Dv])
     return control.ss(A, B, C, D), A
 
 
@@ -119,6 +129,16 @@ def coprime_distance(P1, P2) -> float:
     A2, B2, C2, D2 = _abcd(f2)
     diff = control.ss(sla.block_diag(A1, A2), np.vstack([B1, B2]), np.hstack([C1, -C2]), D1 - D2)
     return hinf_norm(diff)
+
+
+def coprime_distance_response(P1, P2, w) -> np.ndarray:
+    """σ̄([N1 − N2, M1 − M2](jω)) at each ω of ``w`` (rad/s), shape (W,): the pointwise
+    value whose supremum is :func:`coprime_distance` (Eq. 20)."""
+    M1, N1 = left_ncf(P1)
+    M2, N2 = left_ncf(P2)
+    w = np.asarray(w, dtype=float)
+    r = [np.concatenate([_freqresp(_abcd(N), w), _freqresp(_abcd(M), w)], axis=2) for M, N in ((M1, N1), (M2, N2))]
+    return np.linalg.norm(r[0] - r[1], ord=2, axis=(1, 2))
 
 
 # ------------------------------------------------------------------------------ gap
@@ -225,25 +245,30 @@ def gap_metric(P1, P2, tol: float = 1e-6):
 
 
 # ------------------------------------------------------------------------------ ν-gap
-def _freq_grid(systems, n: int = 3000):
-    w = list(np.logspace(-4, 5, n))
+def _freq_grid(systems, n: int = 3000, lo: float = 1e-4, hi: float = 1e5):
+    """Log grid on [lo, hi] rad/s plus the systems' modal frequencies inside it (numerically
+    zero poles, e.g. integrators at 1e-17, add no frequency)."""
+    w = list(np.logspace(np.log10(lo), np.log10(hi), n))
     for s in systems:
         for p in np.linalg.eigvals(s[0]) if s[0].size else []:
             r = abs(p)
             if r > 0:
                 w.extend(r * np.array([0.98, 0.995, 1.0, 1.005, 1.02]))
                 w.append(abs(p.imag))
-    w = np.unique(np.array([x for x in w if x > 0]))
+    w = np.unique(np.array([x for x in w if lo <= x <= hi]))
     return w
 
 
 def _freqresp(sys, w):
+    """Frequency response of (A, B, C, D) at each ω of ``w`` (rad/s), shape (W, p, m): one
+    batched solve of (jω I − A) X = B."""
     A, B, C, D = sys
+    w = np.asarray(w, dtype=float)
     n = A.shape[0]
-    out = np.empty((w.size, C.shape[0], B.shape[1]), dtype=complex)
-    for i, wi in enumerate(w):
-        out[i] = D + (C @ np.linalg.solve(1j * wi * np.eye(n) - A, B) if n else 0)
-    return out
+    if not n:
+        return np.broadcast_to(D.astype(complex), (w.size, *D.shape)).copy()
+    X = np.linalg.solve(1j * w[:, None, None] * np.eye(n) - A, np.broadcast_to(B.astype(complex), (w.size, *B.shape)))
+    return D + C @ X
 
 
 def nu_gap(P1, P2, w=None) -> float:
@@ -273,19 +298,75 @@ def nu_gap(P1, P2, w=None) -> float:
     if abs(wno) > 0.5:
         return 1.0
 
-    def kappa(wi):
-        a = _freqresp(p2t, np.array([wi]))[0] @ _freqresp(g1, np.array([wi]))[0]
-        return np.linalg.norm(a, 2)
+    return float(min(_sup_over_frequency(lambda x: chordal_distance(P1, P2, x, _symbols=(g1, p2t)), w), 1.0))
 
-    vals = np.array([kappa(x) for x in w])
+
+def chordal_distance(P1, P2, w, _symbols=None) -> np.ndarray:
+    """Pointwise chordal distance κ(P1(jω), P2(jω)) = σ̄(G̃2(jω) G1(jω)) (G1 the right graph
+    symbol of P1, G̃2 the left one of P2), in [0, 1], at each ω of ``w`` (rad/s), shape (W,).
+    The ν-gap is its supremum when the winding condition holds."""
+    g1, p2t = _symbols or (_graph_right(P1), _graph_left_perp(P2))
+    w = np.asarray(w, dtype=float)
+    return np.linalg.norm(_freqresp(p2t, w) @ _freqresp(g1, w), ord=2, axis=(1, 2))
+
+
+def _sup_over_frequency(sigma, w) -> float:
+    """sup over ω of a scalar function (a largest singular value) given as ``sigma(ω array)
+    -> array``, from a grid ``w`` (rad/s, ascending) refined by bounded scalar search between
+    the grid neighbours of its largest sample."""
+    vals = sigma(w)
     i = int(np.argmax(vals))
     best = vals[i]
-    lo = w[max(i - 1, 0)]
-    hi = w[min(i + 1, w.size - 1)]
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
     if hi > lo:
-        r = minimize_scalar(lambda x: -kappa(np.exp(x)), bounds=(np.log(lo), np.log(hi)),
+        r = minimize_scalar(lambda x: -float(sigma(np.array([np.exp(x)]))[0]), bounds=(np.log(lo), np.log(hi)),
                             method="bounded", options={"xatol": 1e-10})
         best = max(best, -r.fun)
-    return float(min(best, 1.0))
+    return float(best)
 
 
+def ncf_additive_perturbation(G_nominal, G_true, w=None) -> float:
+    """‖Δ_N‖∞ of Eqs. 22-24: G_true = M⁻¹(N + Δ_N) with (M, N) the normalized left factors
+    of G_nominal, so Δ_N = M (G_true − G_nominal), the additive error ΔG seen by the
+    numerator factor.
+
+    Computed on the frequency axis (the product's state space keeps the poles of ΔG that M
+    cancels, e.g. the rigid-body poles at 0 both plants share): σ̄(Δ_N(jω)) on ``w``
+    (default: 3000 log points on 1e-4..1e5 rad/s plus both plants' modal frequencies), the
+    peak refined by bounded scalar search (relative accuracy about 1e-6 on lightly damped
+    peaks). Returns inf when Δ_N has a pole at ω = 0 that M does not cancel (σ̄ growing like
+    1/ω: more than 3× from 1e-3 to 1e-4 rad/s), as with an integrating weight when the two
+    plants' static gains differ. Both plants must have the same inputs and outputs.
+    """
+    Gn, Gt = _as_ss(G_nominal), _as_ss(G_true)
+    if (Gn.ninputs, Gn.noutputs) != (Gt.ninputs, Gt.noutputs):
+        raise ParameterError(f"G_nominal is {Gn.noutputs}x{Gn.ninputs} but G_true is {Gt.noutputs}x{Gt.ninputs}")
+    M, _ = left_ncf(Gn)
+    m, gn, gt = _abcd(M), _abcd(Gn), _abcd(Gt)
+    if w is None:
+        w = _freq_grid([m, gn, gt])
+    w = np.asarray(w, dtype=float)
+
+    def sigma(x):
+        return np.linalg.norm(_freqresp(m, x) @ (_freqresp(gt, x) - _freqresp(gn, x)), ord=2, axis=(1, 2))
+
+    low = sigma(np.array([1e-4, 1e-3]))
+    if low[0] > 3.0 * low[1]:
+        return float("inf")
+    return _sup_over_frequency(sigma, w)
+
+
+#: Distances between plants a design-point selection can march with (Eq. 20's and two metrics).
+DISTANCES = ("ncf", "gap", "nugap")
+
+
+def plant_distance(P1, P2, kind: str = "ncf") -> float:
+    """Distance between two plants: "ncf" = ‖[N1 − N2, M1 − M2]‖∞ (Eq. 20), "gap" = the
+    gap metric, "nugap" = Vinnicombe's ν-gap (both in [0, 1])."""
+    if kind == "ncf":
+        return coprime_distance(P1, P2)
+    if kind == "gap":
+        return gap_metric(P1, P2)[0]
+    if kind == "nugap":
+        return nu_gap(P1, P2)
+    raise ParameterError(f"distance must be one of {DISTANCES}, got {kind!r}")

@@ -71,6 +71,9 @@ class DesignPoint:
 
     @classmethod
     def from_synthesis(cls, theta: float, syn) -> "DesignPoint":
+        if not syn.observer_form:
+            raise ParameterError("a scheduled design point needs the observer form of Eq. 17: a "
+                                 "strictly proper shaped plant (D = 0) and gamma > gamma_min (factor > 1)")
         return cls(theta=float(theta), A=syn.A, B=syn.B, C=syn.C, F=syn.F, L=syn.L)
 
 

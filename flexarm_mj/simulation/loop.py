@@ -102,7 +102,9 @@ class LoopResult:
         """Tip error (m) RMS, max and final over the move and the settle (t >= 0; a
         flexible nominal's pre-actuation before t = 0 is reported apart, as
         ``max_tip_error_pre_m``), RMS over the move and over the settle apart when the run
-        records its move duration, peak |torque| (N m) over the whole run, stability."""
+        records its move duration (with their maxima, and ``settle_s``, the settle length
+        every figure over t >= 0 depends on: the feed-forward-only arm coasts after the
+        move, so its errors grow with it), peak |torque| (N m) over the whole run, stability."""
         e = self.tip_error
         after = self.t >= -1e-12
         ea = e[after]
@@ -119,9 +121,10 @@ class LoopResult:
         }
         move = self.meta.get("run", {}).get("design", {}).get("line", {}).get("duration_s")
         if move is not None:
-            for key, sel in (("rms_move_tip_error_m", after & (self.t <= move + 1e-12)),
-                             ("rms_settle_tip_error_m", self.t > move + 1e-12)):
-                out[key] = float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else None
+            out["settle_s"] = max(float(self.t[-1]) - move, 0.0) if e.size else 0.0
+            for key, sel in (("move", after & (self.t <= move + 1e-12)), ("settle", self.t > move + 1e-12)):
+                out[f"rms_{key}_tip_error_m"] = float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else None
+                out[f"max_{key}_tip_error_m"] = float(np.max(e[sel])) if sel.any() else None
         return out
 
 

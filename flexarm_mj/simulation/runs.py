@@ -135,7 +135,10 @@ class RunSpec:
 
 @functools.lru_cache(maxsize=256)
 def _design_dict(d: DesignSpec) -> str:
-    return json.dumps({"outputs": d.outputs, "weight": d.weight, "linearization": d.linearization,
+    # Output scales appear only when not the default (m, rad): earlier records keep their keys.
+    scales = {} if (d.tip_scale, d.joint_scale) == (1.0, 1.0) else {"tip_scale": d.tip_scale,
+                                                                     "joint_scale": d.joint_scale}
+    return json.dumps({**scales, "outputs": d.outputs, "weight": d.weight, "linearization": d.linearization,
                        "points_deg": list(d.points_deg), "gamma": d.gamma,
                        "factor": d.factor, "params": d.params.to_dict(),
                        "line": {"start": list(d.line.start), "end": list(d.line.end), "duration_s": d.line.duration,

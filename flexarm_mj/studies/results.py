@@ -66,6 +66,23 @@ def _label(name: str) -> str:
     return f"{DIMENSIONS[name][2]} ({name})" if name in DIMENSIONS else name
 
 
+def _axis(dim: str, values) -> np.ndarray:
+    """Plot coordinates of a dimension's values: the values, or a named value's index."""
+    from .spec import _CATEGORICAL
+
+    if dim in _CATEGORICAL:
+        return np.array([_CATEGORICAL[dim].index(v) for v in values], dtype=float)
+    return np.array(values, dtype=float)
+
+
+def _ticks(ax, dim: str, which: str = "x") -> None:
+    from .spec import _CATEGORICAL
+
+    if dim in _CATEGORICAL:
+        names = _CATEGORICAL[dim]
+        (ax.set_xticks if which == "x" else ax.set_yticks)(range(len(names)), names)
+
+
 def write_outputs(rows: list[dict], spec, out) -> None:
     """Write every derived file of a study into ``out``, each atomically."""
     import matplotlib
@@ -95,10 +112,11 @@ def write_outputs(rows: list[dict], spec, out) -> None:
                 groups = sorted({tuple(r.get(d) for d in others) for r in sel}, key=str)
                 for gi, g in enumerate(groups):
                     grp = [r for r in sel if tuple(r.get(d) for d in others) == g]
-                    xs = np.array([r[dim] for r in grp], dtype=float)
+                    xs = _axis(dim, [r[dim] for r in grp])
                     ys = np.array([r["rms_tip_error_m"] if r["status"] == "stable" else np.nan for r in grp], float)
                     order = np.argsort(xs, kind="stable")
-                    tag = ", ".join(f"{d} = {v:g}" for d, v in zip(others, g))
+                    tag = ", ".join(f"{d} = {v:g}" if isinstance(v, (int, float)) else f"{d} = {v}"
+                                    for d, v in zip(others, g))
                     ax.plot(xs[order], 1000 * ys[order], "o" + dash[c] if not spec.samples else "o", ms=3,
                             color=color[c], alpha=1.0 if len(groups) == 1 else 0.35 + 0.65 * gi / (len(groups) - 1),
                             label=f"{c}{' (' + tag + ')' if tag else ''}")
@@ -115,6 +133,7 @@ def write_outputs(rows: list[dict], spec, out) -> None:
             axs.set_ylim(-0.5, len(ctrls) - 0.5)
             axs.set_ylabel("unstable", fontsize=8)
             axs.set_xlabel(_label(dim))
+            _ticks(axs, dim)
             fig.tight_layout()
             with atomic_path(out / f"error_vs_{dim}_{plant}.png") as tmp:
                 fig.savefig(tmp, dpi=110, format="png")
@@ -125,8 +144,10 @@ def write_outputs(rows: list[dict], spec, out) -> None:
             for ax, c in zip(axes[0], ctrls):
                 sel = [r for r in rows if r["plant"] == plant and curve(r) == c]
                 st = np.array([r["status"] == "stable" for r in sel])
-                xa = np.array([r[a] for r in sel], dtype=float)
-                xb = np.array([r[b] for r in sel], dtype=float)
+                xa = _axis(a, [r[a] for r in sel])
+                xb = _axis(b, [r[b] for r in sel])
+                _ticks(ax, a)
+                _ticks(ax, b, "y")
                 ax.scatter(xa[st], xb[st], c="tab:green", s=30, label="stable")
                 ax.scatter(xa[~st], xb[~st], c="tab:red", marker="x", s=30, label="diverged or error")
                 ax.set_xlabel(_label(a), fontsize=8)

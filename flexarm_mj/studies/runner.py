@@ -26,7 +26,7 @@ from flexarm_mj.errors import ClusterError, ParameterError
 from flexarm_mj.studies.spec import StudySpec
 
 __all__ = ["Job", "expand_jobs", "count_runs", "estimate_seconds", "run_job", "run_spec", "design_spec", "sweep",
-           "perturbed_params", "job_key", "RUNS_NEEDING_YES", "MAX_RUNS"]
+           "perturbed_params", "job_key", "execute", "RUNS_NEEDING_YES", "MAX_RUNS"]
 
 #: A study with more runs than this asks for --yes (yes=True) before it launches.
 RUNS_NEEDING_YES = 2000
@@ -137,7 +137,7 @@ def perturbed_params(inputs: dict):
         if ch:
             links[i] = replace(links[i], **ch)
     direct = {k: inputs[k] for k in ("payload_mass", "hub1_inertia", "hub2_inertia", "elbow_mass",
-                                     "elbow_inertia", "damping_ratio") if k in inputs}
+                                     "elbow_inertia", "damping_ratio", "damping_model") if k in inputs}
     return replace(p, link1=links[1], link2=links[2], **direct)
 
 
@@ -240,6 +240,29 @@ def _client(scheduler: str | None, workers: int):
                            f"({type(exc).__name__}); is `dask scheduler` running there?") from None
 
 
+def execute(todo, fn, client, record) -> int:
+    """Run ``fn(job)`` for each (key, job) of ``todo``, serially (client None) or on the Dask
+    client, calling ``record(key, job, row)`` as each finishes; returns how many tasks were
+    lost with their workers (not results: a resume reruns them)."""
+    if client is None:
+        for k, j in todo:
+            record(k, j, fn(j))
+        return 0
+    from dask.distributed import as_completed
+
+    lost = 0
+    futures = {client.submit(fn, j, pure=False, key=f"{fn.__name__}-{k[:16]}"): (k, j) for k, j in todo}
+    for fut in as_completed(futures):
+        k, j = futures[fut]
+        try:
+            row = fut.result()
+        except Exception:  # the task died with its workers: not a result; --resume reruns it
+            lost += 1
+            continue
+        record(k, j, row)
+    return lost
+
+
 def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, resume: bool = False,
           progress: bool = True, jobs: list | None = None, intent: str | None = None, yes: bool = False,
           log=None, _derive: bool = True) -> list[dict]:
@@ -313,21 +336,7 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
                 bar.set_postfix(diverged=counts["diverged"], errors=counts["errors"])
                 bar.update()
 
-            if client is None:
-                for k, j in todo:
-                    record(k, j, run_job(j))
-            else:
-                from dask.distributed import as_completed
-
-                futures = {client.submit(run_job, j, pure=False, key=f"run-{k[:16]}"): (k, j) for k, j in todo}
-                for fut in as_completed(futures):
-                    k, j = futures[fut]
-                    try:
-                        row = fut.result()
-                    except Exception:  # the task died with its workers: not a result; --resume reruns it
-                        counts["lost"] += 1
-                        continue
-                    record(k, j, row)
+            counts["lost"] = execute(todo, run_job, client, record)
             bar.close()
             if counts["lost"] and log:
                 log(f"{counts['lost']} runs were lost with failed workers and not recorded; --resume reruns them")

@@ -19,6 +19,7 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     linearization = "rest"              # rest | motion (plants along the flexible nominal)
     speed_profile = "smooth"            # smooth | truncated
     gamma = 4.6                         # optional absolute γ (else factor·γ_min)
+    tip_scale = 1.0                     # W2 per metre of tip (1: m, 1000: mm); joint_scale per rad
     [dimensions.payload_mass]           # one table per swept dimension, either
     grid = [0.0, 0.1, 0.3]              #   a grid of values, or
     # dist = "uniform", low = .., high = ..   or   dist = "normal", mean = .., std = ..
@@ -32,6 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from flexarm_mj.constants import DAMPING_MODELS
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.registry import load_plugins, parse_controller, parse_plant
 
@@ -56,8 +58,11 @@ DIMENSIONS = {
     "noise_joint_rad": (0.0, 0.1, "joint angle noise std, rad"),
     "torque_limit": (0.1, 1000.0, "torque limit on both joints, N m"),
     "duration": (0.5, 60.0, "move duration, s"),
+    "damping_model": (None, None, "the analytic plants' damping model: modal | stiffness (a grid of names)"),
 }
 _INTEGER = {"segments", "delay"}
+#: Dimensions whose values are names, not numbers: name -> allowed values.
+_CATEGORICAL = {"damping_model": DAMPING_MODELS}
 
 
 @dataclass(frozen=True)
@@ -100,10 +105,14 @@ class Dimension:
                     raise ParameterError(f"{where}.std must be a number >= 0, got {self.std!r}")
             else:
                 raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
-            if self.name in _INTEGER:
-                raise ParameterError(f"{where}: {self.name} takes a grid of integers, not a distribution")
+            if self.name in _INTEGER or self.name in _CATEGORICAL:
+                raise ParameterError(f"{where}: {self.name} takes a grid, not a distribution")
 
     def _check(self, v, lo, hi, where):
+        if self.name in _CATEGORICAL:
+            if v not in _CATEGORICAL[self.name]:
+                raise ParameterError(f"{where}: {v!r} is not one of {_CATEGORICAL[self.name]}")
+            return
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
             raise ParameterError(f"{where}: {v!r} is not a finite number")
         if not lo <= v <= hi:
@@ -136,6 +145,11 @@ def _check_design(design: dict) -> None:
         raise ParameterError(f"design.weight must be one of {WEIGHT_NAMES}, got {design['weight']!r}")
     if "outputs" in design and design["outputs"] not in OUTPUTS:
         raise ParameterError(f"design.outputs must be one of {OUTPUTS}, got {design['outputs']!r}")
+    for key in ("tip_scale", "joint_scale"):
+        if key in design:
+            v = design[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 1e-6 <= v <= 1e6:
+                raise ParameterError(f"design.{key} must be a number in [1e-06, 1e+06], got {v!r}")
     for key, what in (("gamma", "design.gamma must be a number > 1"), ("factor", "design.factor (γ/γ_min) must be > 1")):
         if key in design:
             v = design[key]
@@ -201,7 +215,7 @@ class StudySpec:
             raise ParameterError("a dimension with 'dist' needs samples > 0")
         if not isinstance(self.design, dict):
             raise ParameterError(f"design must be a table (weight, outputs, gamma, factor), got {self.design!r}")
-        allowed = {"weight", "outputs", "gamma", "factor", "linearization", "speed_profile"}
+        allowed = {"weight", "outputs", "gamma", "factor", "linearization", "speed_profile", "tip_scale", "joint_scale"}
         unknown = set(self.design) - allowed
         if unknown:
             raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
@@ -261,4 +275,6 @@ def load_spec(path) -> StudySpec:
     from flexarm_mj.storage.files import read_toml
 
     data = read_toml(path, "study spec")
+    if data.get("kind") == "claims":
+        raise ParameterError(f"{path} is a claims study (kind = \"claims\"): run it with `flexarm claims`")
     return StudySpec.from_dict(data)

@@ -1,0 +1,389 @@
+"""The unknown-arm study: does any plausible arm make the paper's statements true together?
+
+The paper gives the links (Sec. VII) but not the hubs, the elbow motor, the payload, the
+damping, the output units or the move's duration. A claims study draws candidate arms from
+a stated box of those unknowns and evaluates, for each, the paper's checkable statements
+(:data:`STATEMENTS`), each on the candidate's own design model (1 mode per link) with the
+paper's outputs (tip position, scaled by the candidate's unit), W_s of Eq. 41 and γ = 4.6:
+
+- ``crossover_u1``: u1 → tip crossover "around 1 rad/s" (Fig. 2a) at θ2 = −90° and −65°;
+- ``crossover_shaped``: u1 → tip crossover of the shaped plant near 30 rad/s (Fig. 2b);
+- ``gamma_below_4_6``: γ_min < 4.6 on the whole path (Fig. 3; γ = 4.6 feasible);
+- ``three_points``: Eq. 20 marching from −90° selects three design points (Fig. 4);
+- ``stable_on_12``: the 8-state scheduled design is frozen-stable on the 12-state model
+  along the whole path (Fig. 6), and, when ``simulate`` is on, its closed loop on the
+  12-state model does not diverge over the move and the settle.
+
+TOML schema (scripts/studies/unknown_arm.toml):
+
+    kind = "claims"
+    name = "unknown_arm"
+    samples = 96                 # candidates (a Latin hypercube in the box)
+    quick_samples = 4            # with --quick
+    seed = 0
+    simulate = true              # also run the 12-state closed loop (the duration matters)
+    [box.hub1_inertia]           # one table per unknown: low, high, optional scale = "log"
+    low = 0.02
+    high = 2.0
+    scale = "log"
+    [tolerances]                 # optional; the defaults are CLAIM_TOLERANCES
+    crossover_u1 = [0.7, 1.4]
+
+Every candidate is committed to the folder's results store as it finishes (resumable like
+every study); ``claims.csv`` and ``report.md`` are derived from the store.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from flexarm_mj.errors import ParameterError
+
+__all__ = ["BOX_PARAMETERS", "STATEMENTS", "CLAIM_TOLERANCES", "BoxDimension", "ClaimsSpec", "load_claims_spec",
+           "candidates", "evaluate_candidate", "claims_sweep", "claims_report"]
+
+#: Unknowns a claims box may span: name -> (lo, hi, meaning). ArmParams fields, plus the
+#: tip unit scale of W2 and the move duration.
+BOX_PARAMETERS = {
+    "hub1_inertia": (0.0, 10.0, "J_h1, hub 1 inertia, kg m²"),
+    "elbow_mass": (0.0, 5.0, "m_e, elbow motor mass, kg"),
+    "hub2_inertia": (0.0, 5.0, "J_h2, elbow rotor + hub inertia, kg m²"),
+    "payload_mass": (0.0, 5.0, "m_p, payload mass, kg"),
+    "payload_inertia": (0.0, 1.0, "J_p, payload inertia, kg m²"),
+    "damping_ratio": (0.0, 0.5, "ζ, damping ratio"),
+    "tip_scale": (1e-6, 1e6, "W2 per metre of tip (1: m, 1000: mm)"),
+    "duration": (0.5, 60.0, "move duration, s"),
+}
+
+#: The statements, in the order reports list them, with what each checks.
+STATEMENTS = {
+    "crossover_u1": "u1 → tip crossover ≈ 1 rad/s at θ2 = −90°, −65° (Fig. 2a)",
+    "crossover_shaped": "shaped u1 → tip crossover ≈ 30 rad/s with W_s (Fig. 2b)",
+    "gamma_below_4_6": "γ_min < 4.6 on the whole path, tip outputs (Fig. 3)",
+    "three_points": "Eq. 20 selects three design points (Fig. 4)",
+    "stable_on_12": "the 8-state scheduled design is stable on the 12-state model (Fig. 6)",
+}
+
+#: What "≈" means here: crossover intervals (rad/s), the γ bound, the number of points.
+CLAIM_TOLERANCES = {"crossover_u1": (0.7, 1.4), "crossover_shaped": (20.0, 45.0), "gamma": 4.6, "points": 3}
+
+
+@dataclass(frozen=True)
+class BoxDimension:
+    """One unknown of the box: uniform (or log-uniform) on [low, high]."""
+
+    name: str
+    low: float
+    high: float
+    scale: str = "linear"
+
+    def __post_init__(self):
+        where = f"box.{self.name}"
+        if self.name not in BOX_PARAMETERS:
+            raise ParameterError(f"{where}: unknown parameter {self.name!r}; allowed: {sorted(BOX_PARAMETERS)}")
+        lo, hi, what = BOX_PARAMETERS[self.name]
+        for k in ("low", "high"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+                raise ParameterError(f"{where}.{k} must be a number in [{lo:g}, {hi:g}] ({what}), got {v!r}")
+        if not self.low <= self.high:
+            raise ParameterError(f"{where}: low = {self.low} > high = {self.high}")
+        if self.scale not in ("linear", "log"):
+            raise ParameterError(f"{where}.scale must be 'linear' or 'log', got {self.scale!r}")
+        if self.scale == "log" and not self.low > 0:
+            raise ParameterError(f"{where}: a log scale needs low > 0, got {self.low!r}")
+
+    def value(self, u: float) -> float:
+        """The value at u ∈ [0, 1) of the unit interval."""
+        if self.scale == "log":
+            return float(math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low))))
+        return float(self.low + u * (self.high - self.low))
+
+
+@dataclass(frozen=True)
+class ClaimsSpec:
+    """A claims study (the TOML file as a Python object); see the module docstring."""
+
+    name: str
+    box: tuple
+    samples: int = 64
+    quick_samples: int = 4
+    seed: int = 0
+    simulate: bool = True
+    tolerances: dict = field(default_factory=dict)
+    theta2_points: int = 25
+    selection_points: int = 60
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError("name: required, a non-empty string")
+        if not self.box:
+            raise ParameterError("box: at least one [box.NAME] table is needed")
+        for key, lo, hi in (("samples", 1, 100_000), ("quick_samples", 1, 100_000), ("seed", 0, 2**31 - 1),
+                            ("theta2_points", 3, 1000), ("selection_points", 3, 1000)):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ParameterError(f"{key} must be an integer in [{lo}, {hi}], got {v!r}")
+        if not isinstance(self.simulate, bool):
+            raise ParameterError(f"simulate must be true or false, got {self.simulate!r}")
+        unknown = set(self.tolerances) - set(CLAIM_TOLERANCES)
+        if unknown:
+            raise ParameterError(f"tolerances: unknown field(s) {sorted(unknown)}; allowed: {sorted(CLAIM_TOLERANCES)}")
+        tol = {**CLAIM_TOLERANCES, **self.tolerances}
+        for key in ("crossover_u1", "crossover_shaped"):
+            v = tol[key]
+            if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v)
+                    and 0 < v[0] < v[1]):
+                raise ParameterError(f"tolerances.{key} must be [low, high] rad/s with 0 < low < high, got {v!r}")
+        if not (isinstance(tol["gamma"], (int, float)) and tol["gamma"] > 1):
+            raise ParameterError(f"tolerances.gamma must be a number > 1, got {tol['gamma']!r}")
+        if isinstance(tol["points"], bool) or not isinstance(tol["points"], int) or tol["points"] < 1:
+            raise ParameterError(f"tolerances.points must be an integer >= 1, got {tol['points']!r}")
+        object.__setattr__(self, "tolerances", {k: (tuple(v) if isinstance(v, list) else v) for k, v in tol.items()})
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ClaimsSpec":
+        """A ClaimsSpec from the TOML schema's data (see the module docstring)."""
+        known = {"kind", "name", "samples", "quick_samples", "seed", "simulate", "box", "tolerances",
+                 "theta2_points", "selection_points"}
+        unknown = set(data) - known
+        if unknown:
+            raise ParameterError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
+        if data.get("kind") != "claims":
+            raise ParameterError(f"kind must be \"claims\" for a claims study, got {data.get('kind')!r}")
+        box = data.get("box") or {}
+        if not isinstance(box, dict):
+            raise ParameterError("box must be a table of tables ([box.NAME] with low, high)")
+        dims = []
+        for name, d in box.items():
+            if not isinstance(d, dict) or set(d) - {"low", "high", "scale"} or not {"low", "high"} <= set(d):
+                raise ParameterError(f"box.{name} must be a table with low, high and optionally scale")
+            dims.append(BoxDimension(name=name, **d))
+        kw = {k: data[k] for k in ("samples", "quick_samples", "seed", "simulate", "theta2_points",
+                                    "selection_points") if k in data}
+        return cls(name=data.get("name"), box=tuple(dims), tolerances=dict(data.get("tolerances") or {}), **kw)
+
+    def to_dict(self) -> dict:
+        """The spec as plain data (what the store records; :meth:`from_dict` reads it)."""
+        return {"kind": "claims", "name": self.name, "samples": self.samples, "quick_samples": self.quick_samples,
+                "seed": self.seed, "simulate": self.simulate, "theta2_points": self.theta2_points,
+                "selection_points": self.selection_points,
+                "box": {d.name: {"low": d.low, "high": d.high, "scale": d.scale} for d in self.box},
+                "tolerances": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.tolerances.items()}}
+
+    def quick(self) -> "ClaimsSpec":
+        """The same study, smaller: quick_samples candidates on coarser θ2 grids."""
+        return replace(self, samples=self.quick_samples, theta2_points=min(self.theta2_points, 7),
+                       selection_points=min(self.selection_points, 15))
+
+
+def load_claims_spec(path) -> ClaimsSpec:
+    """Read and validate a claims study TOML; errors name the field."""
+    from flexarm_mj.storage.files import read_toml
+
+    return ClaimsSpec.from_dict(read_toml(path, "claims study spec"))
+
+
+def candidates(spec: ClaimsSpec) -> list[dict]:
+    """The candidate arms: a Latin hypercube (scipy.stats.qmc, seeded) in the box, every
+    unknown stratified into ``samples`` bins; the same spec gives the same candidates."""
+    from scipy.stats import qmc
+
+    u = qmc.LatinHypercube(d=len(spec.box), seed=spec.seed).random(spec.samples)
+    return [{d.name: d.value(float(x)) for d, x in zip(spec.box, row)} for row in u]
+
+
+def _params_and_options(inputs: dict):
+    from flexarm_mj.model.params import seed_params
+
+    arm = {k: v for k, v in inputs.items() if k not in ("tip_scale", "duration")}
+    return seed_params().with_(**arm), float(inputs.get("tip_scale", 1.0)), float(inputs.get("duration", 4.0))
+
+
+def evaluate_candidate(inputs: dict, tolerances: dict | None = None, theta2_points: int = 25,
+                       selection_points: int = 60, simulate: bool = True) -> dict:
+    """The paper's statements on one candidate arm: a row with the inputs, the measured
+    value behind each statement and whether it holds (``holds_NAME``), and ``n_hold``."""
+    from flexarm_mj.constants import PAPER_GAMMA
+    from flexarm_mj.controllers.builtin import ControllerBank
+    from flexarm_mj.design import ArmDesign, paper_spec
+    from flexarm_mj.model.linearize import crossover_frequency
+    from flexarm_mj.model.trajectory import TipLine
+    from flexarm_mj.robust import gamma_min
+    from flexarm_mj.scheduling.laws import SchedulingError, frozen_stability_report
+
+    tol = {**CLAIM_TOLERANCES, **(tolerances or {})}
+    params, tip_scale, duration = _params_and_options(inputs)
+    row = dict(inputs)
+    spec = paper_spec(params=params, outputs="tip", tip_scale=tip_scale, line=TipLine(duration=duration),
+                      gamma=None)
+    d = ArmDesign(spec)
+    pts = [math.radians(-90.0), math.radians(-65.0)]
+    # Fig. 2a: the unshaped plant in the candidate's units (W2 without W_s's input weight).
+    cu = [crossover_frequency(tip_scale * d.plant(p), input_index=0) for p in pts]
+    cs = [crossover_frequency(d.shaped(p), input_index=0) for p in pts]
+    lo, hi = tol["crossover_u1"]
+    row.update(crossover_u1_rad_s=cu, holds_crossover_u1=all(lo <= c <= hi for c in cu))
+    lo, hi = tol["crossover_shaped"]
+    row.update(crossover_shaped_rad_s=cs, holds_crossover_shaped=all(lo <= c <= hi for c in cs))
+    g = np.array([gamma_min(d.shaped(float(t))) for t in d.theta2_grid(theta2_points)])
+    row.update(gamma_min_max=float(g.max()), gamma_min_min=float(g.min()),
+               holds_gamma_below_4_6=bool(g.max() < tol["gamma"]))
+    sel = d.select_points(d.theta2_grid(selection_points))
+    row.update(eq20_points=len(sel.points), eq20_points_deg=np.degrees(sel.points).tolist(),
+               holds_three_points=len(sel.points) == tol["points"])
+    # Fig. 6: the paper's γ where it is feasible, else 1.1 γ_min (so the design exists).
+    if g.max() < PAPER_GAMMA:
+        d = ArmDesign(replace(spec, gamma=PAPER_GAMMA))
+    row["gamma_design"] = "4.6" if d.spec.gamma else "1.1 gamma_min"
+    try:
+        bank = ControllerBank(d)
+        twelve = ArmDesign(replace(d.spec, params=replace(params, n_modes=2)))
+        rep = frozen_stability_report(bank.scheduler("scheduled"), d.domain.grid(theta2_points),
+                                      plants=twelve.shaped_matrices, margins=False)
+        row["frozen_abscissa_12_max"] = float(rep.abscissa.max())
+        stable = rep.stable
+        if simulate:
+            from flexarm_mj.simulation.runs import RunSpec
+            from flexarm_mj.simulation.runs import simulate as run
+
+            res = run(RunSpec(plant="model12", controller="scheduled", design=d.spec,
+                              plant_params=replace(params, n_modes=2)))
+            row.update(sim_12_stable=bool(res.stable), sim_12_rms_tip_error_m=res.metrics().get("rms_tip_error_m"),
+                       sim_12_reason=res.reason or None)
+            stable = stable and res.stable
+    except SchedulingError as exc:  # the law cannot be built for this arm: Fig. 6 cannot hold
+        row["law_error"] = str(exc)
+        stable = False
+    row["holds_stable_on_12"] = bool(stable)
+    row["n_hold"] = sum(bool(row[f"holds_{k}"]) for k in STATEMENTS)
+    return row
+
+
+def _run_candidate(job: tuple) -> dict:
+    i, inputs, tol, n1, n2, simulate = job
+    t0 = time.perf_counter()
+    try:
+        row = evaluate_candidate(inputs, tol, n1, n2, simulate)
+    except Exception as exc:  # recorded, never fatal for the study
+        row = {**inputs, "exception": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3),
+               "n_hold": 0}
+    row.update(candidate=i, wall_s=time.perf_counter() - t0)
+    return row
+
+
+def claims_sweep(spec: ClaimsSpec, out, quick: bool = False, workers: int = 1, intent: str = "new",
+                 progress: bool = True, log=None) -> list[dict]:
+    """Evaluate every candidate of the study into ``out`` (each committed as it finishes;
+    intent as in :func:`flexarm_mj.studies.runner.sweep`); returns the rows, in candidate
+    order, and writes claims.csv and report.md."""
+    from tqdm import tqdm
+
+    from flexarm_mj import __version__
+    from flexarm_mj.progress import quiet
+    from flexarm_mj.storage import ResultStore, atomic_write_text, canonical_json, run_key
+    from flexarm_mj.storage.store import check_owner
+    from flexarm_mj.studies.runner import _client, execute
+
+    spec = spec.quick() if quick else spec
+    out = Path(out)
+    owner = {"kind": "claims", "name": spec.name, "spec": spec.to_dict()}
+    check_owner(out, owner, intent)  # read-only, before any work
+    cands = candidates(spec)
+    tol = dict(spec.tolerances)
+    jobs = [(i, c, tol, spec.theta2_points, spec.selection_points, spec.simulate) for i, c in enumerate(cands)]
+    keys = [run_key({"candidate": c, "tolerances": tol, "grids": [spec.theta2_points, spec.selection_points],
+                     "simulate": spec.simulate, "version": __version__}) for c in cands]
+    client = cluster = None
+    with ResultStore(out, owner, intent) as store:
+        done = store.keys()
+        todo = [(k, j) for k, j in zip(keys, jobs) if k not in done]
+        if log:
+            log(f"claims study {spec.name!r}: {len(jobs)} candidates, {len(jobs) - len(todo)} already finished, "
+                f"{len(todo)} to evaluate")
+        atomic_write_text(out / "spec.json", canonical_json(spec.to_dict()))
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"claims {spec.name}", unit="arm",
+                   disable=not progress or quiet())
+        def record(key, job, row):
+            store.add(key, row, run_id=f"candidate/{row['candidate']:05d}")
+            bar.update()
+
+        try:
+            if workers > 1 and len(todo) > 1:
+                client, cluster = _client(None, workers)
+            lost = execute(todo, _run_candidate, client, record)
+            if lost and log:
+                log(f"{lost} candidates were lost with failed workers and not recorded; --resume redoes them")
+        finally:
+            bar.close()
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+        rows = store.rows(set(keys))
+    rows.sort(key=lambda r: r.get("candidate", 0))
+    claims_report(rows, spec, out)
+    return rows
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list):
+        return "/".join(_fmt(x) for x in v)
+    return "" if v is None else str(v)
+
+
+def claims_report(rows: list[dict], spec: ClaimsSpec, out) -> str:
+    """Write claims.csv (one row per candidate) and report.md (the box, how often each
+    statement holds, the best candidates with what holds and fails); returns the report."""
+    import csv
+    import io
+
+    from flexarm_mj.storage import atomic_write_text
+
+    out = Path(out)
+    cols = ["candidate"] + [d.name for d in spec.box] + [
+        "crossover_u1_rad_s", "crossover_shaped_rad_s", "gamma_min_max", "eq20_points", "frozen_abscissa_12_max",
+        "sim_12_stable", "n_hold"] + [f"holds_{k}" for k in STATEMENTS] + ["law_error", "exception"]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_fmt(r.get(c)) for c in cols])
+    atomic_write_text(out / "claims.csv", buf.getvalue())
+    ok = [r for r in rows if not r.get("exception")]
+    lines = [f"# Claims study {spec.name!r}: {len(rows)} candidate arms ({len(rows) - len(ok)} errors)", "",
+             "The box (a Latin hypercube in it; every other parameter is seed_params()'s):", "",
+             "| unknown | low | high | scale |", "|---|---|---|---|"]
+    lines += [f"| {BOX_PARAMETERS[d.name][2]} (`{d.name}`) | {d.low:g} | {d.high:g} | {d.scale} |" for d in spec.box]
+    tol = spec.tolerances
+    lines += ["", f"Tolerances: crossover u1 → tip in {list(tol['crossover_u1'])} rad/s, shaped in "
+                  f"{list(tol['crossover_shaped'])} rad/s, γ_min < {tol['gamma']}, {tol['points']} points.", "",
+              "| statement | holds for |", "|---|---|"]
+    for k, what in STATEMENTS.items():
+        lines.append(f"| {what} | {sum(bool(r.get(f'holds_{k}')) for r in ok)} of {len(ok)} |")
+    n_all = sum(r.get("n_hold") == len(STATEMENTS) for r in ok)
+    lines += ["", f"**All {len(STATEMENTS)} statements hold together for {n_all} of {len(ok)} candidates.**", ""]
+    best = sorted(ok, key=lambda r: (-r["n_hold"], r.get("gamma_min_max", math.inf)))[:8]
+    head = [d.name for d in spec.box]
+    lines += ["Best candidates (most statements holding, then lowest γ_min on the path):", "",
+              "| # | " + " | ".join(head) + " | holds | fails | γ_min max | Eq. 20 points | crossovers u1 / shaped, rad/s |",
+              "|" + "---|" * (len(head) + 6)]
+    for r in best:
+        holds = ", ".join(k for k in STATEMENTS if r.get(f"holds_{k}")) or "–"
+        fails = ", ".join(k for k in STATEMENTS if not r.get(f"holds_{k}")) or "–"
+        lines.append(f"| {r['candidate']} | " + " | ".join(_fmt(r[h]) for h in head)
+                     + f" | {holds} | {fails} | {_fmt(r['gamma_min_max'])} | {r['eq20_points']} | "
+                       f"{_fmt(r['crossover_u1_rad_s'])} / {_fmt(r['crossover_shaped_rad_s'])} |")
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(out / "report.md", text)
+    return text
