@@ -32,10 +32,11 @@ def _bar(**kw):
     return tqdm(leave=False, delay=delay, mininterval=0.5, **kw)
 
 
-def counter(desc: str, unit: str = "it"):
-    """A tqdm bar without a known total (``update``, ``set_postfix``, ``close``), for
-    stages that count steps as they go (an SDP bisection); disabled when quiet."""
-    return _bar(desc=desc, unit=unit, disable=_QUIET)
+def counter(desc: str, unit: str = "it", total: int | None = None, initial: int = 0):
+    """A tqdm bar updated by hand (``update``, ``set_postfix``, ``close``), for stages that
+    count steps as they go (an SDP bisection, runs finishing in other processes); disabled
+    when quiet."""
+    return _bar(desc=desc, unit=unit, total=total, initial=initial, disable=_QUIET)
 
 
 def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):

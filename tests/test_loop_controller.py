@@ -150,3 +150,77 @@ def test_robust_scheduled_stable_and_beats_feedforward(robust_bank, plant):
     assert fb["stable"] and fb["saturated_fraction"] == 0.0
     # Measured (README): 3.98 / 4.49 / 4.78 cm against 5.19 / 5.44 / 5.91 cm.
     assert fb["rms_tip_error_m"] < 0.9 * ff["rms_tip_error_m"]
+
+
+# ------------------------------------------------------------ speed-ups leave results alone
+@pytest.mark.parametrize("key", ["robust/mujoco/scheduled", "robust/model12/naive+flexible", "paper/model8/scheduled"])
+def test_runs_agree_with_the_recorded_reproduce_numbers(key):
+    """The tick's speed-ups (packed gain table, preallocated logs, cheaper checks) keep the
+    arithmetic: tip errors equal those of scripts/readme/reproduce.json to 1e-9 relative."""
+    import json
+    from pathlib import Path
+
+    from flexarm_mj.design import DesignSpec, paper_spec
+    from flexarm_mj.simulation.runs import RunSpec, simulate
+
+    rec = json.loads((Path(__file__).resolve().parents[1] / "scripts" / "readme" / "reproduce.json").read_text())
+    design, plant, label = key.split("/")
+    ctrl, _, ff = label.partition("+")
+    spec = RunSpec(plant=plant, controller=ctrl, design=DesignSpec() if design == "robust" else paper_spec(),
+                   feedforward=ff or "rigid")
+    got = simulate(spec).metrics()["rms_tip_error_m"]
+    want = rec["runs"][key]["rms_tip_error_m"]
+    assert abs(got / want - 1) < 1e-9
+
+
+def test_packed_gain_table_interpolates_like_the_three_matrices():
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.design import DesignSpec
+
+    sch = controller_bank(DesignSpec()).schedule("scheduled")
+    g = sch._grid
+    for th in (g[3] + 0.37 * (g[4] - g[3]), g[0] - 0.1, g[-1] + 0.1):
+        i = int(np.clip(np.searchsorted(g, th, side="right") - 1, 0, g.size - 2))
+        thc = min(max(th, g[0]), g[-1])
+        w = (thc - g[i]) / (g[i + 1] - g[i])
+        Pi, Pj = sch._packed[i], sch._packed[i + 1]
+        np.testing.assert_allclose(sch.packed(th), (1 - w) * Pi + w * Pj, rtol=0, atol=1e-12 * np.abs(Pi).max())
+
+
+def test_mujoco_rate_check_fast_path_keeps_the_limit():
+    from flexarm_mj.errors import SimulationDiverged
+    from flexarm_mj.model.params import seed_params
+    from flexarm_mj.plants.mujoco import MAX_HINGE_RATE, MujocoPlant
+
+    p = MujocoPlant(seed_params(), 4)
+    p.reset(np.array([0.0, -1.2, 0.0, 0.0]))
+    p.data.qvel[:] = 0.9 * MAX_HINGE_RATE / np.sqrt(p.model.nv)  # the norm is below the limit
+    p._check()
+    p.data.qvel[:] = 0.0
+    p.data.qvel[3] = 1.01 * MAX_HINGE_RATE  # one hinge above it
+    with pytest.raises(SimulationDiverged, match="rate"):
+        p._check()
+    p.data.qvel[:] = 0.9 * MAX_HINGE_RATE  # every hinge below, the norm above: no divergence
+    p._check()
+
+
+def test_reproduce_runs_in_worker_processes_equal_the_serial_ones():
+    """reproduce spreads its runs over forked workers (one BLAS thread each): the rows are
+    the numbers of this process, to 1e-9 relative."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from flexarm_mj.apps.reproduce import _run_job, _warm, _worker_init
+    from flexarm_mj.simulation.runs import RunSpec
+
+    spec = DesignSpec()
+    jobs = [(f"k{i}", "robust", RunSpec(plant="model8", controller=c, design=spec, settle=0.2), False, f"r{i}")
+            for i, c in enumerate(("ff", "scheduled"))]
+    _warm({"robust": spec}, ("rigid",), None)
+    serial = [_run_job(j) for j in jobs]
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork"), initializer=_worker_init) as pool:
+        forked = list(pool.map(_run_job, jobs))
+    for (k1, r1, _, _), (k2, r2, _, _) in zip(serial, forked):
+        assert k1 == k2 and r1["stable"] == r2["stable"]
+        for f in ("rms_tip_error_m", "max_tip_error_m", "peak_torque_Nm"):
+            assert abs(r1[f] / r2[f] - 1) < 1e-9  # BLAS summation order may differ at 1e-14

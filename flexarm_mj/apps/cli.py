@@ -343,7 +343,7 @@ def cmd_reproduce(args):
     ffs = constants.FEEDFORWARDS if args.ff == "both" else (args.ff,)
     res = reproduce(out, quick=args.quick, intent=_intent(args), video=not args.no_video,
                     log=_log(args), params=params, plant_params=plant_params, feedforwards=ffs,
-                    feedforward_modes=args.ff_modes)
+                    feedforward_modes=args.ff_modes, workers=args.workers)
     if args.json:
         print(json.dumps(_clean(res["runs"]), indent=1, allow_nan=False))
 
@@ -507,7 +507,7 @@ def cmd_bench(args):
     script = scripts / f"bench_{args.what}.py"
     if not script.exists():
         raise UsageError(f"no benchmark {args.what!r}; allowed: {', '.join(allowed)}")
-    sys.argv = [str(script)] + (["--json"] if args.json else [])
+    sys.argv = [str(script)] + [f"--{k}" for k in ("json", "readme", "full") if getattr(args, k, False)]
     runpy.run_path(str(script), run_name="__main__")
 
 
@@ -654,6 +654,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quick", action="store_true", help="coarser grids, fewer runs of the paper design (CI)")
     add_intent(sp)
     sp.add_argument("--no-video", action="store_true", help="skip the video and the still")
+    sp.add_argument("--workers", type=_number("--workers", 1, 256, integer=True), default=None,
+                    help="processes the closed-loop runs are spread over, in [1, 256] (default: the machine's "
+                         "cores; results do not depend on it)")
     add_ff(sp, both=True)
     add_params(sp, plant=True)
     add_quiet(sp)
@@ -721,7 +724,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_certify)
 
     sp = sub.add_parser("bench", help="run a benchmark script of the source checkout (numbers and ratios)")
-    sp.add_argument("what", help="model | design | scheduling | mujoco | render | sweep | cli (scripts/bench_WHAT.py)")
+    sp.add_argument("what", help="limits (every figure of the speed targets, as ratios) | tick | model | design | "
+                                 "scheduling | mujoco | render | sweep | cli | ... (scripts/bench_WHAT.py)")
+    sp.add_argument("--readme", action="store_true", help="write the numbers into the README's block")
+    sp.add_argument("--full", action="store_true", help="limits: also the full reproduce, the tests and BLAS pairs")
     add_json(sp)
     sp.set_defaults(func=cmd_bench)
     return p

@@ -22,13 +22,13 @@ import numpy as np
 
 from flexarm_mj import __version__, constants
 from flexarm_mj.constants import PAPER_GAMMA
-from flexarm_mj.controllers.builtin import ControllerBank, controller_bank
+from flexarm_mj.controllers.builtin import ControllerBank, controller_bank, nominal_motion
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.output import plots
-from flexarm_mj.progress import progress
+from flexarm_mj.progress import counter
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
 from flexarm_mj.scheduling import frozen_stability_report
@@ -130,32 +130,88 @@ def _from_history(blob: bytes) -> LoopResult:
                       reason=str(z["reason"]))
 
 
+def _run_job(job) -> tuple:
+    """One closed-loop run of reproduce (in a worker process or here): (key, row, history
+    or None, run id)."""
+    key, tag, spec, keep_history, run_id = job
+    t0 = time.perf_counter()
+    res = simulate(spec)
+    row = {"design": tag, "plant": str(spec.plant), "controller": str(spec.controller), "feedforward": spec.feedforward,
+           **res.metrics(), "wall_s": time.perf_counter() - t0, "reason": res.reason or None}
+    return key, row, (_history(res) if keep_history else None), run_id
+
+
+def _default_workers() -> int:
+    import os
+
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+def _warm(specs: dict, feedforwards, feedforward_modes) -> None:
+    """Build every design, controller table and nominal motion the runs use, once, in this
+    process: forked workers inherit them instead of rebuilding them."""
+    for sp in specs.values():
+        bank = controller_bank(sp)
+        for c in controller_names(sp.points_deg):
+            if c != "ff":
+                bank.schedule(c)
+        for ff in feedforwards:
+            nominal_motion(sp, ff, feedforward_modes if ff == "flexible" else None)
+
+
+def _worker_init() -> None:
+    import os
+
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread per worker (the workers already fill the cores; these are 4-24 state
+    # matrices); FLEXARM_BLAS_THREADS overrides it.
+    threadpool_limits(int(os.environ.get("FLEXARM_BLAS_THREADS", "1")))
+
+
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
-                  feedforward_modes) -> list[dict]:
+                  feedforward_modes, workers: int = 1) -> list[dict]:
     """Every (design, plant, controller, feed-forward) run, committed to the store as it
-    finishes; a run the store already holds is read, not redone."""
+    finishes; a run the store already holds is read, not redone. ``workers`` > 1 runs them
+    in that many forked processes, which inherit the designs and controller tables built
+    here once (:func:`_warm`); the store is written by this process alone."""
     shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
     # --quick runs the paper's design with the schemes its figures show only, and the
     # flexible feed-forward with those schemes only.
-    jobs = [(d, p, c, f) for f in feedforwards for d, sp in specs.items() for p in plants
-            for c in controller_names(sp.points_deg)
-            if not (quick and (d == "paper" or f != "rigid") and c not in shown[d])]
+    combos = [(d, p, c, f) for f in feedforwards for d, sp in specs.items() for p in plants
+              for c in controller_names(sp.points_deg)
+              if not (quick and (d == "paper" or f != "rigid") and c not in shown[d])]
     done = store.keys()
-    rows = []
-    for tag, plant, ctrl, ff in progress(jobs, "closed-loop runs", unit="run"):
+    keys, todo = [], []
+    for tag, plant, ctrl, ff in combos:
         spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params, feedforward=ff,
                        feedforward_modes=feedforward_modes if ff == "flexible" else None)
         key = run_key({"design_tag": tag, "run": spec.to_dict()})
+        keys.append(key)
         if key not in done:
-            t0 = time.perf_counter()
-            res = simulate(spec)
-            row = {"design": tag, "plant": plant, "controller": ctrl, "feedforward": ff, **res.metrics(),
-                   "wall_s": time.perf_counter() - t0, "reason": res.reason or None}
-            store.add(key, row, history=_history(res) if ctrl in shown[tag] else None,
-                      run_id=f"{tag}/{plant}/{run_label(ctrl, ff)}")
-        rows.append(key)
-    out = {r["key"]: r for r in store.rows(set(rows))}
-    result = [out[k] for k in rows]
+            todo.append((key, tag, spec, ctrl in shown[tag], f"{tag}/{plant}/{run_label(ctrl, ff)}"))
+    bar = counter("closed-loop runs", unit="run", total=len(combos), initial=len(combos) - len(todo))
+
+    def record(result):
+        key, row, history, run_id = result
+        store.add(key, row, history=history, run_id=run_id)
+        bar.update()
+
+    if workers > 1 and len(todo) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        _warm(specs, feedforwards, feedforward_modes)
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_worker_init) as pool:
+            for fut in as_completed([pool.submit(_run_job, j) for j in todo]):
+                record(fut.result())
+    else:
+        for j in todo:
+            record(_run_job(j))
+    bar.close()
+    out = {r["key"]: r for r in store.rows(set(keys))}
+    result = [out[k] for k in keys]
     for r in result:
         status = "stable" if r["stable"] else f"diverged at {r['diverged_at_s']:.3f} s"
         log(f"  {r['design']:6s} {r['plant']:8s} {run_label(r['controller'], r.get('feedforward')):19s} "
@@ -172,7 +228,6 @@ def _mm(x) -> str:
 def _inverse_section(specs: dict, feedforward_modes, log) -> dict:
     """The flexible feed-forward of each design: how it was computed and how long it took
     (designs on the same arm and line share one inverse)."""
-    from flexarm_mj.controllers.builtin import nominal_motion
 
     out = {}
     for tag, sp in specs.items():
@@ -387,7 +442,8 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
 
 def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
               log=print, params: ArmParams | None = None, plant_params: ArmParams | None = None,
-              resume: bool = False, feedforwards=constants.FEEDFORWARDS, feedforward_modes: int | None = None) -> dict:
+              resume: bool = False, feedforwards=constants.FEEDFORWARDS, feedforward_modes: int | None = None,
+              workers: int | None = None) -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
 
@@ -396,8 +452,13 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     before any computation; ``resume=True`` means "resume". params: the design model's arm
     (default seed_params()); plant_params: the evaluation plants' arm (default: params).
     feedforwards: which feed-forwards every controller runs with ("rigid", "flexible"),
-    side by side; feedforward_modes: modes per link of the flexible inverse's model."""
+    side by side; feedforward_modes: modes per link of the flexible inverse's model.
+    workers: processes the closed-loop runs are spread over (default: the machine's cores;
+    1: all in this process); the results do not depend on it."""
     feedforwards = tuple(feedforwards)
+    workers = _default_workers() if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
+        raise ParameterError(f"workers must be an integer in [1, 256], got {workers!r}")
     if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
         raise ParameterError(f"feedforwards must be a non-empty subset of {constants.FEEDFORWARDS}, got {feedforwards!r}")
     t0 = time.perf_counter()
@@ -427,7 +488,8 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         store.put_meta("provenance", provenance())
         if "flexible" in feedforwards:
             store.put_meta("inverse", _inverse_section(specs, feedforward_modes, log))
-        rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes)
+        rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes,
+                             workers)
         store.put_meta("run_keys", [r["key"] for r in rows])
         store.put_meta("wall_s", time.perf_counter() - t0)
         meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s",

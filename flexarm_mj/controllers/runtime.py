@@ -17,6 +17,7 @@ nominal output; δu adds to the feed-forward u_n.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -89,11 +90,22 @@ class DiscreteSchedule:
         self._grid = None
         if table:
             self._grid = self.domain.grid(int(table))
+            self._nodes = self._grid.tolist()  # for bisect (a Python float list: no numpy call per tick)
+            # One packed matrix per node, [[Φ, Γ], [C_K, 0]]: a tick is one interpolation and one
+            # product with [z; δy], giving z_next and δu = C_K z together.
             mats = [self.exact(float(t)) for t in self._grid]
-            self._tab = [np.array([m[i] for m in mats]) for i in range(3)]
-            self._nz = self._tab[0].shape[1]
+            self._packed = np.array([self._pack(*m) for m in mats])
+            self._slope = np.diff(self._packed, axis=0)
+            self._nz = mats[0][0].shape[0]
         else:
             self._nz = self.exact(self.domain.lo)[0].shape[0]
+
+    @staticmethod
+    def _pack(Phi, Gam, CK):
+        nz, p, m = Phi.shape[0], Gam.shape[1], CK.shape[0]
+        M = np.zeros((nz + m, nz + p))
+        M[:nz, :nz], M[:nz, nz:], M[nz:, :nz] = Phi, Gam, CK
+        return M
 
     def exact(self, theta2: float):
         """(Φ, Γ, C_K) at θ2 (rad, clamped to the domain) from the scheduler and expm."""
@@ -102,15 +114,29 @@ class DiscreteSchedule:
         Phi, Gam = zoh(AK, BK, self.dt)
         return Phi, Gam, CK
 
+    def packed(self, theta2: float, out: np.ndarray | None = None) -> np.ndarray:
+        """[[Φ, Γ], [C_K, 0]] at θ2 (rad, clamped), shape (n_z + m, n_z + p): linearly
+        interpolated in the table (M_i + w (M_{i+1} − M_i)), or exact without one.
+        ``out``: an array of that shape to write into (the controller's, reused every tick)."""
+        if self._grid is None:
+            M = self._pack(*self.exact(theta2))
+            if out is None:
+                return M
+            out[...] = M
+            return out
+        nodes = self._nodes
+        theta2 = min(max(theta2, nodes[0]), nodes[-1])  # the domain's clamp (its grid spans it)
+        i = min(bisect.bisect_right(nodes, theta2) - 1, len(nodes) - 2)
+        out = np.multiply(self._slope[i], (theta2 - nodes[i]) / (nodes[i + 1] - nodes[i]), out=out)
+        out += self._packed[i]
+        return out
+
     def __call__(self, theta2: float):
         """(Φ, Γ, C_K) at θ2 (rad): from the table when there is one, else exact."""
         if self._grid is None:
             return self.exact(theta2)
-        g = self._grid
-        theta2 = self.domain.clamp(theta2)
-        i = int(min(np.searchsorted(g, theta2, side="right") - 1, g.size - 2))
-        w = (theta2 - g[i]) / (g[i + 1] - g[i])
-        return tuple((1 - w) * s[i] + w * s[i + 1] for s in self._tab)
+        M, nz = self.packed(theta2), self._nz
+        return M[:nz, :nz], M[:nz, nz:], M[nz:, :nz]
 
     def n_states(self) -> int:
         """Controller order n_z (states of the shaped-plant observer plus W1)."""
@@ -167,7 +193,7 @@ class FeedForward:
         """(u_n, y_n = [tip, θ], θ_n) at tick k (t = k·dt), from vectorised blocks."""
         b, i = divmod(k, self._BLOCK)
         blk = self._blocks.get(b)
-        if blk is None:
+        if blk is None:  # (computed once per block of ticks)
             S = self.ref.sample((b * self._BLOCK + np.arange(self._BLOCK)) * self.control_dt)
             blk = (S["u"], np.hstack([S["tip"], S["theta"]]), S["theta"])
             self._blocks[b] = blk
@@ -211,7 +237,10 @@ class FeedbackController(FeedForward):
         self.outputs = outputs
         self.schedule_on = schedule_on
         self._idx = _OUT_IDX[outputs]
+        self._rows = slice(self._idx[0], self._idx[-1] + 1)  # the outputs are contiguous: a view, no copy
         self.z = np.zeros(schedule.n_states())
+        self._v = np.zeros(self.z.size + len(self._idx))  # [z; δy], reused every tick
+        self._M = schedule.packed(schedule.domain.lo).copy()  # the tick's interpolated matrix, reused
         self.last_theta2 = math.nan
 
     def reset(self):
@@ -227,14 +256,15 @@ class FeedbackController(FeedForward):
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
         """u_n(t) + δu, (2,) N m, from the sensors (6,) at time t (s)."""
         u_n, y_n, th_n = self.nominal(self.tick(t))
-        meas = np.asarray(sensors, dtype=float)[:4]
-        dy = meas[self._idx] - y_n[self._idx]
-        theta2 = meas[3] if self.schedule_on == "measured" else th_n[1]
+        rows, nz, v = self._rows, self.z.size, self._v
+        v[:nz] = self.z
+        v[nz:] = sensors[rows]
+        v[nz:] -= y_n[rows]
+        theta2 = float(sensors[3]) if self.schedule_on == "measured" else float(th_n[1])
         self.last_theta2 = theta2
-        Phi, Gam, CK = self.schedule(theta2)
-        du = CK @ self.z
-        self.z = Phi @ self.z + Gam @ dy
-        return u_n + du
+        r = self.schedule.packed(theta2, self._M) @ v  # [Φ z + Γ δy; C_K z]
+        self.z = r[:nz]
+        return u_n + r[nz:]
 
 
 def discrete_frozen_radius(plant_matrices, schedule: DiscreteSchedule, theta2: float) -> float:

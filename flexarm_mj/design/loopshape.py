@@ -17,10 +17,10 @@ from flexarm_mj.model.linearize import frozen_matrices, motion_matrices, plant_s
 from flexarm_mj.model.params import ArmParams, seed_params
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
 from flexarm_mj.progress import progress
-from flexarm_mj.robust import NCFSynthesis, coprime_distance, gamma_min, ncf_synthesis, shape_plant
+from flexarm_mj.robust import NCFSynthesis, gamma_min, ncf_synthesis, shape_plant
 from flexarm_mj.robust.design_points import DesignPointSelection, select_design_points
 from flexarm_mj.robust.ncf import shape_matrices
-from flexarm_mj.robust.norms import ncf_additive_perturbation
+from flexarm_mj.robust.norms import graph_difference_norm, left_graph, ncf_additive_perturbation
 from flexarm_mj.scheduling.domain import SchedulingDomain
 
 __all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight", "ArmDesign",
@@ -257,12 +257,13 @@ class ArmDesign:
 
     def gamma_min_curve(self, grid) -> np.ndarray:
         """γ_min of the shaped plant over θ2 (rad) values (Fig. 3)."""
-        return np.array([gamma_min(self.shaped(float(t))) for t in progress(grid, "γ_min curve (Fig. 3)", unit="θ2")])
+        return np.array([gamma_min(self.shaped_matrices(float(t)))
+                         for t in progress(grid, "γ_min curve (Fig. 3)", unit="θ2")])
 
     def distance_curve(self, grid, theta2_ref: float | None = None) -> np.ndarray:
         """‖N(θ2) − N_ref, M(θ2) − M_ref‖∞ of the shaped plants (Fig. 4); ref: first point."""
-        ref = self.shaped(self.points[0] if theta2_ref is None else theta2_ref)
-        return np.array([coprime_distance(ref, self.shaped(float(t)))
+        ref = left_graph(self.shaped_matrices(self.points[0] if theta2_ref is None else theta2_ref))
+        return np.array([graph_difference_norm(ref, left_graph(self.shaped_matrices(float(t))))
                          for t in progress(grid, "distance curve (Fig. 4)", unit="θ2")])
 
     def select_points(self, grid, delta_n=0.0, metric: str = "ncf") -> DesignPointSelection:

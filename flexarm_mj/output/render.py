@@ -7,6 +7,7 @@ image; only the caption (time, tip error) is drawn on the finished frame.
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -36,6 +37,9 @@ def make_renderer(model, width: int, height: int):
         ) from exc
 
 
+_ZERO3, _EYE9 = np.zeros(3), np.eye(3).ravel()  # mjv_initGeom's size, position, orientation
+
+
 def _add_segment(scene, a, b, width, rgba, line: bool = False):
     """A capsule from a to b (width: radius, m), or with ``line`` a GL line (width in px,
     unlit so that it keeps its colour): the tip trace's hundreds of segments cost the
@@ -46,7 +50,7 @@ def _add_segment(scene, a, b, width, rgba, line: bool = False):
         return
     kind = mujoco.mjtGeom.mjGEOM_LINE if line else mujoco.mjtGeom.mjGEOM_CAPSULE
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, dtype=np.float32))
+    mujoco.mjv_initGeom(g, kind, _ZERO3, _ZERO3, _EYE9, np.asarray(rgba, dtype=np.float32))
     mujoco.mjv_connector(g, kind, width, np.asarray(a, float), np.asarray(b, float))
     if line:
         g.emission = 1.0
@@ -61,7 +65,9 @@ GHOST_RGBA = (0.45, 0.50, 0.75, 0.18)
 _DIVERGED_RGB = (200, 20, 20)
 
 
+@functools.lru_cache(maxsize=8)
 def _font(px: int):
+    """PIL's default font at px pixels, loaded once per size (not once per frame)."""
     from PIL import ImageFont
 
     return ImageFont.load_default(size=max(8, int(px)))

@@ -69,6 +69,7 @@ class MujocoPlant(Plant):
         self._sens = np.delete(self._sens, 2)  # drop the tip's z
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._warn = self.data.warning[self._badqacc]  # a live view into mjData
+        self._rate2 = MAX_HINGE_RATE**2
         self.time = 0.0
 
     @property
@@ -115,7 +116,10 @@ class MujocoPlant(Plant):
             dof = int(w.lastinfo)
             name = self.model.joint(int(self.model.dof_jntid[dof])).name if 0 <= dof < self.model.nv else "?"
             raise SimulationDiverged(self.time, f"MuJoCo reported bad qacc (joint {name}); it reset the state")
-        vmax = float(np.max(np.abs(d.qvel)))
+        v = d.qvel
+        if float(v @ v) < self._rate2:  # ‖v‖ < limit implies every |v_i| < limit; NaN fails it (one BLAS call)
+            return
+        vmax = float(np.max(np.abs(v)))
         if not vmax < MAX_HINGE_RATE:  # also catches NaN, which fails every comparison
             bad = int(np.argmax(np.where(np.isfinite(d.qvel), np.abs(d.qvel), np.inf)))
             name = self.model.joint(int(self.model.dof_jntid[bad])).name

@@ -2,8 +2,9 @@
 distance of Eq. 20, the gap metric and Vinnicombe's ν-gap.
 
 Methods and tolerances:
-- ``hinf_norm``: python-control's ``system_norm(sys, 'inf')`` (SLICOT AB13DD when slycot is
-  installed, else a Hamiltonian bisection), relative tolerance ``tol`` (default 1e-8).
+- ``hinf_norm``: SLICOT's AB13DD through slycot (what python-control's
+  ``system_norm(sys, 'inf')`` calls, without its per-call overhead), relative tolerance
+  ``tol`` (default 1e-8).
 - ``gap_metric``: exact state-space method: each directed gap is a two-block Nehari problem
   solved by bisection on γ (Georgiou & Smith 1990), each step one Riccati equation (spectral
   factor) and one Hankel norm; absolute tolerance ``tol`` (default 1e-6) on the gap.
@@ -22,23 +23,33 @@ import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.robust.ncf import _abcd, _as_ss, _care, left_ncf, right_ncf
+from flexarm_mj.robust.ncf import _abcd, _as_ss, _care, left_factor_matrices, left_ncf, right_ncf
+
+try:  # python-control's SLICOT backend (a declared dependency)
+    from slycot import ab13dd
+except ImportError:  # pragma: no cover
+    ab13dd = None
 
 __all__ = ["hinf_norm", "hankel_norm", "epsilon_max_hankel", "closed_loop_four_block",
-           "ncf_margin", "coprime_distance", "gap_metric", "directed_gap", "nu_gap",
+           "ncf_margin", "coprime_distance", "left_graph", "graph_difference_norm", "gap_metric", "directed_gap", "nu_gap",
            "ncf_additive_perturbation", "DISTANCES", "plant_distance", "chordal_distance",
            "coprime_distance_response"]
 
 
 def hinf_norm(sys, tol: float = 1e-8) -> float:
-    """‖sys‖∞ of a continuous-time StateSpace; inf when it has a pole on or right of the
-    imaginary axis."""
-    sys = _as_ss(sys)
-    if sys.nstates and np.max(np.linalg.eigvals(sys.A).real) >= 0:
+    """‖sys‖∞ of a continuous-time StateSpace or (A, B, C, D) arrays; inf when it has a pole
+    on or right of the imaginary axis. SLICOT's AB13DD (Bruinsma-Steinbuch, relative
+    tolerance ``tol``) through slycot, called directly; python-control's system_norm
+    without slycot."""
+    A, B, C, D = _abcd(sys)
+    if A.shape[0] == 0:
+        return float(np.linalg.norm(D, 2))
+    if np.max(np.linalg.eigvals(A).real) >= 0:
         return float("inf")
-    if sys.nstates == 0:
-        return float(np.linalg.norm(sys.D, 2))
-    return float(control.system_norm(sys, "inf", tol=tol, print_warning=False))
+    if ab13dd is not None:
+        n, m, p = A.shape[0], B.shape[1], C.shape[0]
+        return float(ab13dd("C", "I", "N", "D", n, m, p, A, np.eye(n), B, C, D, tol)[0])
+    return float(control.system_norm(control.ss(A, B, C, D), "inf", tol=tol, print_warning=False))  # pragma: no cover
 
 
 def _gramians(A, B, C):
@@ -110,35 +121,31 @@ def ncf_margin(P, K, sign: int = +1) -> float:
     return 1.0 / hinf_norm(H)
 
 
-def _hstack_ss(G1, G2):
-    A1, B1, C1, D1 = _abcd(G1)
-    A2, B2, C2, D2 = _abcd(G2)
-    return control.ss(sla.block_diag(A1, A2), sla.block_diag(B1, B2), np.hstack([C1, C2]),
-                      np.hstack([D1, D2]))
+def left_graph(P):
+    """The normalized left factors as one system [N M] (they share A + HC and its state),
+    (A, B, C, D) arrays with n states and inputs [u, y] (:func:`left_factor_matrices`)."""
+    Ah, Bn, H, Cr, Dn, Rmh = left_factor_matrices(P)
+    return Ah, np.hstack([Bn, H]), Cr, np.hstack([Dn, Rmh])
+
+
+def graph_difference_norm(g1, g2) -> float:
+    """‖g1 − g2‖∞ of two (A, B, C, D) systems with the same inputs and outputs."""
+    A1, B1, C1, D1 = g1
+    A2, B2, C2, D2 = g2
+    return hinf_norm((sla.block_diag(A1, A2), np.vstack([B1, B2]), np.hstack([C1, -C2]), D1 - D2))
 
 
 def coprime_distance(P1, P2) -> float:
     """‖[N1 − N2, M1 − M2]‖∞ of Eq. 20, normalized left factors built the same way
-    (from the filter Riccati equation) for both plants."""
-    M1, N1 = left_ncf(P1)
-    M2, N2 = left_ncf(P2)
-    f1 = _hstack_ss(N1, M1)
-    f2 = _hstack_ss(N2, M2)
-    # f1 − f2 with one stacked input [u, y]: append and subtract.
-    A1, B1, C1, D1 = _abcd(f1)
-    A2, B2, C2, D2 = _abcd(f2)
-    diff = control.ss(sla.block_diag(A1, A2), np.vstack([B1, B2]), np.hstack([C1, -C2]), D1 - D2)
-    return hinf_norm(diff)
+    (from the filter Riccati equation) for both plants; a system of n1 + n2 states."""
+    return graph_difference_norm(left_graph(P1), left_graph(P2))
 
 
 def coprime_distance_response(P1, P2, w) -> np.ndarray:
     """σ̄([N1 − N2, M1 − M2](jω)) at each ω of ``w`` (rad/s), shape (W,): the pointwise
     value whose supremum is :func:`coprime_distance` (Eq. 20)."""
-    M1, N1 = left_ncf(P1)
-    M2, N2 = left_ncf(P2)
     w = np.asarray(w, dtype=float)
-    r = [np.concatenate([_freqresp(_abcd(N), w), _freqresp(_abcd(M), w)], axis=2) for M, N in ((M1, N1), (M2, N2))]
-    return np.linalg.norm(r[0] - r[1], ord=2, axis=(1, 2))
+    return np.linalg.norm(_freqresp(left_graph(P1), w) - _freqresp(left_graph(P2), w), ord=2, axis=(1, 2))
 
 
 # ------------------------------------------------------------------------------ gap

@@ -177,9 +177,15 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     n_flag = 0
     l1, l2 = (None, None) if lim is None else (float(lim[0]), float(lim[1]))
     max_err = opts.max_tip_error
-    S, U, Q = [], [], []
+    # Logs preallocated (no per-tick allocation); rows past a divergence are cut off below.
+    S = np.empty((n + 1, 6))
+    U = np.empty((n + 1, 2))
+    q0 = np.asarray(plant.q, dtype=float)
+    Q = np.empty((n + 1, q0.size))
+    isfinite = math.isfinite
     prev = None
     diverged_at, reason = None, ""
+    T = 0
     controller.reset()
     for k in range(n + 1):
         t = (k0 + k) * dt
@@ -187,20 +193,25 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
         seen = s if noise is None else s + noise * rng.standard_normal(6)
         if opts.delay:
             seen, prev = (seen if prev is None else prev), seen
-        u = np.asarray(controller(t, seen), dtype=float)
-        if u.shape != (2,) or not np.all(np.isfinite(u)):
+        u = controller(t, seen)
+        if getattr(u, "shape", None) != (2,):
+            u = np.asarray(u, dtype=float)
+            if u.shape != (2,):
+                diverged_at = t
+                reason = f"controller returned a torque of shape {u.shape}, not (2,)"
+                break
+        u0, u1 = float(u[0]), float(u[1])
+        if not (isfinite(u0) and isfinite(u1)):
             diverged_at = t
-            reason = (f"controller returned a torque of shape {u.shape}, not (2,)" if u.shape != (2,)
-                      else "controller returned a non-finite torque")
+            reason = "controller returned a non-finite torque"
             break
         if lim is not None:
-            u0, u1 = float(u[0]), float(u[1])
             is_sat = abs(u0) > l1 or abs(u1) > l2
             sat += is_sat
             n_flag += is_sat - flags[k % window]
             flags[k % window] = is_sat
             if is_sat:
-                u = np.array([min(max(u0, -l1), l1), min(max(u1, -l2), l2)])
+                u0, u1 = min(max(u0, -l1), l1), min(max(u1, -l2), l2)
             if k >= window and n_flag > 0.8 * window:
                 diverged_at = t
                 reason = (f"torque saturated in {100 * n_flag / window:.0f} % of the last "
@@ -212,23 +223,25 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
                 diverged_at = t
                 reason = f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m"
                 break
-        S.append(s)
-        U.append(u)
-        Q.append(plant.q)  # plants hand out a fresh array (analytic: rebound each step; MuJoCo: a copy)
+        S[k] = s
+        Ur = U[k]
+        Ur[0], Ur[1] = u0, u1
+        Q[k] = plant.q
+        T = k + 1
         if k == n:
             break
         try:
-            plant.step(u)
+            plant.step(Ur)
         except SimulationDiverged as exc:
             if raise_on_divergence:
                 raise
             diverged_at, reason = exc.time, exc.reason
             break
-    T = len(S)
     meta = {"saturated_ticks": sat, "plant": getattr(plant, "name", type(plant).__name__)}
     meta.update(controller.metadata() or {})
-    return LoopResult(t=times[:T], sensors=np.array(S).reshape(-1, 6), torque=np.array(U).reshape(-1, 2),
-                      tip_ref=tip_ref[:T], theta_ref=theta_ref[:T], q=np.array(Q) if Q else None,
+    cut = (lambda a: a) if T == n + 1 else (lambda a: a[:T].copy())  # a diverged run keeps what it logged
+    return LoopResult(t=times[:T], sensors=cut(S), torque=cut(U),
+                      tip_ref=tip_ref[:T], theta_ref=theta_ref[:T], q=cut(Q) if T else None,
                       diverged_at=diverged_at, reason=reason, meta=meta)
 
 

@@ -214,7 +214,7 @@ def _local_cluster(workers: int):
 
     keys = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     saved = {k: os.environ.get(k) for k in keys}
-    os.environ.update({k: "1" for k in keys})
+    os.environ.update({k: os.environ.get("FLEXARM_BLAS_THREADS", "1") for k in keys})
     try:
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
     finally:
