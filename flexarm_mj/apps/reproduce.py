@@ -94,11 +94,16 @@ def _design_section(design: ArmDesign, robust: ArmDesign, n_grid: int, log) -> d
     return info
 
 
-def _frozen_section(bank: ControllerBank, n_grid: int, log, tag: str) -> tuple[dict, dict]:
-    """(table, curves) of the frozen-point certificates of every feedback scheme."""
-    grid = bank.design.domain.grid(n_grid)
-    reports = {name: frozen_stability_report(bank.scheduler(name), grid)
-               for name in feedback_names(bank.design.spec.points_deg)}
+def _frozen_report(spec: DesignSpec, name: str, n_grid: int):
+    """The frozen-point certificate of one scheme of a design on an n_grid-point θ2 grid
+    (a job of its own: the schemes run in parallel)."""
+    bank = controller_bank(spec)
+    return frozen_stability_report(bank.scheduler(name), bank.design.domain.grid(n_grid))
+
+
+def _frozen_section(bank: ControllerBank, reports: dict, log, tag: str) -> tuple[dict, dict]:
+    """(table, curves) of the frozen-point certificates of every feedback scheme, from
+    their reports (name -> FrozenReport)."""
     table = {n: {"stable_everywhere": r.stable, "max_abscissa": float(r.abscissa.max()),
                  "intervals": r.interval_minima(bank.design.points),
                  "max_cond_TF": None if r.cond_TF is None else float(r.cond_TF.max()),
@@ -110,6 +115,29 @@ def _frozen_section(bank: ControllerBank, n_grid: int, log, tag: str) -> tuple[d
                                f" (min margin {min(i['min_margin'] for i in t['intervals']):.3f})"
                                for n, t in table.items()))
     return table, curves
+
+
+def _pool(workers: int):
+    """A pool of ``workers`` forked processes (one BLAS thread each), or None for 1: the
+    children inherit every design, table and nominal built before it (:func:`_warm`)."""
+    if workers < 2:
+        return None
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_worker_init)
+
+
+def _submit(pool, fn, *args):
+    """fn(*args) in the pool (a future), or here (a finished stand-in with .result())."""
+    if pool is not None:
+        return pool.submit(fn, *args)
+    from concurrent.futures import Future
+
+    f = Future()
+    f.set_result(fn(*args))
+    return f
 
 
 def _history(res: LoopResult) -> bytes:
@@ -170,11 +198,11 @@ def _worker_init() -> None:
 
 
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
-                  feedforward_modes, workers: int = 1) -> list[dict]:
+                  feedforward_modes, pool=None) -> list[dict]:
     """Every (design, plant, controller, feed-forward) run, committed to the store as it
-    finishes; a run the store already holds is read, not redone. ``workers`` > 1 runs them
-    in that many forked processes, which inherit the designs and controller tables built
-    here once (:func:`_warm`); the store is written by this process alone."""
+    finishes; a run the store already holds is read, not redone. With a ``pool``
+    (:func:`_pool`) the runs go to its worker processes; the store is written by this
+    process alone."""
     shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
     # --quick runs the paper's design with the schemes its figures show only, and the
     # flexible feed-forward with those schemes only.
@@ -197,15 +225,11 @@ def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, pla
         store.add(key, row, history=history, run_id=run_id)
         bar.update()
 
-    if workers > 1 and len(todo) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+    if pool is not None:
+        from concurrent.futures import as_completed
 
-        _warm(specs, feedforwards, feedforward_modes)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
-                                 initializer=_worker_init) as pool:
-            for fut in as_completed([pool.submit(_run_job, j) for j in todo]):
-                record(fut.result())
+        for fut in as_completed([pool.submit(_run_job, j) for j in todo]):
+            record(fut.result())
     else:
         for j in todo:
             record(_run_job(j))
@@ -286,42 +310,50 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
             jobs.append((plots.fig_error_torque, (ff_sel, out / f"feedforward_{tag}.png"),
                          {"title": f"{tag} design: rigid and flexible feed-forward, alone and with the scheduled loop",
                           "log_error": True}))
-    _draw(jobs)
-    _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"),
-            meta.get("inverse"))
     res = histories.get(("robust", "mujoco", "scheduled"))
     if video and res is not None and res.q is not None:
-        try:
-            from PIL import Image
-
-            from flexarm_mj.output.render import render_frames, render_result
-            from flexarm_mj.storage import atomic_path
-
-            params = ArmParams.from_dict(meta.get("plant_params") or specs["robust"]["params"])
-            still = render_frames(res, params=params, size=(640, 480), times=[3.0])[0]
-            with atomic_path(out / "frame.png") as tmp:
-                Image.fromarray(still).save(tmp, format="PNG")
-            render_result(res, out / "flexarm_mujoco.mp4", params=params, size=(320, 240) if quick else (640, 480),
-                          fps=15 if quick else 30, log=log)
-        except Exception as exc:  # the video is a bonus; say why it is missing
-            log(f"video skipped: {exc}")
+        params = ArmParams.from_dict(meta.get("plant_params") or specs["robust"]["params"])
+        jobs.insert(0, (_video, (res, params, out, quick), {}))  # the longest job first: it overlaps the figures
+    for msg in _draw(jobs):
+        if msg:
+            log(msg)
+    _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"),
+            meta.get("inverse"))
 
 
-def _draw(jobs) -> None:
-    """Draw the figures (fn, args, kwargs) on every core: matplotlib spends about a second
-    on each figure's layout and text, and the runs left the other core idle."""
+def _video(res, params, out: Path, quick: bool) -> str | None:
+    """The still (frame.png, t = 3 s) and the video of a run; a message when it is skipped
+    (the video is a bonus: say why it is missing, never fail the job)."""
+    try:
+        from PIL import Image
+
+        from flexarm_mj.output.render import render_frames, render_result
+        from flexarm_mj.storage import atomic_path
+
+        still = render_frames(res, params=params, size=(640, 480), times=[3.0])[0]
+        with atomic_path(out / "frame.png") as tmp:
+            Image.fromarray(still).save(tmp, format="PNG")
+        path = render_result(res, out / "flexarm_mujoco.mp4", params=params, size=(320, 240) if quick else (640, 480),
+                             fps=15 if quick else 30)
+        return f"video: {path}"
+    except Exception as exc:
+        return f"video skipped: {exc}"
+
+
+def _draw(jobs) -> list:
+    """Run the figure (and video) jobs (fn, args, kwargs) on every core: matplotlib spends
+    about a second on each figure's layout and text, the video tens of seconds in the
+    renderer. Returns the jobs' results, in order."""
     import multiprocessing as mp
     import os
     from concurrent.futures import ProcessPoolExecutor
 
     n = min(len(jobs), os.cpu_count() or 1)
     if n < 2 or "fork" not in mp.get_all_start_methods():
-        for fn, args, kw in jobs:
-            fn(*args, **kw)
-        return
+        return [fn(*args, **kw) for fn, args, kw in jobs]
     with ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
-        for f in [pool.submit(fn, *args, **kw) for fn, args, kw in jobs]:
-            f.result(timeout=600)  # a failed figure raises here, with its own error
+        # a failed figure raises here, with its own error
+        return [f.result(timeout=600) for f in [pool.submit(fn, *args, **kw) for fn, args, kw in jobs]]
 
 
 def _histories(rows, get_blob, specs: dict) -> dict:
@@ -476,27 +508,48 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         log(f"arm: flexible frequencies at θ2 = −65°: "
             f"{np.round(designs['paper'].arm.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
         design_info = _design_section(designs["paper"], designs["robust"], 60 if quick else 200, log)
-        frozen, curves = {}, {}
-        for k, sp in specs.items():
-            frozen[k], curves[k] = _frozen_section(controller_bank(sp), 60 if quick else 500, log, k)
-        store.put_meta("design", design_info)
-        store.put_meta("frozen", frozen)
-        store.put_meta("frozen_curves", curves)
-        store.put_meta("specs", plain)
-        store.put_meta("plant_params", None if plant_params is None else plant_params.to_dict())
-        store.put_meta("version", __version__)
-        store.put_meta("provenance", provenance())
-        if "flexible" in feedforwards:
-            store.put_meta("inverse", _inverse_section(specs, feedforward_modes, log))
-        rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes,
-                             workers)
-        store.put_meta("run_keys", [r["key"] for r in rows])
-        store.put_meta("wall_s", time.perf_counter() - t0)
-        meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s",
-                                           "provenance", "inverse")}
-        hist = _histories(rows, store.history, plain)
-        _write_derived(out, meta, rows, hist, video, quick, log)
-        store.put_meta("total_wall_s", time.perf_counter() - t0)
+        if workers > 1:
+            _warm(specs, feedforwards, feedforward_modes)  # before the fork: the workers inherit it
+        pool = _pool(workers)
+        try:
+            return _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params,
+                                 feedforwards, feedforward_modes, video, t0)
+        finally:
+            if pool is not None:
+                pool.shutdown(cancel_futures=True)
+
+
+def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params, feedforwards,
+                  feedforward_modes, video, t0) -> dict:
+    """reproduce's stages after the design: frozen certificates and closed-loop runs (in the
+    pool when there is one), then the derived files."""
+    n_frozen = 60 if quick else 500
+    jobs = {(k, n): _submit(pool, _frozen_report, sp, n, n_frozen)
+            for k, sp in specs.items() for n in feedback_names(sp.points_deg)}
+    frozen, curves = {}, {}
+    for k, sp in specs.items():
+        reports = {n: jobs[(k, n)].result() for n in feedback_names(sp.points_deg)}
+        frozen[k], curves[k] = _frozen_section(controller_bank(sp), reports, log, k)
+    store.put_meta("design", design_info)
+    store.put_meta("frozen", frozen)
+    store.put_meta("frozen_curves", curves)
+    store.put_meta("specs", plain)
+    store.put_meta("plant_params", None if plant_params is None else plant_params.to_dict())
+    store.put_meta("version", __version__)
+    store.put_meta("provenance", provenance())
+    if "flexible" in feedforwards:
+        store.put_meta("inverse", _inverse_section(specs, feedforward_modes, log))
+    rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes,
+                         pool)
+    if pool is not None:
+        pool.shutdown()  # the figures and the video get a pool of their own (_draw)
+    store.put_meta("run_keys", [r["key"] for r in rows])
+    store.put_meta("wall_s", time.perf_counter() - t0)
+    meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s",
+                                       "provenance", "inverse")}
+    hist = _histories(rows, store.history, plain)
+    _write_derived(out, meta, rows, hist, video, quick, log)
+    store.put_meta("total_wall_s", time.perf_counter() - t0)
     wall = time.perf_counter() - t0
     log(f"wrote {out}/ in {wall:.0f} s")
     return {"design": design_info, "frozen": frozen, "runs": rows, "wall_s": wall}

@@ -30,9 +30,9 @@ try:  # python-control's SLICOT backend (a declared dependency)
 except ImportError:  # pragma: no cover
     ab13dd = None
 
-__all__ = ["hinf_norm", "hankel_norm", "epsilon_max_hankel", "closed_loop_four_block",
-           "ncf_margin", "coprime_distance", "left_graph", "graph_difference_norm", "gap_metric", "directed_gap", "nu_gap",
-           "ncf_additive_perturbation", "DISTANCES", "plant_distance", "chordal_distance",
+__all__ = ["hinf_norm", "hankel_norm", "epsilon_max_hankel", "closed_loop_four_block", "four_block_matrices",
+           "ncf_margin", "coprime_distance", "left_graph", "graph_difference_norm", "gap_metric", "directed_gap",
+           "nu_gap", "ncf_additive_perturbation", "DISTANCES", "plant_distance", "chordal_distance",
            "coprime_distance_response"]
 
 
@@ -78,7 +78,15 @@ def epsilon_max_hankel(G) -> float:
 
 
 def closed_loop_four_block(P, K, sign: int = +1):
-    """H = [I; K'](I − P K')⁻¹[I, P] with K' = sign·K, as a StateSpace, and its A matrix.
+    """H = [I; K'](I − P K')⁻¹[I, P] with K' = sign·K, as a StateSpace, and its A matrix
+    (:func:`four_block_matrices`)."""
+    A, B, C, D = four_block_matrices(P, K, sign)
+    return control.ss(A, B, C, D), A
+
+
+def four_block_matrices(P, K, sign: int = +1):
+    """(A, B, C, D) arrays of H = [I; K'](I − P K')⁻¹[I, P] with K' = sign·K; P and K as
+    StateSpace or (A, B, C[, D]) arrays.
 
     sign = +1: positive feedback u = K y (this package, Eq. 10 of the paper);
     sign = −1: negative feedback u = −K y (MATLAB's ncfmargin). Inputs: [d_y, d_u] (output
@@ -105,7 +113,7 @@ def closed_loop_four_block(P, K, sign: int = +1):
     A = sla.block_diag(Ap, Ak) + Bpk @ Cv + Bky @ Cy
     B = Bpk @ Du + Bky @ Dy
     C, D = np.vstack([Cy, Cv]), np.vstack([Dy, Dv])
-    return control.ss(A, B, C, D), A
+    return A, B, C, D
 
 
 def ncf_margin(P, K, sign: int = +1) -> float:
@@ -115,8 +123,8 @@ def ncf_margin(P, K, sign: int = +1) -> float:
     −1 for negative feedback (u = −K y, MATLAB's ``ncfmargin``). Equal to 1/‖[K; I](I −
     GK)⁻¹M⁻¹‖∞ of Eq. 10 since [M N] is co-inner.
     """
-    H, A = closed_loop_four_block(P, K, sign)
-    if np.max(np.linalg.eigvals(A).real) >= 0:
+    H = four_block_matrices(P, K, sign)
+    if np.max(np.linalg.eigvals(H[0]).real) >= 0:
         return 0.0
     return 1.0 / hinf_norm(H)
 

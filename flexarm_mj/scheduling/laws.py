@@ -431,13 +431,10 @@ def frozen_stability_report(scheduler: Scheduler, grid, plants: PlantFamily | No
         Acl = frozen_closed_loop(plant, ctrl)
         ab.append(spectral_abscissa(Acl))
         if margins:
-            import control
-
             A, B, C = plant
             Ac, Bc, Cc, F, L = ctrl
-            G = control.ss(A, B, C, 0)
-            K = control.ss(Ac + Bc @ F + L @ Cc, -L, F, 0)
-            mg.append(ncf_margin(G, K, sign=+1) if ab[-1] < 0 else 0.0)
+            K = (Ac + Bc @ F + L @ Cc, -L, F)  # arrays: no StateSpace per grid point
+            mg.append(ncf_margin((A, B, C), K, sign=+1) if ab[-1] < 0 else 0.0)
         if is_paper:
             k, lam, AFb, Fb, ALb, Lb = scheduler.interpolants(th)
             PF, PL = P_F0[k], P_L0[k]
