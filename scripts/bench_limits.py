@@ -23,6 +23,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from _bench import update_readme  # noqa: E402
 
+import flexarm_mj  # noqa: E402,F401  (selects headless rendering before any module loads mujoco)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -102,8 +104,11 @@ def sweep_rows():
 
     t1, n = bs.timed(1)
     t2, _ = bs.timed(2)
-    return [(f"sweep of {n} MuJoCo runs, Dask 1 worker ÷ 2 workers", f"{t1:.1f} s ÷ {t2:.1f} s", t1 / t2,
-             "≥ 1.85 (two bare physics processes)")]
+    _, r1 = bs.reused(1)
+    _, r2 = bs.reused(2)
+    return [(f"sweep of {n} MuJoCo runs, Dask 1 worker ÷ 2 workers, cluster started by each sweep",
+             f"{t1:.1f} s ÷ {t2:.1f} s", t1 / t2, "≥ 1.85 (two bare physics processes)"),
+            ("same on a started cluster (reused, `--scheduler`)", f"{r1:.1f} s ÷ {r2:.1f} s", r1 / r2, "≥ 1.85")]
 
 
 def reproduce_rows(full: bool):

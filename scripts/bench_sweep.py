@@ -37,17 +37,41 @@ def _dask(tmp, workers):
         cluster.close()
 
 
+def reused(workers) -> tuple[float, float]:
+    """(cluster start s, sweep s on the started cluster): a cluster started once and reused,
+    as `flexarm sweep --scheduler ADDRESS` does."""
+    from flexarm_mj.studies.runner import _local_cluster
+
+    t0 = time.perf_counter()
+    cluster = _local_cluster(workers)
+    start = time.perf_counter() - t0
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            sweep(SPEC, tmp, scheduler=cluster.scheduler_address, progress=False)
+            return start, time.perf_counter() - t0
+    finally:
+        cluster.close()
+
+
 def main():
     t_serial, n = timed(1, serial=True)
     t1, _ = timed(1)
     t2, _ = timed(2)
+    s1, r1 = reused(1)
+    s2, r2 = reused(2)
     report(f"study throughput, {n} MuJoCo runs (5 s each, N = 10)", [
         ("serial, in process: runs/s", n / t_serial, "runs/s"),
         ("Dask, 1 worker: runs/s", n / t1, "runs/s"),
         ("Dask, 2 workers: runs/s", n / t2, "runs/s"),
         ("overhead per run, Dask 1 worker vs serial (cluster start, design per worker, writing)",
          (t1 - t_serial) / n, "s"),
-    ], [("speed-up, 2 workers / 1 worker (target >= 1.7)", t1 / t2)])
+        ("cluster start, 1 worker", s1, "s"),
+        ("cluster start, 2 workers", s2, "s"),
+        ("on a started cluster (reused), 1 worker: runs/s", n / r1, "runs/s"),
+        ("on a started cluster (reused), 2 workers: runs/s", n / r2, "runs/s"),
+    ], [("speed-up, 2 workers / 1 worker, cluster started by the sweep", t1 / t2),
+        ("speed-up, 2 workers / 1 worker, cluster reused", r1 / r2)])
 
 
 if __name__ == "__main__":
