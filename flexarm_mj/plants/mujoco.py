@@ -107,7 +107,9 @@ class MujocoPlant(Plant):
             mujoco.mj_step(m, d, nstep=self.n_sub - 1)
         mujoco.mj_step1(m, d)
         self.time += self.control_dt
-        self._check()
+        v = d.qvel
+        if self._warn.number > 0 or not float(v @ v) < self._rate2:  # the common case ends here
+            self._check()
 
     def _check(self):
         d = self.data

@@ -187,11 +187,12 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     diverged_at, reason = None, ""
     T = 0
     controller.reset()
+    read, step, delay = plant.sensors, plant.step, opts.delay  # bound once: the loop runs every tick
     for k in range(n + 1):
         t = (k0 + k) * dt
-        s = plant.sensors()
+        s = read()
         seen = s if noise is None else s + noise * rng.standard_normal(6)
-        if opts.delay:
+        if delay:
             seen, prev = (seen if prev is None else prev), seen
         u = controller(t, seen)
         if getattr(u, "shape", None) != (2,):
@@ -231,7 +232,7 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
         if k == n:
             break
         try:
-            plant.step(Ur)
+            step(Ur)
         except SimulationDiverged as exc:
             if raise_on_divergence:
                 raise
