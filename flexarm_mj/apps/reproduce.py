@@ -120,10 +120,11 @@ def _frozen_section(bank: ControllerBank, reports: dict, log, tag: str) -> tuple
 def _pool(workers: int):
     """A pool of ``workers`` forked processes (one BLAS thread each), or None for 1: the
     children inherit every design, table and nominal built before it (:func:`_warm`)."""
-    if workers < 2:
-        return None
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+
+    if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return None  # serial (a platform without fork rebuilds nothing in this process either)
 
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
                                initializer=_worker_init)
