@@ -6,6 +6,17 @@ import json
 import sys
 import time
 
+import numpy as np
+
+from flexarm_mj.protocols import BaseController
+
+
+class Zero(BaseController):
+    """The trivial controller of the tick benchmarks: zero torque."""
+
+    def __call__(self, t, s):
+        return np.zeros(2)
+
 
 def timeit(fn, repeat: int = 5, number: int = 1) -> float:
     """Best-of-``repeat`` wall time of ``number`` calls of fn, per call, s."""

@@ -211,7 +211,7 @@ def main():
         d = ArmDesign(DesignSpec(linearization=lin))
         g = [gamma_min(d.shaped(p)) for p in d.points]
         grid = d.theta2_grid(25)
-        gmax = max(gamma_min(d.shaped(float(t))) for t in grid)
+        gmax = float(d.gamma_min_curve(grid).max())
         tr = {p: rms_mm(RunSpec(plant=p, controller="scheduled", feedforward="flexible",
                                 design=DesignSpec(linearization=lin)))[0] for p in PLANTS}
         res_design[lin] = {"gamma_min_points": g, "gamma_min_max": gmax, "rms_mm": tr}

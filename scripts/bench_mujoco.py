@@ -8,22 +8,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import mujoco  # noqa: E402
-from _bench import report  # noqa: E402
+from _bench import Zero, report  # noqa: E402
 
 from flexarm_mj.controllers import controller_bank  # noqa: E402
 from flexarm_mj.design import DesignSpec  # noqa: E402
 from flexarm_mj.model.params import seed_params  # noqa: E402
 from flexarm_mj.plants.mujoco import MujocoPlant  # noqa: E402
-from flexarm_mj.protocols import BaseController  # noqa: E402
 from flexarm_mj.simulation.loop import run_loop  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
-
-
-class Zero(BaseController):
-    """The trivial controller: zero torque."""
-
-    def __call__(self, t, s):
-        return np.zeros(2)
 
 
 def physics_rtf(segments, seconds=5.0, repeat=3):

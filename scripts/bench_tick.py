@@ -19,21 +19,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 import mujoco  # noqa: E402
-from _bench import report  # noqa: E402
+from _bench import Zero, report  # noqa: E402
 
-from flexarm_mj.protocols import BaseController  # noqa: E402
 from flexarm_mj.simulation.loop import run_loop  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, make_controller, make_plant  # noqa: E402
 
 SECONDS, REPEAT = 5.0, 3
 Q0 = np.array([0.0, -1.2, 0.0, 0.0])
-
-
-class Zero(BaseController):
-    """The trivial controller: zero torque."""
-
-    def __call__(self, t, s):
-        return np.zeros(2)
 
 
 def _plant():

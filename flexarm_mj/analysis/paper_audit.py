@@ -16,10 +16,10 @@ import numpy as np
 
 from flexarm_mj.design import ArmDesign, DesignSpec
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.robust import gamma_min
 from flexarm_mj.robust.norms import DISTANCES, chordal_distance, coprime_distance_response, nu_gap
 
-__all__ = ["output_scaling_rows", "delta_n_rows", "selection_rows", "distance_spectra", "damping_rows"]
+__all__ = ["output_scaling_rows", "delta_n_rows", "selection_rows", "distance_spectra", "coupled_modes",
+           "damping_rows"]
 
 
 def output_scaling_rows(base: DesignSpec, tip_scales=(0.01, 0.1, 1.0, 10.0, 100.0, 1000.0),
@@ -42,7 +42,7 @@ def output_scaling_rows(base: DesignSpec, tip_scales=(0.01, 0.1, 1.0, 10.0, 100.
     for out in outputs:
         for sc in tip_scales:
             d = ArmDesign(replace(base, outputs=out, tip_scale=float(sc), gamma=None))
-            g = np.array([gamma_min(d.shaped(float(t))) for t in d.theta2_grid(n_grid)])
+            g = d.gamma_min_curve(d.theta2_grid(n_grid))
             bank = ControllerBank(d)
             grid = d.domain.grid(n_grid)
             row = {"outputs": out, "tip_scale": float(sc), "gamma_min_min": float(g.min()),
@@ -72,7 +72,7 @@ def delta_n_rows(spec: DesignSpec, n_grid: int = 25) -> dict:
     d = ArmDesign(spec)
     grid = d.theta2_grid(n_grid)
     dn = d.delta_n_curve(grid)
-    eps = np.array([1.0 / gamma_min(d.shaped(float(t))) for t in grid])
+    eps = 1.0 / d.gamma_min_curve(grid)
     nu = np.array([nu_gap(d.shaped(float(t)), d.evaluation_design.shaped(float(t))) for t in grid])
     try:
         sel = d.select_points(grid, delta_n=dn)
@@ -121,25 +121,38 @@ def distance_spectra(spec: DesignSpec, ref_deg: float = -90.0, others_deg=(-65.0
     return out
 
 
-def damping_rows(theta2_deg: float = -65.0, n_modes: int = 2, segments: int = 10,
-                 damping_ratio: float = 0.02) -> list[dict]:
-    """Coupled-arm modes at rest at θ2 (ω_n rad/s, ζ) of the analytic models (1 and
-    ``n_modes`` modes per link) under each damping model, and of the MuJoCo arm."""
-    from flexarm_mj.constants import DAMPING_MODELS
+def coupled_modes(params, theta2: float, n_modes: int = 2, segments: int = 10, analytic: bool = True,
+                  mujoco: bool = True) -> list[dict]:
+    """Coupled-arm modes at rest on the path at θ2 (rad): one row (plant, damping model,
+    ω_n rad/s, ζ) per analytic model (1 and ``n_modes`` modes per link, with
+    ``params.damping_model``) and for the MuJoCo chain (its first 2·max(n_modes, 2) modes)."""
     from flexarm_mj.model.arm import AssumedModesArm
-    from flexarm_mj.model.params import seed_params
     from flexarm_mj.model.trajectory import ReferenceMotion
     from flexarm_mj.plants.mjcf import build_model, rest_damped_modes
 
-    p = seed_params(damping_ratio=damping_ratio)
-    th1, th2 = ReferenceMotion(p).configuration_at_theta2(math.radians(theta2_deg))
+    th1, th2 = ReferenceMotion(params).configuration_at_theta2(theta2)
     rows = []
-    for dm in DAMPING_MODELS:
-        for n in (1, n_modes):
-            w, z = AssumedModesArm(replace(p, n_modes=n, damping_model=dm)).damped_modes(th2, th1)
-            rows.append({"plant": f"model{4 + 4 * n}", "damping_model": dm, "omega_rad_s": w.tolist(),
-                         "damping_ratio": z.tolist()})
-    w, z = rest_damped_modes(build_model(p, segments), th1, th2)
-    rows.append({"plant": "mujoco", "damping_model": "hinge (Kelvin-Voigt)", "omega_rad_s": w[:2 * n_modes].tolist(),
-                 "damping_ratio": z[:2 * n_modes].tolist()})
+    if analytic:
+        for n in sorted({1, n_modes}):
+            w, z = AssumedModesArm(replace(params, n_modes=n)).damped_modes(th2, th1)
+            rows.append({"plant": f"model{4 + 4 * n}", "damping_model": params.damping_model,
+                         "omega_rad_s": w.tolist(), "damping_ratio": z.tolist()})
+    if mujoco:
+        k = 2 * max(n_modes, 2)
+        w, z = rest_damped_modes(build_model(params, segments), th1, th2)
+        rows.append({"plant": "mujoco", "damping_model": "hinge (Kelvin-Voigt)", "omega_rad_s": w[:k].tolist(),
+                     "damping_ratio": z[:k].tolist()})
     return rows
+
+
+def damping_rows(theta2_deg: float = -65.0, n_modes: int = 2, segments: int = 10,
+                 damping_ratio: float = 0.02) -> list[dict]:
+    """:func:`coupled_modes` of the seed arm under each damping model of the analytic
+    models, then the MuJoCo chain's."""
+    from flexarm_mj.constants import DAMPING_MODELS
+    from flexarm_mj.model.params import seed_params
+
+    p, th = seed_params(damping_ratio=damping_ratio), math.radians(theta2_deg)
+    rows = [r for dm in DAMPING_MODELS
+            for r in coupled_modes(replace(p, damping_model=dm), th, n_modes, segments, mujoco=False)]
+    return rows + coupled_modes(p, th, n_modes, segments, analytic=False)

@@ -209,39 +209,30 @@ def _run_spec(args, controller, params, plant_params):
 
 # ------------------------------------------------------------------------ subcommands
 def cmd_modes(args):
-    from dataclasses import replace
-
-    from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.analysis.paper_audit import coupled_modes
     from flexarm_mj.model.beam import beam_frequencies
     from flexarm_mj.model.trajectory import ReferenceMotion
 
     p, _ = _params(args, n_modes=args.n_modes)
-    ref = ReferenceMotion(p)
-    th = _deg_in_range(args.theta2, ref)
-    th1, th2 = ref.configuration_at_theta2(th)
+    th = _deg_in_range(args.theta2, ReferenceMotion(p))
     beam = beam_frequencies(p.link1, max(3, args.n_modes)).tolist()
-    plants = {}  # name -> (what, ω_n rad/s, ζ)
-    if args.plant in ("all", "model"):
-        for n in sorted({1, args.n_modes}):
-            w, z = AssumedModesArm(replace(p, n_modes=n)).damped_modes(th2, th1)
-            plants[f"model{4 + 4 * n}"] = (f"assumed-modes arm, {n} mode(s) per link, damping {p.damping_model}", w, z)
-    if args.plant in ("all", "mujoco"):
-        from flexarm_mj.plants.mjcf import build_model, rest_damped_modes
-
-        w, z = rest_damped_modes(build_model(p, args.segments), th1, th2)
-        k = 2 * max(args.n_modes, 2)
-        plants["mujoco"] = (f"MuJoCo arm, {args.segments} segments per link, hinge damping (Kelvin-Voigt)", w[:k], z[:k])
-    main_name = next(iter(plants)) if args.plant == "mujoco" else f"model{4 + 4 * args.n_modes}"
-    data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": plants[main_name][1].tolist(),
-            "plants": {n: {"description": d, "omega_rad_s": w.tolist(), "damping_ratio": z.tolist()}
-                       for n, (d, w, z) in plants.items()},
+    rows = coupled_modes(p, th, args.n_modes, args.segments, analytic=args.plant in ("all", "model"),
+                         mujoco=args.plant in ("all", "mujoco"))
+    what = {f"model{4 + 4 * n}": f"assumed-modes arm, {n} mode(s) per link, damping {p.damping_model}"
+            for n in (1, args.n_modes)}
+    what["mujoco"] = f"MuJoCo arm, {args.segments} segments per link, hinge damping (Kelvin-Voigt)"
+    plants = {r["plant"]: r for r in rows}
+    main_name = "mujoco" if args.plant == "mujoco" else f"model{4 + 4 * args.n_modes}"
+    data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": plants[main_name]["omega_rad_s"],
+            "plants": {n: {"description": what[n], "omega_rad_s": r["omega_rad_s"],
+                           "damping_ratio": r["damping_ratio"]} for n, r in plants.items()},
             "theta2_deg": args.theta2, "plant": args.plant, "n_modes": args.n_modes, "params": p.to_dict(),
             "version": __version__, "provenance": _prov()}
     lines = [f"clamped-free beam (link 1): {', '.join(f'{w:.3f}' for w in beam)} rad/s",
              f"coupled arm at rest at θ2 = {args.theta2:g}°, ζ = {p.damping_ratio:g} ({p.damping_model} damping "
              f"on the analytic models): ω_n rad/s (ζ)"]
-    lines += [f"  {n:8s} " + ", ".join(f"{wi:.3f} ({zi:.4f})" for wi, zi in zip(w, z)) + f"   [{d}]"
-              for n, (d, w, z) in plants.items()]
+    lines += [f"  {n:8s} " + ", ".join(f"{wi:.3f} ({zi:.4f})" for wi, zi in zip(r["omega_rad_s"], r["damping_ratio"]))
+              + f"   [{what[n]}]" for n, r in plants.items()]
     _emit(args, data, "\n".join(lines))
 
 

@@ -107,8 +107,10 @@ class MujocoPlant(Plant):
             mujoco.mj_step(m, d, nstep=self.n_sub - 1)
         mujoco.mj_step1(m, d)
         self.time += self.control_dt
+        # ‖v‖ < limit implies every |v_i| < limit (and NaN fails it): one dot product per tick,
+        # the exact per-hinge check only when that does not settle it.
         v = d.qvel
-        if self._warn.number > 0 or not float(v @ v) < self._rate2:  # the common case ends here
+        if self._warn.number > 0 or not float(v @ v) < self._rate2:
             self._check()
 
     def _check(self):
@@ -118,10 +120,7 @@ class MujocoPlant(Plant):
             dof = int(w.lastinfo)
             name = self.model.joint(int(self.model.dof_jntid[dof])).name if 0 <= dof < self.model.nv else "?"
             raise SimulationDiverged(self.time, f"MuJoCo reported bad qacc (joint {name}); it reset the state")
-        v = d.qvel
-        if float(v @ v) < self._rate2:  # ‖v‖ < limit implies every |v_i| < limit; NaN fails it (one BLAS call)
-            return
-        vmax = float(np.max(np.abs(v)))
+        vmax = float(np.max(np.abs(d.qvel)))
         if not vmax < MAX_HINGE_RATE:  # also catches NaN, which fails every comparison
             bad = int(np.argmax(np.where(np.isfinite(d.qvel), np.abs(d.qvel), np.inf)))
             name = self.model.joint(int(self.model.dof_jntid[bad])).name

@@ -15,12 +15,12 @@ import numpy as np
 import scipy.linalg as sla
 
 from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.robust.linalg import spd_sqrt
 
 try:  # python-control's SLICOT backend (a declared dependency); scipy's solver without it
     from slycot import sb02md
 except ImportError:  # pragma: no cover
     sb02md = None
-from flexarm_mj.robust.linalg import spd_sqrt
 
 __all__ = ["RiccatiError", "left_ncf", "right_ncf", "normalized_coprime_factors",
            "gamma_min", "NCFSynthesis", "ncf_synthesis", "ncf_riccati", "shape_plant", "shape_matrices",
@@ -72,25 +72,30 @@ def _pbh_fail(A, B, which: str, tol: float = 1e-9):
     return bad
 
 
+def _care_schur(a, b, q, r):
+    """aᵀX + Xa − X b r⁻¹ bᵀ X + q = 0 by SLICOT's SB02MD (Laub's Schur method on the 2n
+    Hamiltonian, via slycot), or None when slycot is missing, the solve fails, or its
+    residual exceeds 1e-6 ‖q‖ (it loses digits on badly scaled problems, e.g. outputs in mm,
+    which scipy's balanced solver handles)."""
+    if sb02md is None:
+        return None
+    g = b @ np.linalg.solve(r, b.T)
+    try:
+        X = sb02md(a.shape[0], a.copy(), g, q.copy(), "C", scal="G")[0]
+    except ArithmeticError:
+        return None
+    res = a.T @ X + X @ a - X @ g @ X + q
+    return X if np.linalg.norm(res) <= 1e-6 * max(np.linalg.norm(q), 1e-300) else None
+
+
 def _care(a, b, q, r, s=None, name=""):
     """Stabilizing solution of aᵀX + Xa − (Xb + s) r⁻¹ (bᵀX + sᵀ) + q = 0, checked.
 
-    Without a cross term, first SLICOT's SB02MD (Laub's Schur method on the 2n Hamiltonian,
-    via slycot): about 3× faster than scipy's balanced generalized-eigenvalue solver on these
-    10-24 state problems and equal to it to 1e-12 on this package's designs; its answer is
-    kept only when ‖residual‖ ≤ 1e-6 ‖q‖ (badly scaled problems, e.g. outputs in mm, where it
-    loses digits, go to scipy, which balances the pencil first). With a cross term, scipy's solve_continuous_are."""
+    Without a cross term, first :func:`_care_schur` (about 3× faster than scipy's balanced
+    generalized-eigenvalue solver on these 10-24 state problems, and equal to it to 1e-12 on
+    this package's designs); otherwise, or when it declines, scipy's solve_continuous_are."""
     try:
-        X = None
-        if s is None and sb02md is not None:
-            g = b @ np.linalg.solve(r, b.T)
-            try:
-                Xf = sb02md(a.shape[0], a.copy(), g, q.copy(), "C", scal="G")[0]
-                res = a.T @ Xf + Xf @ a - Xf @ g @ Xf + q
-                if np.linalg.norm(res) <= 1e-6 * max(np.linalg.norm(q), 1e-300):
-                    X = Xf
-            except ArithmeticError:
-                pass
+        X = _care_schur(a, b, q, r) if s is None else None
         if X is None:
             X = sla.solve_continuous_are(a, b, q, r, s=s)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
@@ -237,11 +242,14 @@ def right_ncf(G):
 
 def gamma_min(G) -> float:
     """γ_min = 1/ε_max = √(1 + ρ(XZ)) (Eqs. 12-13), dimensionless, ≥ 1."""
-    X, Z = ncf_riccati(G)
+    return _gamma_min_of(*ncf_riccati(G))
+
+
+def _gamma_min_of(X, Z) -> float:
+    """√(1 + ρ(XZ)) from the Riccati solutions of Eq. 16 (1 for a static plant)."""
     if X.size == 0:
         return 1.0
-    rho = max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)
-    return float(np.sqrt(1.0 + rho))
+    return float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0)))
 
 
 @dataclass(frozen=True)
@@ -344,7 +352,7 @@ def ncf_synthesis(G, W1=None, W2=None, gamma: float | None = None, factor: float
     Gs = shape_plant(G, W1, W2)
     A, B, C, D = _abcd(Gs)
     X, Z = ncf_riccati(Gs)
-    gmin = float(np.sqrt(1.0 + max(np.max(np.linalg.eigvals(X @ Z).real), 0.0))) if X.size else 1.0
+    gmin = _gamma_min_of(X, Z)
     if gamma is None:
         if not factor >= 1.0:
             raise ParameterError(f"factor must be >= 1 (γ = factor·γ_min; 1 gives the optimal "

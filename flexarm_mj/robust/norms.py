@@ -23,7 +23,7 @@ import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.robust.ncf import _abcd, _as_ss, _care, left_factor_matrices, left_ncf, right_ncf
+from flexarm_mj.robust.ncf import _abcd, _care, left_factor_matrices, left_ncf, right_ncf
 
 try:  # python-control's SLICOT backend (a declared dependency)
     from slycot import ab13dd
@@ -353,11 +353,12 @@ def ncf_additive_perturbation(G_nominal, G_true, w=None) -> float:
     1/ω: more than 3× from 1e-3 to 1e-4 rad/s), as with an integrating weight when the two
     plants' static gains differ. Both plants must have the same inputs and outputs.
     """
-    Gn, Gt = _as_ss(G_nominal), _as_ss(G_true)
-    if (Gn.ninputs, Gn.noutputs) != (Gt.ninputs, Gt.noutputs):
-        raise ParameterError(f"G_nominal is {Gn.noutputs}x{Gn.ninputs} but G_true is {Gt.noutputs}x{Gt.ninputs}")
-    M, _ = left_ncf(Gn)
-    m, gn, gt = _abcd(M), _abcd(Gn), _abcd(Gt)
+    gn, gt = _abcd(G_nominal), _abcd(G_true)
+    if gn[3].shape != gt[3].shape:
+        raise ParameterError(f"G_nominal is {gn[3].shape[0]}x{gn[3].shape[1]} but G_true is "
+                             f"{gt[3].shape[0]}x{gt[3].shape[1]}")
+    Ah, _, H, Cr, _, Rmh = left_factor_matrices(gn)
+    m = (Ah, H, Cr, Rmh)  # the normalized left denominator M
     if w is None:
         w = _freq_grid([m, gn, gt])
     w = np.asarray(w, dtype=float)

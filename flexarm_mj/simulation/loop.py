@@ -180,8 +180,7 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     # Logs preallocated (no per-tick allocation); rows past a divergence are cut off below.
     S = np.empty((n + 1, 6))
     U = np.empty((n + 1, 2))
-    q0 = np.asarray(plant.q, dtype=float)
-    Q = np.empty((n + 1, q0.size))
+    Q = np.empty((n + 1, np.asarray(plant.q).size))
     isfinite = math.isfinite
     prev = None
     diverged_at, reason = None, ""

@@ -215,7 +215,6 @@ def evaluate_candidate(inputs: dict, tolerances: dict | None = None, theta2_poin
     from flexarm_mj.design import ArmDesign, paper_spec
     from flexarm_mj.model.linearize import crossover_frequency
     from flexarm_mj.model.trajectory import TipLine
-    from flexarm_mj.robust import gamma_min
     from flexarm_mj.scheduling.laws import SchedulingError, frozen_stability_report
 
     tol = {**CLAIM_TOLERANCES, **(tolerances or {})}
@@ -232,7 +231,7 @@ def evaluate_candidate(inputs: dict, tolerances: dict | None = None, theta2_poin
     row.update(crossover_u1_rad_s=cu, holds_crossover_u1=all(lo <= c <= hi for c in cu))
     lo, hi = tol["crossover_shaped"]
     row.update(crossover_shaped_rad_s=cs, holds_crossover_shaped=all(lo <= c <= hi for c in cs))
-    g = np.array([gamma_min(d.shaped(float(t))) for t in d.theta2_grid(theta2_points)])
+    g = d.gamma_min_curve(d.theta2_grid(theta2_points))
     row.update(gamma_min_max=float(g.max()), gamma_min_min=float(g.min()),
                holds_gamma_below_4_6=bool(g.max() < tol["gamma"]))
     sel = d.select_points(d.theta2_grid(selection_points))
