@@ -62,7 +62,7 @@ if "mediapy" in sys.modules:
 elif not any(isinstance(f, _MediapyHook) for f in sys.meta_path):
     sys.meta_path.insert(0, _MediapyHook())
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 
 #: public name -> module that defines it
 _API = {

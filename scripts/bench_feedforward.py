@@ -26,6 +26,8 @@ from flexarm_mj.robust import gamma_min  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate, with_duration  # noqa: E402
 
 PLANTS = ("model8", "model12", "mujoco")
+#: W2 on the joint outputs (per rad) of the tip-weighted loop shape beside the default 1.
+TIP_WEIGHTED = 0.3
 
 
 def rms_mm(spec: RunSpec):
@@ -39,7 +41,26 @@ def rms_mm(spec: RunSpec):
 
 
 def cell(v, why=""):
-    return f"{v:.2f} mm" if v is not None else f"fails ({why[:60]})" if why else "fails"
+    return (f"{v:.2f} mm" if v >= 0.1 else f"{v:.3f} mm") if v is not None else f"fails ({why[:60]})" if why else "fails"
+
+
+def open_loop_rms_mm(nom, settle=1.0):
+    """Tip RMS (mm, t >= 0, over the move and the settle) of a nominal's torque applied open
+    loop to the model it was computed on, from its first grid state."""
+    import numpy as np
+
+    from flexarm_mj.plants.analytic import AnalyticPlant
+
+    dt = nom.settings.control_dt
+    plant = AnalyticPlant(nom.params, dt)
+    plant.reset(nom.q[0])
+    times = nom.t_start + np.arange(int(round((nom.line.duration + settle - nom.t_start) / dt)) + 1) * dt
+    S = nom.sample(times)
+    err = np.empty(times.size)
+    for k in range(times.size):
+        err[k] = np.hypot(*(plant.sensors()[:2] - S["tip"][k]))
+        plant.step(S["u"][k])
+    return 1e3 * float(np.sqrt(np.mean(err[times >= 0] ** 2)))
 
 
 def decoupling_along(nom) -> dict:
@@ -94,15 +115,35 @@ def why_the_loop_does_not_help() -> str:
         return [float(np.linalg.norm(np.atleast_2d(S(1j * x))[:2, :2], 2)) for x in ws]
 
     sig, sig_t = tip_sensitivity(DesignSpec()), tip_sensitivity(DesignSpec(weight="trim"))
-    return (f"Tip error of the flexible feed-forward alone on MuJoCo (model8 inverse, 4 s move): "
-            f"{100 * frac(0, 2):.0f} % of its energy below 2 rad/s, {100 * frac(2, 8):.0f} % in 2-8 rad/s, "
-            f"{100 * frac(8, 1e9):.0f} % above. The default design's frozen loop at θ2 = −65° has output "
-            f"sensitivity σ̄(S) on the tip rows of " + ", ".join(f"{v:.2f} at {x:g}" for v, x in zip(sig, ws))
-            + f" rad/s: it attenuates the slow part only to {max(sig[:2]):.2f} and amplifies, by up to "
-            f"{max(sig):.1f}×, the 2-8 rad/s band where the first flexible mode (4.7 rad/s) and the model's "
-            "frequency error put the rest of the error. The `trim` shape's loop has "
-            + ", ".join(f"{v:.2f}" for v in sig_t) + " at the same frequencies: less amplification in that band, "
-            "more below it.")
+
+    def deviations(ctrl, modes):
+        """RMS over t >= 0 of the tip error (mm) and of each joint's deviation from the
+        flexible nominal (mrad) on MuJoCo."""
+        r = simulate(RunSpec(plant="mujoco", controller=ctrl, feedforward="flexible", feedforward_modes=modes))
+        k = r.t >= 0
+        tip = 1e3 * float(np.sqrt(np.mean(np.sum((r.sensors[k, :2] - r.tip_ref[k]) ** 2, axis=1))))
+        return tip, 1e3 * np.sqrt(np.mean((r.sensors[k, 2:4] - r.theta_ref[k]) ** 2, axis=0))
+
+    dev = {(c, m): deviations(c, m) for m in (None, 2) for c in ("ff", "scheduled")}
+
+    def dv(c, m):
+        tip, j = dev[(c, m)]
+        return f"tip {tip:.2f} mm, θ1 {j[0]:.1f} and θ2 {j[1]:.1f} mrad"
+
+    return (f"On MuJoCo the flexible feed-forward alone (model8 inverse, 4 s move) leaves {dv('ff', None)} RMS off "
+            f"the flexible nominal; with the 2-mode inverse {dv('ff', 2)}. The tip is close, the elbow angle is "
+            "not: the nominal's θ2 carries the truncated model's error in link 1's tip slope (one assumed mode "
+            "fixes the slope per unit of tip deflection; the beam's real shape under the inertial load is not "
+            "that mode), which MuJoCo's hinge chain does not share. The loop regulates tip and joints together "
+            f"(W2 weights both) and pulls the elbow towards the nominal, moving the tip: {dv('scheduled', None)} "
+            f"(model8 inverse), {dv('scheduled', 2)} (2-mode). In frequency, {100 * frac(0, 2):.0f} % of the "
+            f"feed-forward's tip error lies below 2 rad/s, {100 * frac(2, 8):.0f} % in 2-8 rad/s, "
+            f"{100 * frac(8, 1e9):.0f} % above; the default design's frozen loop at θ2 = −65° has output "
+            "sensitivity σ̄(S) on the tip rows of " + ", ".join(f"{v:.2f} at {x:g}" for v, x in zip(sig, ws))
+            + f" rad/s: with four outputs and two torques it attenuates the tip only to {max(sig[:2]):.2f} at low "
+            f"frequency and amplifies it by up to {max(sig):.1f}× around the first flexible mode (4.7 rad/s). "
+            "Weighting the joints less (`--joint-scale`) or the `trim` shape (σ̄(S) " + ", ".join(f"{v:.2f}" for v in sig_t)
+            + ") lets the tip win that trade.")
 
 
 def main():
@@ -112,6 +153,8 @@ def main():
     for modes in (1, 2):
         out["inverse_time_s"][modes] = timeit(lambda m=modes: stable_inversion(seed_params(m), TipLine(), free),
                                               repeat=3)
+    out["inverse_time_s"]["linear"] = timeit(
+        lambda: stable_inversion(seed_params(), TipLine(), replace(free, method="linear")), repeat=3)
     nonlin = replace(free, control_dt=5e-3, substeps=1, method="nonlinear")
     out["inverse_time_s"]["nonlinear_12s"] = timeit(
         lambda: stable_inversion(seed_params(), TipLine(duration=12.0), nonlin), repeat=2)
@@ -126,21 +169,24 @@ def main():
                     runs[(T, ff, modes, plant, ctrl)] = rms_mm(spec)
                     v, why = runs[(T, ff, modes, plant, ctrl)]
                     print(f"  {T:4.1f} s {ff:8s} modes {modes or 1} {plant:8s} {ctrl:10s} {cell(v, why)}", flush=True)
+    linear_ff = open_loop_rms_mm(stable_inversion(seed_params(), TipLine(), replace(free, method="linear")))
+    shapes = {"trim": DesignSpec(weight="trim"), "tip": DesignSpec(joint_scale=TIP_WEIGHTED)}
     trim = {}
-    for modes in (None, 2):
-        for plant in PLANTS:
-            trim[(modes, plant)] = rms_mm(RunSpec(plant=plant, controller="scheduled", feedforward="flexible",
-                                                  feedforward_modes=modes, design=DesignSpec(weight="trim")))[0]
+    for shape, design in shapes.items():
+        for modes in (None, 2):
+            trim[(shape, modes)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
+                                                  feedforward_modes=modes, design=design))[0]
     out["runs"] = {f"{T}/{ff}/{m or 1}/{p}/{c}": v for (T, ff, m, p, c), (v, _) in runs.items()}
-    out["trim"] = {f"{m or 1}/{p}": v for (m, p), v in trim.items()}
+    out["shapes"] = {f"{w}/{m or 1}": v for (w, m), v in trim.items()}
     payload = {}
     for pm in (0.05, 0.2):
         pp = seed_params().with_overrides({"payload_mass": pm})
-        for w in ("robust", "trim"):
-            payload[(pm, w)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
-                                              design=DesignSpec(weight=w), plant_params=pp))[0]
+        for w, design in (("robust", DesignSpec()), *shapes.items()):
+            for modes in (None, 2):
+                payload[(pm, w, modes)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
+                                                         feedforward_modes=modes, design=design, plant_params=pp))[0]
         payload[(pm, "ff")] = rms_mm(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", plant_params=pp))[0]
-    out["payload"] = {f"{pm}/{w}": v for (pm, w), v in payload.items()}
+    out["payload"] = {"/".join(str(x) for x in k): v for k, v in payload.items()}
     nom4 = stable_inversion(seed_params(), TipLine(), free)
     defl = {T: stable_inversion(seed_params(), TipLine(duration=T), free).max_deflection() for T in (2.0, 4.0, 8.0)}
 
@@ -149,13 +195,19 @@ def main():
 
     rows = [
         ("flexible ff alone on model8, model8 inverse, 4 s", "≤ 0.5 mm", r(4.0, "flexible", None, "model8", "ff")),
+        ("same, one step of the iteration (`linear`: first order in the deflections)", "", linear_ff),
+        ("flexible ff alone on model12, 2-mode inverse (its own model)", "", r(4.0, "flexible", 2, "model12", "ff")),
         ("flexible ff alone on model12, model8 inverse", "≤ 10 mm", r(4.0, "flexible", None, "model12", "ff")),
         ("flexible ff alone on MuJoCo, model8 inverse", "≤ 10 mm", r(4.0, "flexible", None, "mujoco", "ff")),
         ("flexible ff alone on MuJoCo, 2-mode (model12) inverse", "≤ 5 mm", r(4.0, "flexible", 2, "mujoco", "ff")),
         ("scheduled loop + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", r(4.0, "flexible", None, "mujoco", "scheduled")),
         ("scheduled loop + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", r(4.0, "flexible", 2, "mujoco", "scheduled")),
-        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", trim[(None, "mujoco")]),
-        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", trim[(2, "mujoco")]),
+        (f"scheduled loop, joints weighted {TIP_WEIGHTED:g} (`--joint-scale`), + flexible ff on MuJoCo (model8 "
+         "inverse)", "≤ 3 mm", trim[("tip", None)]),
+        (f"scheduled loop, joints weighted {TIP_WEIGHTED:g}, + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm",
+         trim[("tip", 2)]),
+        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", trim[("trim", None)]),
+        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", trim[("trim", 2)]),
         ("rigid ff alone on MuJoCo (for scale)", "", r(4.0, "rigid", None, "mujoco", "ff")),
         ("scheduled loop + rigid ff on MuJoCo (for scale)", "", r(4.0, "rigid", None, "mujoco", "scheduled")),
     ]
@@ -185,10 +237,11 @@ def main():
                      f"{cell(r(T, 'flexible', None, 'mujoco', 'ff'))} / {cell(r(T, 'flexible', 2, 'mujoco', 'ff'))} | "
                      f"{cell(r(T, 'flexible', None, 'mujoco', 'scheduled'))} / "
                      f"{cell(r(T, 'flexible', 2, 'mujoco', 'scheduled'))} |")
-    lines += ["", "| MuJoCo payload (the model's: 0.1 kg), flexible ff (model8 inverse) | alone | robust loop | "
-              "trim loop |", "|---|---|---|---|"]
-    lines += [f"| {pm:g} kg | {cell(payload[(pm, 'ff')])} | {cell(payload[(pm, 'robust')])} | "
-              f"{cell(payload[(pm, 'trim')])} |" for pm in (0.05, 0.2)]
+    lines += ["", "| MuJoCo payload (the model's: 0.1 kg), flexible ff (model8 / 2-mode inverse) | alone (model8) | "
+              f"robust loop | joints weighted {TIP_WEIGHTED:g} | trim loop |", "|---|---|---|---|---|"]
+    lines += [f"| {pm:g} kg | {cell(payload[(pm, 'ff')])} | "
+              + " | ".join(f"{cell(payload[(pm, w, None)])} / {cell(payload[(pm, w, 2)])}" for w in ("robust", "tip", "trim"))
+              + " |" for pm in (0.05, 0.2)]
     sing = decoupling_along(nom4)
     out["decoupling"] = sing
     lines += ["", f"Decoupling matrix J M⁻¹ B (tip acceleration per torque) of model8 along the 4 s nominal: det "
@@ -198,11 +251,14 @@ def main():
               "Its smallest singular value at rest with 1, 2, 3, 4 modes per link: "
               + ", ".join(f"{v:.1e}" for v in sing["smallest_sv_by_modes"])
               + ": it vanishes as the model approaches the continuous beams."]
-    lines += ["", f"Inverse of the 4 s move: `linear` method, windows {nom4.pre_s:.3f} / {nom4.post_s:.3f} s, peak torque "
-              f"{max(nom4.summary()['peak_torque_Nm']):.2f} N m (rigid: 0.60 N m); the `nonlinear` method on a 12 s move: "
+    lines += ["", f"Inverse of the 4 s move: `{nom4.settings.method}` method, {nom4.iterations} steps ({nom4.stopped}: "
+              f"largest residual {nom4.residual:.1e}), windows {nom4.pre_s:.3f} / {nom4.post_s:.3f} s, peak torque "
+              f"{max(nom4.summary()['peak_torque_Nm']):.2f} N m (rigid: 0.60 N m); one step (`linear`): "
+              f"{out['inverse_time_s']['linear']:.2f} s; the `nonlinear` method on a 12 s move: "
               f"{out['inverse_time_s']['nonlinear_12s']:.2f} s."]
 
     loop_md = why_the_loop_does_not_help()
+    print(loop_md, flush=True)
     out["loop"] = loop_md
     # Design plants at rest vs along the flexible nominal motion.
     dl = []

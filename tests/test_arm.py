@@ -138,3 +138,30 @@ def test_closed_form_structure_equals_direct_assembly(n):
         Mc, dMc = arm.mass_matrix_derivatives_complex_step(q)
         np.testing.assert_allclose(M, Mc, atol=1e-12 * np.abs(Mc).max())
         np.testing.assert_allclose(dM, dMc, atol=1e-11 * max(1.0, np.abs(dMc).max()))
+
+
+def test_compiled_dynamics_invert_the_batch_model_and_rk4_is_classical():
+    """The compiled kernels (flexarm_mj.model.kernels) against the independent batch numpy
+    formulas: forward dynamics inverts inverse_dynamics_batch, and the compiled RK4 equals
+    four forward-dynamics stages combined in Python."""
+    rng = np.random.default_rng(11)
+    for n in (1, 2, 3):
+        arm = AssumedModesArm(seed_params(n))
+        for _ in range(5):
+            q, qd = rng.normal(size=arm.nq) * 0.3, rng.normal(size=arm.nq)
+            u = rng.normal(size=2)
+            qdd = arm.forward_dynamics(q, qd, u)
+            tau = arm.inverse_dynamics_batch(q[None], qd[None], qdd[None])[0]
+            scale = np.abs(arm.K @ q).max() + np.abs(arm.D @ qd).max() + 1.0  # N m of the largest terms
+            np.testing.assert_allclose(tau, np.concatenate([u, np.zeros(arm.nq - 2)]), atol=1e-13 * scale)
+            h = 1e-3
+            k1 = arm.forward_dynamics(q, qd, u)
+            k2 = arm.forward_dynamics(q + h / 2 * qd, qd + h / 2 * k1, u)
+            k3 = arm.forward_dynamics(q + h / 2 * (qd + h / 2 * k1), qd + h / 2 * k2, u)
+            k4 = arm.forward_dynamics(q + h * (qd + h / 2 * k2), qd + h * k3, u)
+            qn, vn = arm.rk4(q, qd, u, h, 1)
+            np.testing.assert_allclose(vn, qd + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), rtol=1e-13, atol=1e-13)
+            np.testing.assert_allclose(qn, q + h / 6 * (qd + 2 * (qd + h / 2 * k1) + 2 * (qd + h / 2 * k2)
+                                                        + (qd + h * k3)), rtol=1e-13, atol=1e-15)
+    bad = AssumedModesArm(seed_params())
+    assert np.all(np.isnan(bad.forward_dynamics(np.full(bad.nq, np.nan), np.zeros(bad.nq), [0.0, 0.0])))

@@ -73,19 +73,45 @@ def test_exact_nonlinear_inverse_tracks_the_line_on_its_model():
     assert rms_after(t, e) < 1e-6
 
 
-def test_linear_inverse_on_the_nonlinear_model_to_the_stated_tolerance(nominal4):
-    """The default (first-order) inverse leaves the neglected second-order terms: 3.1 mm
-    RMS for the 4 s move (README), falling like T⁻⁴ (0.16 mm at 8 s); the rigid
+def test_linear_inverse_on_the_nonlinear_model_to_the_stated_tolerance():
+    """The first-order inverse (method "linear") leaves the neglected second-order terms:
+    3.1 mm RMS for the 4 s move (README), falling like T⁻⁴ (0.16 mm at 8 s); the rigid
     feed-forward leaves 58 mm."""
-    t, e = open_loop_error(nominal4, seed_params(), 1e-3)
+    lin = replace(FREE, method="linear")
+    nom4 = stable_inversion(seed_params(), TipLine(), lin)
+    assert nom4.iterations == 1 and nom4.stopped == "one step"
+    t, e = open_loop_error(nom4, seed_params(), 1e-3)
     r4 = rms_after(t, e)
-    assert r4 < 3.5e-3
-    nom8 = stable_inversion(seed_params(), TipLine(duration=8.0), FREE)
+    assert 2.5e-3 < r4 < 3.5e-3
+    nom8 = stable_inversion(seed_params(), TipLine(duration=8.0), lin)
     t8, e8 = open_loop_error(nom8, seed_params(), 1e-3)
     r8 = rms_after(t8, e8)
     assert r8 < 0.2e-3 and r4 / r8 > 12  # T⁻⁴ would be 16
     rigid = simulate(RunSpec(plant="model8", controller="ff")).metrics()["rms_tip_error_m"]
     assert rigid > 10 * r4
+
+
+def test_iterative_inverse_tracks_the_line_on_its_model_to_a_hundredth_of_a_millimetre(nominal4):
+    """Bayo's iteration (the default) removes the second-order terms the linear inverse
+    leaves: the 4 s move's torque, open loop on model8, keeps the tip within 0.05 mm RMS
+    of the line (0.008 measured; target 0.5 mm), and the iteration stops at its smallest
+    residual: one step further the residual grows (no exact inverse: the decoupling
+    singularity), so asking for more iterations returns the same nominal."""
+    nom = nominal4
+    assert nom.settings.method == "iterative" and nom.stopped == "smallest residual" and 2 <= nom.iterations <= 10
+    t, e = open_loop_error(nom, seed_params(), 1e-3)
+    assert rms_after(t, e) < 5e-5 and e.max() < 1.5e-4
+    lin = stable_inversion(seed_params(), TipLine(), replace(FREE, method="linear"))
+    assert nom.residual < 0.05 * lin.residual
+    capped = stable_inversion(seed_params(), TipLine(), replace(FREE, max_iter=nom.iterations - 1))
+    assert capped.stopped == "max_iter" and capped.residual > nom.residual
+    more = stable_inversion(seed_params(), TipLine(), replace(FREE, max_iter=50))
+    np.testing.assert_array_equal(more.u_grid, nom.u_grid)
+    # where the exact inverse exists (8 s), the iteration converges to it
+    nom8 = stable_inversion(seed_params(), TipLine(duration=8.0), replace(FREE, tol=1e-8))
+    assert nom8.stopped == "converged" and nom8.residual < 1e-8
+    t8, e8 = open_loop_error(nom8, seed_params(), 1e-3)
+    assert rms_after(t8, e8) < 1e-6
 
 
 def test_nominal_starts_and_ends_at_rest_and_its_torque_is_smooth(nominal4):

@@ -258,8 +258,9 @@ def _inverse_section(specs: dict, feedforward_modes, log) -> dict:
     for tag, sp in specs.items():
         nom = nominal_motion(sp, "flexible", feedforward_modes)
         out[tag] = nom.summary()
-        log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link, windows "
-            f"{nom.pre_s:.3f} / {nom.post_s:.3f} s, residual {nom.residual:.2g}, {nom.compute_s:.2f} s")
+        log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link, "
+            f"{nom.iterations} step(s) ({nom.stopped}), windows {nom.pre_s:.3f} / {nom.post_s:.3f} s, "
+            f"residual {nom.residual:.2g}, {nom.compute_s:.2f} s")
     return out
 
 
@@ -447,7 +448,9 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
         inv = (inverse or {}).get(tag)
         if inv:
             lines += ["", f"Flexible feed-forward ({tag}): stable inverse, method `{inv['method']}`, "
-                      f"{inv['n_modes']} mode(s) per link, pre-/post-actuation {inv['pre_s']:.3f} / {inv['post_s']:.3f} s "
+                      f"{inv['n_modes']} mode(s) per link, {inv['iterations']} step(s)"
+                      + (f" ({inv['stopped']})" if inv.get("stopped") else "")
+                      + f", pre-/post-actuation {inv['pre_s']:.3f} / {inv['post_s']:.3f} s "
                       f"(slowest zero {inv['zero_rate_per_s']:.1f} 1/s), residual {inv['residual']:.2g}, peak torque "
                       f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, computed in {inv['compute_s']:.2f} s. "
                       "Its runs start at −pre_s; the RMS covers t ≥ 0 as for the rigid one."]

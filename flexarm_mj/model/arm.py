@@ -27,8 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg.lapack
 
+from flexarm_mj.model import kernels
 from flexarm_mj.model.beam import ModalData, modal_data
 from flexarm_mj.model.params import ArmParams
 
@@ -175,33 +175,19 @@ class AssumedModesArm:
         m12 = p.elbow_mass + m2.rho * m2.length + p.payload_mass
         self._consts = ((m1.tip.tolist(), m1.tip_slope.tolist(), m2.tip.tolist(), doff.tolist()),
                         (m1.rho * m1.length, m2.rho * m2.length, p.payload_mass, m12))
+        vec = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
+        self._kconst = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), vec(doff),
+                        tuple(float(v) for v in self._consts[1]))
         q0 = np.zeros(nq)
         q0[1] = math.pi / 2  # η = 0 and cos β = 0: every f_k vanishes except f_4 = sin β · 0
         self._M0 = self._mass(q0[None])[0] - np.tensordot(self._f(q0)[0], self._B, axes=1)
+        self._kconst = (*self._kconst, np.ascontiguousarray(self._M0), np.ascontiguousarray(self._B),
+                        np.ascontiguousarray(self.KD))
 
     def _f(self, q):
-        """(f, ∂f/∂q) of _build_structure: shapes (6,), (nq, 6). Scalar Python on purpose:
-        for nq ≤ 10 it is several times faster than numpy's per-call overhead."""
-        c1, c2 = self._consts
-        n = self.n
-        a1, b1, a2, dof = c1
-        r1l1, r2l2, mp, m12 = c2
-        qq = q.tolist()
-        e1, e2 = qq[2:2 + n], qq[2 + n:]
-        w1l = sum(x * y for x, y in zip(e1, a1))
-        w2l = sum(x * y for x, y in zip(e2, a2))
-        off = sum(x * y for x, y in zip(e2, dof))
-        beta = qq[1] + sum(x * y for x, y in zip(e1, b1))
-        c, s = math.cos(beta), math.sin(beta)
-        f = np.array([r1l1 * sum(x * x for x in e1) + m12 * w1l * w1l, -w1l * c * off, w1l * s, s * off, c,
-                      r2l2 * sum(x * x for x in e2) + mp * w2l * w2l])
-        rows = [[0.0] * 6, [0.0, w1l * s * off, w1l * c, c * off, -s, 0.0]]
-        for j in range(n):
-            rows.append([2 * r1l1 * e1[j] + 2 * m12 * w1l * a1[j], -a1[j] * c * off + w1l * s * off * b1[j],
-                         a1[j] * s + w1l * c * b1[j], c * off * b1[j], -s * b1[j], 0.0])
-        for j in range(n):
-            rows.append([0.0, -w1l * c * dof[j], 0.0, s * dof[j], 0.0, 2 * r2l2 * e2[j] + 2 * mp * w2l * a2[j]])
-        return f, np.array(rows)
+        """(f, ∂f/∂q) of _build_structure: shapes (6,), (nq, 6) (the compiled kernel)."""
+        a1, b1, a2, dof, c2 = self._kconst[:5]
+        return kernels.structure_functions(np.asarray(q, dtype=float), a1, b1, a2, dof, c2)
 
     def _f_batch(self, q):
         """(f, ∂f/∂q) of :meth:`_f` for a batch q (B, nq), real or complex (the stable
@@ -281,27 +267,21 @@ class AssumedModesArm:
         return self._mass_and_velocity_terms(q, qd)[1]
 
     def _mass_and_velocity_terms(self, q, qd):
-        # C = Ṁ q̇ − ½ ∂(q̇ᵀMq̇)/∂q with M = M0 + Σ f_k B_k: Ṁ q̇ = Σ_k (ḟ_k) B_k q̇ and
-        # ∂(q̇ᵀMq̇)/∂q_j = Σ_k ∂f_k/∂q_j q̇ᵀB_k q̇.
-        f, df = self._f(np.asarray(q, dtype=float))
-        qd = np.asarray(qd, dtype=float)
-        nq = self.nq
-        M = self._M0 + (f @ self._Bflat).reshape(nq, nq)
-        Bq = self._B @ qd  # (6, nq)
-        C = (qd @ df) @ Bq - 0.5 * df @ (Bq @ qd)
-        return M, C
+        # C = Ṁ q̇ − ½ ∂(q̇ᵀMq̇)/∂q with M = M0 + Σ f_k B_k (kernels.mass_and_velocity_terms)
+        return kernels.mass_and_velocity_terms(np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                                               *self._kconst[:7])
 
     def forward_dynamics(self, q, qd, u) -> np.ndarray:
-        """q̈ = M⁻¹(B u − C − D q̇ − K q), shape (nq,).
+        """q̈ = M⁻¹(B u − C − D q̇ − K q), shape (nq,): compiled (kernels.forward_dynamics,
+        Cholesky, M being symmetric positive definite); NaNs where M is not (a diverged
+        state)."""
+        return kernels.forward_dynamics(np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                                        np.asarray(u, dtype=float), *self._kconst)
 
-        M is symmetric positive definite: solved by Cholesky (LAPACK dposv, called directly:
-        numpy's solve costs 11 µs of overhead on a 4 × 4 system, dposv 2 µs); LU if the
-        factorization fails."""
-        M, C = self._mass_and_velocity_terms(q, qd)
-        rhs = -(C + self.KD @ np.concatenate((q, qd)))
-        rhs[:2] += u  # B = [I; 0]: the torques act on θ1 and θ2
-        _, x, info = _dposv(M, rhs)
-        return x if info == 0 else np.linalg.solve(M, rhs)
+    def rk4(self, q, qd, u, h: float, steps: int):
+        """``steps`` classical Runge-Kutta steps of h s under the constant torque u (2,), N m,
+        from (q, q̇) (nq,) each: the new (q, q̇) (compiled, kernels.rk4)."""
+        return kernels.rk4(q, qd, np.asarray(u, dtype=float), float(h), int(steps), *self._kconst)
 
     # --------------------------------------------------------------- energy and output
     def energy(self, q, qd) -> float:
@@ -386,7 +366,6 @@ class AssumedModesArm:
         return damped_modes(self.mass_matrix(q), self.K, self.D)
 
 
-_dposv = scipy.linalg.lapack.dposv
 
 
 def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,15 +25,24 @@ each control period (what a zero-order hold must apply). The Jacobian is exact (
 through the model, three colours of grid points per coordinate) and banded (bandwidth
 2 nq − 1); a Newton step is one banded LU solve.
 
-Two methods (``InversionSettings.method``):
+Three methods (``InversionSettings.method``):
 
-- ``"linear"`` (default): one Newton step from the rigid motion, i.e. the exact stable inverse
-  of the model linearised about the rigid motion along the line (the linear time-varying
-  model of Eqs. 2-3, deflections to first order, as Bayo's method assumes). It always exists
-  when the zero dynamics at rest are hyperbolic, and costs one banded solve (0.4 s for the
-  default 4 s move, 1 mode per link; 1 s with 2). What it neglects, terms of second order in
-  the deflection, leaves a tip error on the nonlinear model that scales like T⁻⁴: 3.1 mm RMS
-  for the 4 s move, 0.16 mm for 8 s (README, ``scripts/bench_feedforward.py``).
+- ``"iterative"`` (default): Bayo's iteration. The Jacobian J₀ about the rigid motion is
+  factored once; the first step Q₁ = Q₀ − J₀⁻¹ R(Q₀) is the linearised inverse (below), and
+  each further step Q_{k+1} = Q_k − J₀⁻¹ R(Q_k) moves the second-order terms of the last
+  iterate to the right-hand side (one residual and one banded back-substitution each). Where
+  the exact inverse exists it converges to it (the 8 s move: residual 3e-9 in 4 steps);
+  where it does not (the decoupling singularity, below) the residual falls, then grows again
+  as the iterates pick up the direction the tip cannot follow, and the iteration stops at its
+  smallest residual (semi-convergence, as an iterative regularisation: the kept iterate is
+  the one with the smallest residual of the full model). For the default 4 s move: 5 steps,
+  0.6 s, and the torque applied open loop to the model keeps the tip within 0.008 mm RMS of
+  the line, against 3.1 mm for one step (README, ``scripts/bench_feedforward.py``).
+- ``"linear"``: the first step alone, i.e. the exact stable inverse of the model linearised
+  about the rigid motion along the line (the linear time-varying model of Eqs. 2-3,
+  deflections to first order). It always exists when the zero dynamics at rest are
+  hyperbolic. What it neglects, terms of second order in the deflection, leaves a tip error
+  on the nonlinear model that scales like T⁻⁴: 3.1 mm RMS for the 4 s move, 0.16 mm for 8 s.
 - ``"nonlinear"``: Newton with backtracking on the full model, with continuation on the
   length of the move. It converges quadratically where the nonlinear inverse exists (the 12 s
   move: 3 iterations, tip error on the model below 1e-3 mm), and stops with a NumericalError
@@ -41,11 +50,14 @@ Two methods (``InversionSettings.method``):
   per torque, a near-cancellation of rigid and modal terms: det = −0.021 at rest for the seed
   arm) changes sign under about 1.8 cm of link-1 tip deflection, after which the
   tip-constrained dynamics are singular (an impasse point of the differential-algebraic
-  equations). The 8 s move needs more than that at 69 % of its length, the 4 s move about
-  10 cm. The smallest singular value of J M⁻¹ B at rest falls from 8e-3 to 1.3e-6 as the
-  modes per link go from 1 to 4 (tested): in that direction the continuous beams have no
-  instantaneous tip response, and the truncated model's small one is an artefact, which is
-  why the first-order method is the default.
+  equations) and Newton's Jacobian, taken about the bent arm, is singular with them. The 8 s
+  move needs more than that at 69 % of its length, the 4 s move about 10 cm. The smallest
+  singular value of J M⁻¹ B at rest falls from 8e-3 to 1.3e-6 as the modes per link go from
+  1 to 4 (tested): in that direction the continuous beams have no instantaneous tip
+  response, and the truncated model's small one is an artefact. Bayo's iteration never
+  factors a Jacobian about the bent arm, which is why it gets through: on the 8 s move it
+  converges to the exact inverse Newton cannot reach; on the 4 s move it stalls (no exact
+  inverse, as both methods indicate).
 
 Windows. The zeros of u -> tip at rest are real (−27.4 and +30.6 rad/s, each twice, for the
 seed arm with one mode per link; −31.8, +38.2, −103.9, +94.4 with two); the boundary layer at
@@ -78,8 +90,9 @@ from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
 __all__ = ["InversionSettings", "FlexibleNominal", "stable_inversion", "flexible_nominal", "zero_dynamics_rates"]
 
 _CS = 1e-30  # complex step
-#: "nonlinear": the full model; "linear": linearised about the rigid motion (see module doc).
-METHODS = ("nonlinear", "linear")
+#: "iterative": Bayo's fixed-Jacobian iteration on the full model; "linear": one step of it,
+#: the model linearised about the rigid motion; "nonlinear": Newton on the full model.
+METHODS = ("iterative", "linear", "nonlinear")
 
 
 @dataclass(frozen=True)
@@ -94,10 +107,12 @@ class InversionSettings:
         window_s: fixed pre/post window, s (None: from ``decay`` and the zeros).
         tol: Newton stops when the largest residual is below this (m for the tip rows,
             modal amplitude for the flexible rows, each divided by its stiffness), > 0.
-        max_iter: Newton iterations, >= 1.
+        max_iter: Newton or fixed-point iterations, >= 1.
         torque_limits: |u1|, |u2| allowed, N m (None: unchecked).
-        method: "linear" (the inverse of the model linearised about the rigid motion) or
-            "nonlinear" (of the full model, where it exists); see the module docstring.
+        method: "iterative" (Bayo's iteration on the full model, stopped at its smallest
+            residual), "linear" (its first step: the inverse of the model linearised about
+            the rigid motion) or "nonlinear" (Newton on the full model, where the exact
+            inverse exists); see the module docstring.
     """
 
     control_dt: float = CONTROL_DT
@@ -107,7 +122,7 @@ class InversionSettings:
     tol: float = 1e-9
     max_iter: int = 30
     torque_limits: tuple | None = TORQUE_LIMITS
-    method: str = "linear"
+    method: str = "iterative"
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -175,6 +190,8 @@ class FlexibleNominal:
             tol for "nonlinear", the neglected second-order terms for "linear".
             start_rate: largest |q̇| at the first grid point (how far from rest the
             nominal starts), 1/s.  compute_s: wall time of the computation, s.
+            stopped: why the iteration ended ("converged", "smallest residual",
+            "max_iter"; "one step" for "linear").
     """
 
     params: ArmParams
@@ -192,6 +209,7 @@ class FlexibleNominal:
     residual: float = 0.0
     start_rate: float = 0.0
     compute_s: float = 0.0
+    stopped: str = ""
 
     #: What a feed-forward following this nominal is called (FeedForward.metadata).
     feedforward_kind = "flexible"
@@ -277,7 +295,8 @@ class FlexibleNominal:
                 "n_modes": self.params.n_modes, "pre_s": self.pre_s, "post_s": self.post_s,
                 "zero_rate_per_s": self.zero_rate, "iterations": self.iterations, "residual": self.residual,
                 "start_rate": self.start_rate, "grid_step_s": float(self.t[1] - self.t[0]),
-                "peak_torque_Nm": np.abs(self.u_grid).max(axis=0).tolist(), "compute_s": self.compute_s}
+                "peak_torque_Nm": np.abs(self.u_grid).max(axis=0).tolist(), "compute_s": self.compute_s,
+                "stopped": self.stopped}
 
 
 def _window(params: ArmParams, ref: ReferenceMotion, s: InversionSettings) -> tuple[float, float]:
@@ -326,22 +345,30 @@ class _Collocation:
         R[0, 2:], R[-1, 2:] = Q[0, 2:], Q[-1, 2:]
         return R
 
-    def solve_linear(self, Q, tip_d, R):
-        """The Newton step S with J(Q) S = −R (exact Jacobian by complex step, banded LU)."""
+    def factor(self, Q, tip_d):
+        """The Jacobian J(Q) of :meth:`residual` (exact, by complex step; banded), LU-factored
+        once: returns ``step(R)``, the S with J(Q) S = −R (one banded back-substitution)."""
         bw, nq, N = self.bw, self.nq, self.N
-        ab = np.zeros((2 * bw + 1, (N + 1) * nq))
+        n = (N + 1) * nq
+        ab = np.zeros((3 * bw + 1, n))  # LAPACK gbtrf storage: bw spare rows on top
         for c, (ok, r_idx, cbase) in enumerate(self.gather):
             for j in range(nq):
                 P = Q.astype(complex)
                 P[c::3, j] += 1j * _CS
                 dR = self.residual(P, tip_d).imag / _CS
                 c_idx = np.broadcast_to((cbase + j)[:, None], r_idx.shape)
-                ab[bw + r_idx - c_idx, c_idx] = dR[ok]
-        try:
-            x = sla.solve_banded((bw, bw), ab, -R.ravel(), overwrite_ab=True, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise NumericalError(f"stable inversion: singular Newton system ({exc})") from None
-        return x.reshape(N + 1, nq)
+                ab[2 * bw + r_idx - c_idx, c_idx] = dR[ok]
+        lu, piv, info = sla.lapack.dgbtrf(ab, bw, bw, overwrite_ab=True)
+        if info != 0:
+            raise NumericalError(f"stable inversion: singular Newton system (LAPACK dgbtrf info {info})")
+
+        def step(R):
+            x, info = sla.lapack.dgbtrs(lu, bw, bw, -R.ravel(), piv)
+            if info != 0 or not np.all(np.isfinite(x)):
+                raise NumericalError(f"stable inversion: banded solve failed (LAPACK dgbtrs info {info})")
+            return x.reshape(N + 1, nq)
+
+        return step
 
     def merit(self, R):
         """The residual in m (tip rows) and modal amplitude (flexible rows), (N+1, nq)."""
@@ -354,7 +381,7 @@ class _Collocation:
         for k in range(1, max_iter + 1):
             if float(np.max(np.abs(self.merit(R)))) < tol:
                 return Q, k - 1, float(np.max(np.abs(self.merit(R)))), True
-            S = self.solve_linear(Q, tip_d, R)
+            S = self.factor(Q, tip_d)(R)
             r0, a = np.linalg.norm(self.merit(R)), 1.0
             while True:  # backtracking on the merit norm
                 Qn = Q + a * S
@@ -377,6 +404,29 @@ class _Collocation:
         U[1:-1] = self.arm.inverse_dynamics_batch(Q[1:-1], qd[1:-1], qdd[1:-1])[:, :2]
         U[0], U[-1] = U[1], U[-2]
         return qd, qdd, U
+
+
+def _fixed_point(col: _Collocation, step, Q, tip_d, s: InversionSettings):
+    """Bayo's iteration Q ← Q − J₀⁻¹ R(Q) with the Jacobian J₀ about the rigid motion held
+    fixed (``step``), from the linearised inverse Q: (best Q, iterations, why it stopped).
+
+    Each step moves the second-order terms of the last iterate to the right-hand side. Where
+    the exact inverse exists the iteration converges (linearly) to it; where it does not (the
+    decoupling singularity, module docstring) the residual first falls, then grows again as
+    the iterates pick up the direction the tip cannot follow. It stops at the smallest
+    residual: below ``tol`` ("converged"), at the first step that does not reduce it
+    ("smallest residual", the best least-residual iterate is kept) or after ``max_iter``."""
+    best = float(np.max(np.abs(col.merit(col.residual(Q, tip_d)))))
+    for it in range(2, s.max_iter + 1):
+        if best < s.tol:
+            return Q, it - 1, "converged"
+        with np.errstate(all="ignore"):
+            Qn = Q + step(col.residual(Q, tip_d))
+            res = float(np.max(np.abs(col.merit(col.residual(Qn, tip_d)))))
+        if not res < best:
+            return Q, it - 1, "smallest residual"
+        Q, best = Qn, res
+    return Q, s.max_iter, "converged" if best < s.tol else "max_iter"
 
 
 def stable_inversion(params: ArmParams, line: TipLine | None = None,
@@ -410,9 +460,15 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
         return Q
 
     Q = rigid_guess(1.0)
-    if s.method == "linear":  # one Newton step from the rigid motion is the linearised inverse
-        Q = Q + col.solve_linear(Q, tip_full, col.residual(Q, tip_full))
+    stopped = "one step"
+    if s.method in ("linear", "iterative"):
+        # The Jacobian about the rigid motion, factored once: one step of it is the
+        # linearised inverse; repeated on the full model's residual it is Bayo's iteration.
+        step = col.factor(Q, tip_full)
+        Q = Q + step(col.residual(Q, tip_full))
         it = 1
+        if s.method == "iterative":
+            Q, it, stopped = _fixed_point(col, step, Q, tip_full, s)
     else:
         # Continuation on the length of the move (fraction lam of the line): short moves
         # bend the arm little, and each solution starts Newton close to the next.
@@ -432,11 +488,12 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
                         f"stable inversion (nonlinear) failed at {100 * target:.1f} % of the line (residual "
                         f"{res:.3g} after {k} Newton iterations): the tip's decoupling matrix J M⁻¹ B of the "
                         f"truncated model turns singular under the deflections this {T:g} s move needs; use "
-                        "method='linear' or slow the move")
+                        "method='iterative' or slow the move")
+        stopped = "converged"
     res = float(np.max(np.abs(col.merit(col.residual(Q, tip_full)))))
     qd, qdd, U = col.torques(Q)
     nominal = FlexibleNominal(params=params, line=line, settings=s, t=t, q=Q, qd=qd, qdd=qdd, u_grid=U,
-                           pre_s=n_pre * h, post_s=t[-1] - T, zero_rate=zmin, iterations=it, residual=res,
+                           pre_s=n_pre * h, post_s=t[-1] - T, zero_rate=zmin, iterations=it, residual=res, stopped=stopped,
                            start_rate=float(np.max(np.abs(qd[1]))), compute_s=time.perf_counter() - t_begin)
     if s.torque_limits is not None:
         nominal.check_torque_limits(s.torque_limits)

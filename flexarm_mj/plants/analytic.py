@@ -53,22 +53,8 @@ class AnalyticPlant(Plant):
     def sensors(self):
         return np.concatenate([self.arm.tip_position(self.q), self.q[:2], self.qd[:2]])
 
-    def _f(self, q, qd, u):
-        return self.arm.forward_dynamics(q, qd, u)
-
     def step(self, u):
-        u = np.asarray(u, dtype=float)
-        q, qd, h = self.q, self.qd, self.h
-        for _ in range(self.n_sub):
-            a1 = self._f(q, qd, u)
-            q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
-            a2 = self._f(q2, v2, u)
-            q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * a2
-            a3 = self._f(q3, v3, u)
-            q4, v4 = q + h * v3, qd + h * a3
-            a4 = self._f(q4, v4, u)
-            q = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4)
-            qd = qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        q, qd = self.arm.rk4(self.q, self.qd, u, self.h, self.n_sub)
         self.time += self.control_dt
         self._check(q, qd)
         self.q, self.qd = q, qd

@@ -119,7 +119,17 @@ class RunSpec:
         return self.plant_params or self.design.params
 
     def to_dict(self) -> dict:
-        """Every field as JSON-serialisable values (names as strings, parameters in full)."""
+        """Every field as JSON-serialisable values (names as strings, parameters in full); a
+        flexible feed-forward's record also names the inverse's method, so that results of
+        one method are never taken for another's."""
+        d = self._fields_dict()
+        if self.feedforward == "flexible":
+            from flexarm_mj.model.inversion import InversionSettings
+
+            d["feedforward_method"] = InversionSettings().method
+        return d
+
+    def _fields_dict(self) -> dict:
         return {"plant": str(self.plant), "controller": str(self.controller), "design": design_dict(self.design),
                 "plant_params": self.evaluation_params.to_dict(), "control_dt_s": self.control_dt,
                 "settle_s": self.settle, "schedule_on": self.schedule_on, "table": self.table,

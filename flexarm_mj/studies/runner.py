@@ -225,6 +225,17 @@ def _local_cluster(workers: int):
                 os.environ[k] = v
 
 
+def _probe(scheduler: str) -> None:
+    """Open and close a TCP connection to a tcp:// or tls:// scheduler address: a refused or
+    unroutable one fails here at once (OSError) instead of after Dask's connect timeout."""
+    import socket
+    from urllib.parse import urlsplit
+
+    u = urlsplit(scheduler)
+    if u.scheme in ("tcp", "tls") and u.hostname and u.port:
+        socket.create_connection((u.hostname, u.port), timeout=5).close()
+
+
 def _client(scheduler: str | None, workers: int):
     """(client, cluster or None): a Client of the scheduler at ``scheduler``, or of a new
     LocalCluster. An unreachable scheduler is a ClusterError within about 5 s."""
@@ -234,6 +245,7 @@ def _client(scheduler: str | None, workers: int):
         cluster = _local_cluster(workers)
         return Client(cluster), cluster
     try:
+        _probe(scheduler)
         return Client(scheduler, timeout=5), None
     except (OSError, TimeoutError, ValueError) as exc:
         raise ClusterError(f"cannot reach the Dask scheduler at {scheduler!r} within 5 s "

@@ -1,0 +1,164 @@
+"""Compiled (numba) kernels of the assumed-modes arm's dynamics: what runs every physics step.
+
+The arm's mass matrix has the structure M(q) = M0 + Σ_k f_k(q) B_k with six scalar
+functions f_k and constant symmetric B_k (:meth:`AssumedModesArm._build_structure`).
+:func:`structure_functions` evaluates (f, ∂f/∂q); :func:`mass_and_velocity_terms` builds M
+and the Coriolis/centrifugal forces C = Ṁq̇ − ½∂(q̇ᵀMq̇)/∂q from them;
+:func:`forward_dynamics` solves M q̈ = Bu − C − Dq̇ − Kq by Cholesky; :func:`rk4` takes n
+classical Runge-Kutta steps under a constant torque (one control period of a plant). The
+batch, complex-capable form of the same f_k (the stable inversion differentiates through it
+by complex step) is :meth:`AssumedModesArm._f_batch`; a test keeps the two equal.
+
+``consts`` is the tuple :meth:`AssumedModesArm.kernel_constants` returns:
+(a1, b1, a2, dof, (r1l1, r2l2, mp, m12), M0, Bk, KD) with a1 = φ1(l1), b1 = φ1'(l1),
+a2 = φ2(l2) (n,), dof the link-2 offset row (n,), the four mass constants, M0 (nq, nq),
+Bk (6, nq, nq) and KD = [K D] (nq, 2 nq). The kernels are compiled on first use and cached
+on disk by numba (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["structure_functions", "mass_and_velocity_terms", "forward_dynamics", "rk4"]
+
+
+@njit(cache=True)
+def structure_functions(q, a1, b1, a2, dof, c2):
+    """(f, ∂f/∂q) of M(q) = M0 + Σ f_k B_k at q (nq,): shapes (6,), (nq, 6)."""
+    r1l1, r2l2, mp, m12 = c2
+    n = a1.shape[0]
+    nq = q.shape[0]
+    w1l = 0.0
+    w2l = 0.0
+    off = 0.0
+    s11 = 0.0
+    s22 = 0.0
+    beta = q[1]
+    for j in range(n):
+        e1, e2 = q[2 + j], q[2 + n + j]
+        w1l += e1 * a1[j]
+        beta += e1 * b1[j]
+        s11 += e1 * e1
+        w2l += e2 * a2[j]
+        off += e2 * dof[j]
+        s22 += e2 * e2
+    c, s = math.cos(beta), math.sin(beta)
+    f = np.empty(6)
+    f[0] = r1l1 * s11 + m12 * w1l * w1l
+    f[1] = -w1l * c * off
+    f[2] = w1l * s
+    f[3] = s * off
+    f[4] = c
+    f[5] = r2l2 * s22 + mp * w2l * w2l
+    df = np.zeros((nq, 6))
+    df[1, 1] = w1l * s * off
+    df[1, 2] = w1l * c
+    df[1, 3] = c * off
+    df[1, 4] = -s
+    for j in range(n):
+        r = 2 + j
+        df[r, 0] = 2 * r1l1 * q[r] + 2 * m12 * w1l * a1[j]
+        df[r, 1] = -a1[j] * c * off + w1l * s * off * b1[j]
+        df[r, 2] = a1[j] * s + w1l * c * b1[j]
+        df[r, 3] = c * off * b1[j]
+        df[r, 4] = -s * b1[j]
+        r = 2 + n + j
+        df[r, 1] = -w1l * c * dof[j]
+        df[r, 3] = s * dof[j]
+        df[r, 5] = 2 * r2l2 * q[r] + 2 * mp * w2l * a2[j]
+    return f, df
+
+
+@njit(cache=True)
+def mass_and_velocity_terms(q, qd, a1, b1, a2, dof, c2, M0, Bk):
+    """(M, C) at (q, q̇): M(q) (nq, nq) and C(q, q̇) (nq,), the Coriolis and centrifugal
+    generalised forces. C = Σ_k ḟ_k B_k q̇ − ½ Σ_k ∂f_k/∂q (q̇ᵀ B_k q̇)."""
+    f, df = structure_functions(q, a1, b1, a2, dof, c2)
+    nq = q.shape[0]
+    M = M0.copy()
+    C = np.zeros(nq)
+    for k in range(6):
+        fd = 0.0
+        for j in range(nq):
+            fd += qd[j] * df[j, k]
+        g = 0.0
+        for i in range(nq):
+            bq = 0.0
+            for j in range(nq):
+                M[i, j] += f[k] * Bk[k, i, j]
+                bq += Bk[k, i, j] * qd[j]
+            C[i] += fd * bq
+            g += qd[i] * bq
+        for j in range(nq):
+            C[j] -= 0.5 * df[j, k] * g
+    return M, C
+
+
+@njit(cache=True)
+def _cholesky_solve(M, b):
+    """x with M x = b for a symmetric positive definite M (n, n); NaNs if M is not PD."""
+    n = b.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return np.full(n, np.nan)
+        L[j, j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            v = M[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v / L[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        v = b[i]
+        for k in range(i):
+            v -= L[i, k] * y[k]
+        y[i] = v / L[i, i]
+    x = np.empty(n)
+    for i in range(n - 1, -1, -1):
+        v = y[i]
+        for k in range(i + 1, n):
+            v -= L[k, i] * x[k]
+        x[i] = v / L[i, i]
+    return x
+
+
+@njit(cache=True)
+def forward_dynamics(q, qd, u, a1, b1, a2, dof, c2, M0, Bk, KD):
+    """q̈ = M⁻¹(B u − C − D q̇ − K q), shape (nq,); the torques u (2,) act on θ1, θ2. NaNs
+    where M is not positive definite (a diverged state)."""
+    M, C = mass_and_velocity_terms(q, qd, a1, b1, a2, dof, c2, M0, Bk)
+    nq = q.shape[0]
+    rhs = np.empty(nq)
+    for i in range(nq):
+        v = -C[i]
+        for j in range(nq):
+            v -= KD[i, j] * q[j] + KD[i, nq + j] * qd[j]
+        rhs[i] = v
+    rhs[0] += u[0]
+    rhs[1] += u[1]
+    return _cholesky_solve(M, rhs)
+
+
+@njit(cache=True)
+def rk4(q, qd, u, h, steps, a1, b1, a2, dof, c2, M0, Bk, KD):
+    """``steps`` classical RK4 steps of length h (s) under the constant torque u (2,), N m,
+    from (q, q̇): returns the new (q, q̇), (nq,) each."""
+    for _ in range(steps):
+        k1 = forward_dynamics(q, qd, u, a1, b1, a2, dof, c2, M0, Bk, KD)
+        q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * k1
+        k2 = forward_dynamics(q2, v2, u, a1, b1, a2, dof, c2, M0, Bk, KD)
+        q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * k2
+        k3 = forward_dynamics(q3, v3, u, a1, b1, a2, dof, c2, M0, Bk, KD)
+        q4, v4 = q + h * v3, qd + h * k3
+        k4 = forward_dynamics(q4, v4, u, a1, b1, a2, dof, c2, M0, Bk, KD)
+        q = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4)
+        qd = qd + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return q, qd
