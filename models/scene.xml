@@ -13,6 +13,6 @@
       <geom name="floor" size="3 3 0.05" pos="0.9 -0.3 -0.05" type="plane" contype="0" conaffinity="0" material="floor" />
       <geom name="base" size="0.06 0.02" pos="0 0 -0.03" type="cylinder" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1" />
       <camera name="overview" pos="0.9 -0.25 3.3" />
-      <light name="sun" pos="0.9 -0.3 4" />
+      <light name="sun" castshadow="false" pos="0.9 -0.3 4" />
     </worldbody>
 </mujoco>

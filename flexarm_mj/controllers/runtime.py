@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 import scipy.linalg as sla
+from numba import njit
 
 from flexarm_mj.constants import GAIN_TABLE_POINTS, OUTPUTS, SCHEDULE_ON
 from flexarm_mj.errors import ParameterError
@@ -62,6 +63,30 @@ def controller_state_space(A, B, C, F, L, weight, W2=None):
     return AK, BK, CK
 
 
+@njit(cache=True)
+def _table_tick(packed, slope, nodes, theta2, z, y, y_n, r0):
+    """One tick of a tabled compensator: r = M(θ2) [z; y − y_n] with M(θ2) = M_i + w (M_{i+1} −
+    M_i) the packed [[Φ, Γ], [C_K, 0]] interpolated at θ2 (rad, clamped to the nodes); y and
+    y_n are read from row r0 on. Returns r (n_z + m,): [z_next; δu]."""
+    n = nodes.shape[0]
+    th = min(max(theta2, nodes[0]), nodes[n - 1])
+    i = min(np.searchsorted(nodes, th, side="right") - 1, n - 2)
+    w = (th - nodes[i]) / (nodes[i + 1] - nodes[i])
+    nz = z.shape[0]
+    rows, cols = packed.shape[1], packed.shape[2]
+    v = np.empty(cols)
+    v[:nz] = z
+    for b in range(nz, cols):
+        v[b] = y[r0 + b - nz] - y_n[r0 + b - nz]
+    r = np.empty(rows)
+    for a in range(rows):
+        acc = 0.0
+        for b in range(cols):
+            acc += (packed[i, a, b] + w * slope[i, a, b]) * v[b]
+        r[a] = acc
+    return r
+
+
 class DiscreteSchedule:
     """θ2 -> (Φ, Γ, C_K) of the discretised controller, online or from the gain table.
 
@@ -96,9 +121,12 @@ class DiscreteSchedule:
             mats = [self.exact(float(t)) for t in self._grid]
             self._packed = np.array([self._pack(*m) for m in mats])
             self._slope = np.diff(self._packed, axis=0)
+            self._nodes_arr = np.asarray(self._grid, dtype=float)
             self._nz = mats[0][0].shape[0]
+            self._packed_cols = self._packed.shape[2]
         else:
-            self._nz = self.exact(self.domain.lo)[0].shape[0]
+            Phi, Gam, _ = self.exact(self.domain.lo)
+            self._nz, self._packed_cols = Phi.shape[0], Phi.shape[0] + Gam.shape[1]
 
     @staticmethod
     def _pack(Phi, Gam, CK):
@@ -130,6 +158,14 @@ class DiscreteSchedule:
         out = np.multiply(self._slope[i], (theta2 - nodes[i]) / (nodes[i + 1] - nodes[i]), out=out)
         out += self._packed[i]
         return out
+
+    def tick(self, theta2: float, z: np.ndarray, y: np.ndarray, y_n: np.ndarray, r0: int) -> np.ndarray:
+        """[z_next; δu] = M(θ2) [z; y[r0:] − y_n[r0:]] with M = :meth:`packed` (the compiled
+        table path: one interpolation and one product in one call; exact without a table)."""
+        if self._grid is None:
+            r1 = r0 + self._packed_cols - z.size
+            return self.packed(theta2) @ np.concatenate([z, y[r0:r1] - y_n[r0:r1]])
+        return _table_tick(self._packed, self._slope, self._nodes_arr, float(theta2), z, y, y_n, r0)
 
     def __call__(self, theta2: float):
         """(Φ, Γ, C_K) at θ2 (rad): from the table when there is one, else exact."""
@@ -237,10 +273,8 @@ class FeedbackController(FeedForward):
         self.outputs = outputs
         self.schedule_on = schedule_on
         self._idx = _OUT_IDX[outputs]
-        self._rows = slice(self._idx[0], self._idx[-1] + 1)  # the outputs are contiguous: a view, no copy
+        self._r0 = int(self._idx[0])  # the outputs are contiguous: δy = y[r0:r0 + p] − y_n[...]
         self.z = np.zeros(schedule.n_states())
-        self._v = np.zeros(self.z.size + len(self._idx))  # [z; δy], reused every tick
-        self._M = schedule.packed(schedule.domain.lo).copy()  # the tick's interpolated matrix, reused
         self.last_theta2 = math.nan
 
     def reset(self):
@@ -256,13 +290,10 @@ class FeedbackController(FeedForward):
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
         """u_n(t) + δu, (2,) N m, from the sensors (6,) at time t (s)."""
         u_n, y_n, th_n = self.nominal(self.tick(t))
-        rows, nz, v = self._rows, self.z.size, self._v
-        v[:nz] = self.z
-        v[nz:] = sensors[rows]
-        v[nz:] -= y_n[rows]
         theta2 = float(sensors[3]) if self.schedule_on == "measured" else float(th_n[1])
         self.last_theta2 = theta2
-        r = self.schedule.packed(theta2, self._M) @ v  # [Φ z + Γ δy; C_K z]
+        r = self.schedule.tick(theta2, self.z, sensors, y_n, self._r0)  # [Φ z + Γ δy; C_K z]
+        nz = self.z.size
         self.z = r[:nz]
         return u_n + r[nz:]
 

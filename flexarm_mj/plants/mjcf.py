@@ -228,7 +228,10 @@ def add_scene(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex.name
     mat.texrepeat = [8, 8]
     wb = spec.worldbody
-    wb.add_light(name="sun", pos=[0.9, -0.3, 4.0], dir=[0, 0, -1], diffuse=[0.7, 0.7, 0.7])
+    # No shadow: under a light straight above a top-down camera it falls behind the arm and
+    # never shows, while its 4096² shadow map is most of a frame's cost on a software
+    # rasteriser (llvmpipe, 640 × 480: 7.7 fps with it, 34 without).
+    wb.add_light(name="sun", pos=[0.9, -0.3, 4.0], dir=[0, 0, -1], diffuse=[0.7, 0.7, 0.7], castshadow=False)
     floor = wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.05],
                         pos=[0.9, -0.3, -0.05], material="floor")
     floor.contype = floor.conaffinity = 0

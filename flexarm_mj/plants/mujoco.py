@@ -70,12 +70,16 @@ class MujocoPlant(Plant):
         self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._warn = self.data.warning[self._badqacc]  # a live view into mjData
         self._rate2 = MAX_HINGE_RATE**2
+        # Views into mjData, taken once: each attribute access builds a new array object
+        # (about a microsecond a tick each).
+        self._qpos, self._qvel, self._ctrl, self._sdata = (self.data.qpos, self.data.qvel, self.data.ctrl,
+                                                           self.data.sensordata)
         self.time = 0.0
 
     @property
     def q(self) -> np.ndarray:
         """MuJoCo's qpos (θ1, hinges of link 1, θ2, hinges of link 2), rad."""
-        return self.data.qpos.copy()
+        return self._qpos.copy()
 
     def qpos_from_modes(self, q) -> np.ndarray:
         """qpos for assumed-modes coordinates q = [θ1, θ2, η1 (n), η2 (n)]."""
@@ -97,11 +101,11 @@ class MujocoPlant(Plant):
         self.time = 0.0
 
     def sensors(self):
-        return self.data.sensordata[self._sens].copy()
+        return self._sdata[self._sens]  # fancy indexing: already a copy
 
     def step(self, u):
         m, d = self.model, self.data
-        d.ctrl[:] = u
+        self._ctrl[:] = u
         mujoco.mj_step2(m, d)
         if self.n_sub > 1:
             mujoco.mj_step(m, d, nstep=self.n_sub - 1)
@@ -109,8 +113,8 @@ class MujocoPlant(Plant):
         self.time += self.control_dt
         # ‖v‖ < limit implies every |v_i| < limit (and NaN fails it): one dot product per tick,
         # the exact per-hinge check only when that does not settle it.
-        v = d.qvel
-        if self._warn.number > 0 or not float(v @ v) < self._rate2:
+        v = self._qvel
+        if self._warn.number > 0 or not v @ v < self._rate2:
             self._check()
 
     def _check(self):
