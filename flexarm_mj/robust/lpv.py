@@ -12,7 +12,8 @@ so a switching point between segments is handled) and at its middle,
 
 with a small decay α > 0 (a fraction of the slowest frozen decay rate).
 
-These LMIs are solved with cvxpy (Clarabel, else SCS) and ν is maximised by bisection;
+These LMIs are solved with cvxpy (Clarabel, else SCS) and ν is maximised by bisection (ν
+is a cvxpy Parameter: the problem is compiled once per grid, not once per solve);
 a constant P (D_i = 0) feasible for all θ proves quadratic stability (any rate, ν = ∞).
 Since A(θ) is not affine in θ, every candidate is checked again on a grid 4 times finer
 with the interpolated P (``dense_check``, its worst eigenvalue, must be < 0); the grid is
@@ -119,11 +120,14 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
                 for i in range(grid.size - 1)]
         return ends, np.diff(grid)
 
-    def feasible(grid, ends, h, nu, constant=False):
-        G = grid.size
+    problems = {}  # (grid size, constant) -> (problem, P, ν parameter): built once per grid
+
+    def build(ends, h, constant):
+        G = len(ends) + 1
         P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if constant else G)]
         Pn = (lambda i: P[0]) if constant else (lambda i: P[i])  # noqa: E731
         t = cp.Variable()
+        nu = cp.Parameter(nonneg=True)  # the rate: one compilation serves the whole bisection
         # P ⪰ I fixes the scale; the decay margin 2αP and minimising the largest eigenvalue
         # of the P_i keep them well conditioned, so that P interpolated between nodes stays
         # a Lyapunov function (the dense check).
@@ -138,7 +142,15 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
                     cons.append(Lm << -2 * alpha * Pe)
                 else:
                     cons += [Lm + sgn * nu * D << -2 * alpha * Pe for sgn in (1.0, -1.0)]
-        prob = cp.Problem(cp.Minimize(t), cons)
+        return cp.Problem(cp.Minimize(t), cons), P, nu
+
+    def feasible(grid, ends, h, nu, constant=False):
+        G = grid.size
+        key = (G, constant)
+        if key not in problems:  # a refined grid gets its own problem
+            problems[key] = build(ends, h, constant)
+        prob, P, nu_par = problems[key]
+        nu_par.value = float(nu)
         try:
             prob.solve(solver=solver)
         except cp.error.SolverError:
