@@ -149,7 +149,8 @@ def render(n: dict) -> dict[str, str]:
                         + " over the move and the settle")
     feedforward += "."
     wall = n["total_wall_s"]
-    timing = (f"`flexarm reproduce` took {int(wall // 60)} min {wall % 60:.0f} s for this README's numbers "
+    took = f"{int(wall // 60)} min {wall % 60:.0f} s" if wall >= 60 else f"{wall:.0f} s"
+    timing = (f"`flexarm reproduce` took {took} for this README's numbers "
               f"on this 2-core machine ({n['wall_s']:.0f} s of design, certificates and runs, the rest figures "
               "and the video).")
     split = [f"| run (settle {settle:g} s) | " + " | ".join(f"{t}: {p}" for t in ("paper", "robust") for p in PLANTS) + " |",
