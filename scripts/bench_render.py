@@ -14,13 +14,18 @@ from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
 def raw_fps(size=(640, 480), n: int = 20) -> float:
-    """Frames per second of MuJoCo's own Renderer (update_scene + render) on the same scene."""
+    """Frames per second of MuJoCo's own Renderer (update_scene + render) on the same scene,
+    the same Renderer that render_frames then reuses (both sides in steady state: the
+    Renderer's 0.2 s OpenGL context is made once per process and size)."""
+    import os
+    import threading
+
     import mujoco
 
     from flexarm_mj.model.params import seed_params
-    from flexarm_mj.output.render import _Scene
+    from flexarm_mj.output.render import _cached_scene
 
-    sc = _Scene(seed_params(), 10, *size)
+    sc = _cached_scene(seed_params(), 10, *size, os.getpid(), threading.get_ident())
     mujoco.mj_forward(sc.model, sc.data)
     sc.renderer.update_scene(sc.data, camera="overview")
     sc.renderer.render()
@@ -28,9 +33,7 @@ def raw_fps(size=(640, 480), n: int = 20) -> float:
     for _ in range(n):
         sc.renderer.update_scene(sc.data, camera="overview")
         sc.renderer.render()
-    fps = n / (time.perf_counter() - t0)
-    sc.renderer.close()
-    return fps
+    return n / (time.perf_counter() - t0)
 
 
 def main():

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -44,24 +45,34 @@ def _add_segment(scene, a, b, width, rgba, line: bool = False):
     """A capsule from a to b (width: radius, m), or with ``line`` a GL line (width in px,
     unlit so that it keeps its colour): the tip trace's hundreds of segments cost the
     renderer almost nothing as lines, where as capsules they cut its frame rate by two thirds."""
+    _add_polyline(scene, np.array([a, b], dtype=float), width, rgba, line)
+
+
+def _add_polyline(scene, points: np.ndarray, width, rgba, line: bool = False) -> None:
+    """Segments between consecutive rows of ``points`` (k, 3), m, as in :func:`_add_segment`
+    (one conversion of the colour and of the points for all of them)."""
     import mujoco
 
-    if scene.ngeom >= scene.maxgeom:
-        return
     kind = mujoco.mjtGeom.mjGEOM_LINE if line else mujoco.mjtGeom.mjGEOM_CAPSULE
-    g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, kind, _ZERO3, _ZERO3, _EYE9, np.asarray(rgba, dtype=np.float32))
-    mujoco.mjv_connector(g, kind, width, np.asarray(a, float), np.asarray(b, float))
-    if line:
-        g.emission = 1.0
-    scene.ngeom += 1
+    color = np.asarray(rgba, dtype=np.float32)
+    pts = np.ascontiguousarray(points, dtype=float)
+    init, connect, geoms = mujoco.mjv_initGeom, mujoco.mjv_connector, scene.geoms
+    for i in range(min(pts.shape[0] - 1, scene.maxgeom - scene.ngeom)):
+        g = geoms[scene.ngeom]
+        init(g, kind, _ZERO3, _ZERO3, _EYE9, color)
+        connect(g, kind, width, pts[i], pts[i + 1])
+        if line:
+            g.emission = 1.0
+        scene.ngeom += 1
 
 
 #: Scene colours of the overlays (RGBA): the reference line, the achieved tip trace, and the
-#: undeformed rigid arm at the reference configuration ("ghost", faint on purpose).
-REFERENCE_RGBA = (0.10, 0.62, 0.18, 0.95)
+#: undeformed rigid arm at the reference configuration ("ghost", faint on purpose: a pale
+#: opaque line; all three opaque, since any transparent geom costs the renderer a sorted
+#: second pass, 2 ms a frame on llvmpipe).
+REFERENCE_RGBA = (0.10, 0.62, 0.18, 1.0)
 TRACE_RGBA = (0.90, 0.12, 0.10, 1.0)
-GHOST_RGBA = (0.45, 0.50, 0.75, 0.18)
+GHOST_RGBA = (0.62, 0.66, 0.86, 1.0)
 _DIVERGED_RGB = (200, 20, 20)
 
 
@@ -73,34 +84,65 @@ def _font(px: int):
     return ImageFont.load_default(size=max(8, int(px)))
 
 
-def _caption(frame: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
-    """A caption bar on top (text height ≈ 1/26 of the frame height, at least 8 px), one
-    (text, rgb) per line, and a legend of the overlays at the bottom left."""
+def _caption_layout(height: int) -> tuple[int, int]:
+    """(text height px ≈ 1/26 of the frame height, at least 8; padding px)."""
+    px = max(8, height // 26)
+    return px, max(2, px // 3)
+
+
+@functools.lru_cache(maxsize=8)
+def _static_overlay(width: int, height: int, first: tuple, n_lines: int):
+    """The parts of a caption that do not change from frame to frame, drawn once: the
+    caption bar (white, ``n_lines`` lines tall) with its first line ``first`` = (text, rgb),
+    and the legend box. Returns ((bar rows, bar pixels), (legend slice, legend pixels))."""
     from PIL import Image, ImageDraw
 
-    img = Image.fromarray(frame)
+    px, pad = _caption_layout(height)
+    img = Image.new("RGB", (width, height), (255, 255, 255))
     d = ImageDraw.Draw(img)
-    px = max(8, img.height // 26)
+    d.text((pad * 2, pad), first[0], fill=first[1], font=_font(px))
+    box = _legend(d, width, height, px)
+    a = np.asarray(img)
+    bar = min(height, pad + n_lines * (px + pad) + 1)
+    (x0, y0, x1, y1) = box
+    legend = (slice(y0, y1 + 1), slice(x0, x1 + 1))
+    return (bar, a[:bar].copy()), (legend, a[legend].copy())
+
+
+def _caption(frame: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
+    """A caption bar on top (text height ≈ 1/26 of the frame height, at least 8 px), one
+    (text, rgb) per line, and a legend of the overlays at the bottom left. The bar with its
+    first line and the legend are drawn once per video (:func:`_static_overlay`); each frame
+    copies them and draws only its other lines, on the bar alone."""
+    from PIL import Image, ImageDraw
+
+    h, w = frame.shape[:2]
+    px, pad = _caption_layout(h)
+    (bar, bar_px), (legend, legend_px) = _static_overlay(w, h, tuple(lines[0]), len(lines))
+    out = frame.copy()
+    out[legend] = legend_px
+    strip = Image.fromarray(bar_px)
+    d = ImageDraw.Draw(strip)
     font = _font(px)
-    pad = max(2, px // 3)
-    d.rectangle([0, 0, img.width, pad + len(lines) * (px + pad)], fill=(255, 255, 255))
-    for k, (text, rgb) in enumerate(lines):
+    for k, (text, rgb) in enumerate(lines[1:], start=1):
         d.text((pad * 2, pad + k * (px + pad)), text, fill=rgb, font=font)
-    _legend(d, img.width, img.height, px)
-    return np.asarray(img)
+    out[:bar] = np.asarray(strip)
+    return out
 
 
 LEGEND = (("flexible arm", tuple(int(255 * c) for c in (0.08, 0.16, 0.42))),
           ("reference line", tuple(int(255 * c) for c in REFERENCE_RGBA[:3])),
           ("tip trace", tuple(int(255 * c) for c in TRACE_RGBA[:3])),
-          ("rigid arm at the reference", (150, 158, 205)))
+          ("rigid arm at the reference", tuple(int(255 * c) for c in GHOST_RGBA[:3])))
 
 
-def _legend(d, width: int, height: int, px: int) -> None:
+def _legend(d, width: int, height: int, px: int) -> tuple[int, int, int, int]:
+    """Draw the legend box at the bottom left; returns its (x0, y0, x1, y1), px."""
     lp = max(8, int(px * 0.8))
     font = _font(lp)
     pad = max(2, lp // 3)
-    w = int(lp * 13)
+    # wide enough for its longest name (a fixed width let "rigid arm at the reference" overflow)
+    w = 4 * pad + 2 * lp + int(max(font.getlength(name) for name, _ in LEGEND)) + 1
     h = len(LEGEND) * (lp + pad) + pad
     x0, y0 = pad, height - h - pad
     d.rectangle([x0, y0, x0 + w, y0 + h], fill=(255, 255, 255), outline=(120, 120, 120))
@@ -108,6 +150,7 @@ def _legend(d, width: int, height: int, px: int) -> None:
         y = y0 + pad + k * (lp + pad) + lp // 2
         d.line([x0 + pad, y, x0 + pad + 2 * lp, y], fill=rgb, width=max(2, lp // 4))
         d.text((x0 + 3 * pad + 2 * lp, y - lp // 2), name, fill=(20, 20, 20), font=font)
+    return x0, y0, x0 + w, y0 + h
 
 
 def panel_label(result: LoopResult, label: str = "") -> str:
@@ -163,15 +206,24 @@ class _Scene:
         sc = self.renderer.scene
         z = 0.03
         _add_segment(sc, [*line[0], z], [*line[1], z], 0.006, REFERENCE_RGBA)
-        for a, b in zip(trace[:-1], trace[1:]):
-            _add_segment(sc, [*a, z + 0.005], [*b, z + 0.005], self.trace_px, TRACE_RGBA, line=True)
+        pts = np.empty((trace.shape[0], 3))
+        pts[:, :2], pts[:, 2] = trace, z + 0.005
+        _add_polyline(sc, pts, self.trace_px, TRACE_RGBA, line=True)
         if ghost_theta is not None:
             t1, t2 = ghost_theta
             e = np.array([self.l1 * np.cos(t1), self.l1 * np.sin(t1)])
             tip = e + self.l2 * np.array([np.cos(t1 + t2), np.sin(t1 + t2)])
-            _add_segment(sc, [0, 0, -0.01], [*e, -0.01], 0.008, GHOST_RGBA)
-            _add_segment(sc, [*e, -0.01], [*tip, -0.01], 0.008, GHOST_RGBA)
+            _add_polyline(sc, np.array([[0.0, 0.0, -0.01], [*e, -0.01], [*tip, -0.01]]), self.trace_px,
+                          GHOST_RGBA, line=True)
         return self.renderer.render().copy()
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_scene(params: ArmParams, segments: int, width: int, height: int, pid: int, thread: int) -> _Scene:
+    """One scene and Renderer per arm, size, process and thread, kept for the next video (a
+    Renderer's OpenGL context costs 0.2 s to make; it belongs to the process and thread that
+    made it, hence the pid and thread in the key)."""
+    return _Scene(params, segments, width, height)
 
 
 def render_frames(result: LoopResult, params: ArmParams | None = None, segments: int = 10,
@@ -185,13 +237,13 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
         raise ParameterError("the run has no recorded configuration (LoopResult.q is None)")
     params = params or seed_params()
     w, h = size
-    sc = _Scene(params, segments, w, h)
+    sc = _cached_scene(params, segments, w, h, os.getpid(), threading.get_ident())
     t = result.t
     times = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps) if times is None else np.asarray(times, float)
     idx = np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
     line = (result.tip_ref[0], result.tip_ref[-1]) if result.tip_ref.size else ((0, 0), (0, 0))
     tip = result.sensors[:, :2]
-    stride = max(1, t.size // 150)  # at most ~150 trace segments: smooth at video sizes
+    stride = max(1, t.size // 100)  # at most ~100 trace segments: smooth at video sizes
     frames = []
     for i in progress(idx, f"rendering {caption or 'frames'}", unit="frame"):
         trace = tip[: i + 1 : stride] if i >= stride else tip[: i + 1]
@@ -199,7 +251,6 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
             trace = np.vstack([tip[0], tip[i]])
         f = sc.frame(result.q[i], trace, line, result.theta_ref[i] if ghost else None)
         frames.append(_caption(f, caption_lines(result, int(i), caption)))
-    sc.renderer.close()
     return frames
 
 
