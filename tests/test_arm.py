@@ -165,3 +165,26 @@ def test_compiled_dynamics_invert_the_batch_model_and_rk4_is_classical():
                                                         + (qd + h * k3)), rtol=1e-13, atol=1e-15)
     bad = AssumedModesArm(seed_params())
     assert np.all(np.isnan(bad.forward_dynamics(np.full(bad.nq, np.nan), np.zeros(bad.nq), [0.0, 0.0])))
+
+
+def test_analytic_plant_stops_at_its_limits_with_when_and_why():
+    """The compiled state check of the analytic plant: a link bent past the small-deflection
+    limit, a joint too fast, a non-finite state: each a SimulationDiverged naming it."""
+    import pytest
+
+    from flexarm_mj.errors import SimulationDiverged
+    from flexarm_mj.plants.analytic import MAX_DEFLECTION_M, MAX_RATE, AnalyticPlant
+
+    plant = AnalyticPlant(seed_params())
+    tip1 = plant.arm.modes[0].tip[0]
+    cases = ((np.array([0, -1.2, 1.01 * MAX_DEFLECTION_M / tip1, 0]), np.zeros(4), r"link 1 tip deflection 0\.505 m"),
+             (np.array([0, -1.2, 0, 0]), np.array([0, 1.5 * MAX_RATE, 0, 0]), "joint 2 rate"),
+             (np.array([0, -1.2, 0, 0]), np.array([np.nan, 0, 0, 0]), "non-finite state"))
+    for q0, qd0, why in cases:
+        plant.reset(q0, qd0)
+        with pytest.raises(SimulationDiverged, match=why) as exc:
+            plant.step([0.0, 0.0])
+        assert exc.value.time == pytest.approx(plant.control_dt)
+    plant.reset(np.array([0, -1.2, 0, 0]))
+    plant.step([0.0, 0.0])  # at rest: no divergence
+    np.testing.assert_allclose(plant.sensors()[:2], plant.arm.tip_positions(plant.q[None])[0], atol=1e-15)

@@ -176,6 +176,7 @@ class AssumedModesArm:
         self._consts = ((m1.tip.tolist(), m1.tip_slope.tolist(), m2.tip.tolist(), doff.tolist()),
                         (m1.rho * m1.length, m2.rho * m2.length, p.payload_mass, m12))
         vec = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
+        self._lengths = (float(m1.length), float(m2.length))
         self._kconst = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), vec(doff),
                         tuple(float(v) for v in self._consts[1]))
         q0 = np.zeros(nq)
@@ -291,13 +292,10 @@ class AssumedModesArm:
         return 0.5 * qd @ self.mass_matrix(q) @ qd + 0.5 * q @ self.K @ q
 
     def tip_position(self, q) -> np.ndarray:
-        """Tip of link 2 in the base frame, [X_p, Y_p], m, shape (2,)."""
-        q = np.asarray(q, dtype=float)
-        m1, m2 = self.modes
-        eta1, eta2 = q[self.i_eta1], q[self.i_eta2]
-        r1 = _rot(q[0]) @ np.array([m1.length, eta1 @ m1.tip])
-        psi = q[0] + q[1] + eta1 @ m1.tip_slope
-        return r1 + _rot(psi) @ np.array([m2.length, eta2 @ m2.tip])
+        """Tip of link 2 in the base frame, [X_p, Y_p], m, shape (2,) (compiled:
+        kernels.tip_position; the batch form is :meth:`tip_positions`)."""
+        a1, b1, a2 = self._kconst[:3]
+        return np.array(kernels.tip_position(np.asarray(q, dtype=float), a1, b1, a2, *self._lengths))
 
     def tip_jacobian(self, q) -> np.ndarray:
         """∂y/∂q of the tip position, shape (2, nq). Scalar Python: it runs every tick."""

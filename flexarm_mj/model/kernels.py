@@ -162,3 +162,58 @@ def rk4(q, qd, u, h, steps, a1, b1, a2, dof, c2, M0, Bk, KD):
         q = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4)
         qd = qd + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return q, qd
+
+
+@njit(cache=True)
+def tip_position(q, a1, b1, a2, l1, l2):
+    """Tip of link 2 in the base frame (x, y), m: R(θ1)[l1, w1(l1)] + R(ψ)[l2, w2(l2)] with
+    ψ = θ1 + θ2 + φ1'(l1)·η1 (a1 = φ1(l1), b1 = φ1'(l1), a2 = φ2(l2), (n,))."""
+    n = a1.shape[0]
+    w1 = 0.0
+    w2 = 0.0
+    slope = 0.0
+    for j in range(n):
+        w1 += q[2 + j] * a1[j]
+        slope += q[2 + j] * b1[j]
+        w2 += q[2 + n + j] * a2[j]
+    c0, s0 = math.cos(q[0]), math.sin(q[0])
+    psi = q[0] + q[1] + slope
+    cp, sp = math.cos(psi), math.sin(psi)
+    return c0 * l1 - s0 * w1 + cp * l2 - sp * w2, s0 * l1 + c0 * w1 + sp * l2 + cp * w2
+
+
+@njit(cache=True)
+def sensor_vector(q, qd, a1, b1, a2, l1, l2):
+    """[tip x, tip y, θ1, θ2, θ̇1, θ̇2] (m, rad, rad/s), shape (6,): what the analytic plant's
+    sensors read."""
+    x, y = tip_position(q, a1, b1, a2, l1, l2)
+    out = np.empty(6)
+    out[0], out[1], out[2], out[3], out[4], out[5] = x, y, q[0], q[1], qd[0], qd[1]
+    return out
+
+
+@njit(cache=True)
+def state_check(q, qd, a1, a2, max_deflection, max_rate):
+    """(code, value) of the first limit the state breaks: 0 none; 1 a non-finite entry;
+    2 / 3 link 1 / 2 tip deflection |w(l)| > max_deflection (value: m); 4 / 5 joint 1 / 2
+    rate > max_rate (value: rad/s, the larger of the two)."""
+    for v in q:
+        if not math.isfinite(v):
+            return 1, 0.0
+    for v in qd:
+        if not math.isfinite(v):
+            return 1, 0.0
+    n = a1.shape[0]
+    w1 = 0.0
+    w2 = 0.0
+    for j in range(n):
+        w1 += q[2 + j] * a1[j]
+        w2 += q[2 + n + j] * a2[j]
+    if abs(w1) > max_deflection:
+        return 2, abs(w1)
+    if abs(w2) > max_deflection:
+        return 3, abs(w2)
+    r1, r2 = abs(qd[0]), abs(qd[1])
+    if max(r1, r2) > max_rate:
+        return (4, r1) if r1 >= r2 else (5, r2)
+    return 0, 0.0

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexarm_mj.model import kernels
 from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.plants.base import Plant, SimulationDiverged, substeps
@@ -30,7 +31,9 @@ class AnalyticPlant(Plant):
         self.n_sub = substeps(self.control_dt, sim_dt or self.control_dt)
         self.h = self.control_dt / self.n_sub
         self.name = f"model{2 * self.arm.nq}"
-        self._tipdef = max(abs(self.arm.modes[0].tip).max(), 1.0)
+        m1, m2 = self.arm.modes
+        self._tip_consts = (np.ascontiguousarray(m1.tip, dtype=float), np.ascontiguousarray(m1.tip_slope, dtype=float),
+                            np.ascontiguousarray(m2.tip, dtype=float), float(m1.length), float(m2.length))
         self.reset(np.zeros(self.arm.nq))
 
     def reset(self, q0, qd0=None):
@@ -51,27 +54,24 @@ class AnalyticPlant(Plant):
         return out
 
     def sensors(self):
-        return np.concatenate([self.arm.tip_position(self.q), self.q[:2], self.qd[:2]])
+        return kernels.sensor_vector(self.q, self.qd, *self._tip_consts)
 
     def step(self, u):
         q, qd = self.arm.rk4(self.q, self.qd, u, self.h, self.n_sub)
         self.time += self.control_dt
-        self._check(q, qd)
+        code, value = kernels.state_check(q, qd, self._tip_consts[0], self._tip_consts[2], MAX_DEFLECTION_M,
+                                          MAX_RATE)
+        if code:
+            raise SimulationDiverged(self.time, _REASONS[code].format(value=value))
         self.q, self.qd = q, qd
 
-    def _check(self, q, qd):
-        arm = self.arm
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            raise SimulationDiverged(self.time, "non-finite state")
-        for i, sl in ((1, arm.i_eta1), (2, arm.i_eta2)):
-            defl = abs(float(q[sl] @ arm.modes[i - 1].tip))
-            if defl > MAX_DEFLECTION_M:
-                raise SimulationDiverged(self.time, f"link {i} tip deflection {defl:.3g} m exceeds "
-                                                    f"{MAX_DEFLECTION_M} m (small-deflection model)")
-        r = np.max(np.abs(qd[:2]))
-        if r > MAX_RATE:
-            j = int(np.argmax(np.abs(qd[:2]))) + 1
-            raise SimulationDiverged(self.time, f"joint {j} rate {r:.3g} rad/s exceeds {MAX_RATE} rad/s")
+
+#: What each code of kernels.state_check means.
+_REASONS = {1: "non-finite state",
+            2: "link 1 tip deflection {value:.3g} m exceeds " + f"{MAX_DEFLECTION_M} m (small-deflection model)",
+            3: "link 2 tip deflection {value:.3g} m exceeds " + f"{MAX_DEFLECTION_M} m (small-deflection model)",
+            4: "joint 1 rate {value:.3g} rad/s exceeds " + f"{MAX_RATE} rad/s",
+            5: "joint 2 rate {value:.3g} rad/s exceeds " + f"{MAX_RATE} rad/s"}
 
 
 def make_analytic_plant(run, params: ArmParams) -> AnalyticPlant:
