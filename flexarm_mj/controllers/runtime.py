@@ -225,14 +225,19 @@ class FeedForward:
         """Name of the scheme and of its feed-forward."""
         return {"scheme": self.name, "feedforward": self.feedforward}
 
-    def nominal(self, k: int):
-        """(u_n, y_n = [tip, θ], θ_n) at tick k (t = k·dt), from vectorised blocks."""
-        b, i = divmod(k, self._BLOCK)
+    def _block(self, b: int) -> tuple:
+        """(u_n, y_n, θ_n) of the b-th block of ticks, computed once (vectorised)."""
         blk = self._blocks.get(b)
-        if blk is None:  # (computed once per block of ticks)
+        if blk is None:
             S = self.ref.sample((b * self._BLOCK + np.arange(self._BLOCK)) * self.control_dt)
             blk = (S["u"], np.hstack([S["tip"], S["theta"]]), S["theta"])
             self._blocks[b] = blk
+        return blk
+
+    def nominal(self, k: int):
+        """(u_n, y_n = [tip, θ], θ_n) at tick k (t = k·dt), from vectorised blocks."""
+        b, i = divmod(k, self._BLOCK)
+        blk = self._block(b)
         return blk[0][i], blk[1][i], blk[2][i]
 
     def reset(self):
@@ -244,7 +249,8 @@ class FeedForward:
 
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
         """u_n(t), (2,) N m."""
-        return self.nominal(self.tick(t))[0]
+        b, i = divmod(int(round(t / self.control_dt)), self._BLOCK)
+        return self._block(b)[0][i]
 
 
 class FeedbackController(FeedForward):
