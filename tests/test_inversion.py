@@ -225,6 +225,9 @@ def test_flexible_feedforward_run_starts_before_the_move_and_is_reproducible():
     m = a.metrics()
     assert m["rms_tip_error_m"] < 3.5e-3 and m["max_tip_error_pre_m"] < 1e-5
     assert a.meta["feedforward"] == "flexible" and spec.to_dict()["feedforward"] == "flexible"
+    # the record names the inverse's method (a store never mixes methods); rigid runs' keys are as before
+    assert spec.to_dict()["feedforward_method"] == "iterative"
+    assert "feedforward_method" not in RunSpec(plant="model8", controller="ff").to_dict()
     # the feedback acts on deviations from the flexible nominal's joint angles, not the rigid ones
     fb = simulate(RunSpec(plant="model8", controller="scheduled", feedforward="flexible", settle=0.5))
     assert fb.stable and np.abs(fb.theta_ref - ReferenceMotion(seed_params()).sample(fb.t)["theta"]).max() > 1e-3

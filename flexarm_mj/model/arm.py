@@ -176,7 +176,9 @@ class AssumedModesArm:
         self._consts = ((m1.tip.tolist(), m1.tip_slope.tolist(), m2.tip.tolist(), doff.tolist()),
                         (m1.rho * m1.length, m2.rho * m2.length, p.payload_mass, m12))
         vec = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
-        self._lengths = (float(m1.length), float(m2.length))
+        #: (φ1(l1), φ1'(l1), φ2(l2), l1, l2): what kernels.tip_position, sensor_vector and
+        #: state_check take after the state.
+        self.tip_constants = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), float(m1.length), float(m2.length))
         self._kconst = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), vec(doff),
                         tuple(float(v) for v in self._consts[1]))
         q0 = np.zeros(nq)
@@ -294,8 +296,7 @@ class AssumedModesArm:
     def tip_position(self, q) -> np.ndarray:
         """Tip of link 2 in the base frame, [X_p, Y_p], m, shape (2,) (compiled:
         kernels.tip_position; the batch form is :meth:`tip_positions`)."""
-        a1, b1, a2 = self._kconst[:3]
-        return np.array(kernels.tip_position(np.asarray(q, dtype=float), a1, b1, a2, *self._lengths))
+        return np.array(kernels.tip_position(np.asarray(q, dtype=float), *self.tip_constants))
 
     def tip_jacobian(self, q) -> np.ndarray:
         """∂y/∂q of the tip position, shape (2, nq). Scalar Python: it runs every tick."""

@@ -31,9 +31,6 @@ class AnalyticPlant(Plant):
         self.n_sub = substeps(self.control_dt, sim_dt or self.control_dt)
         self.h = self.control_dt / self.n_sub
         self.name = f"model{2 * self.arm.nq}"
-        m1, m2 = self.arm.modes
-        self._tip_consts = (np.ascontiguousarray(m1.tip, dtype=float), np.ascontiguousarray(m1.tip_slope, dtype=float),
-                            np.ascontiguousarray(m2.tip, dtype=float), float(m1.length), float(m2.length))
         self.reset(np.zeros(self.arm.nq))
 
     def reset(self, q0, qd0=None):
@@ -54,13 +51,13 @@ class AnalyticPlant(Plant):
         return out
 
     def sensors(self):
-        return kernels.sensor_vector(self.q, self.qd, *self._tip_consts)
+        return kernels.sensor_vector(self.q, self.qd, *self.arm.tip_constants)
 
     def step(self, u):
         q, qd = self.arm.rk4(self.q, self.qd, u, self.h, self.n_sub)
         self.time += self.control_dt
-        code, value = kernels.state_check(q, qd, self._tip_consts[0], self._tip_consts[2], MAX_DEFLECTION_M,
-                                          MAX_RATE)
+        tc = self.arm.tip_constants
+        code, value = kernels.state_check(q, qd, tc[0], tc[2], MAX_DEFLECTION_M, MAX_RATE)
         if code:
             raise SimulationDiverged(self.time, _REASONS[code].format(value=value))
         self.q, self.qd = q, qd
