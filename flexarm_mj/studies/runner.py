@@ -203,6 +203,10 @@ def run_job(job: Job) -> dict:
     return row
 
 
+#: What a study's Dask worker imports as it starts (``dask worker ADDRESS --preload`` this).
+WORKER_PRELOAD = "flexarm_mj.simulation.runs"
+
+
 def _local_cluster(workers: int):
     """A LocalCluster of single-threaded worker processes. BLAS threads are pinned to one
     per worker (set in the environment the worker processes inherit): the runs are many
@@ -216,7 +220,10 @@ def _local_cluster(workers: int):
     saved = {k: os.environ.get(k) for k in keys}
     os.environ.update({k: os.environ.get("FLEXARM_BLAS_THREADS", "1") for k in keys})
     try:
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+        # Each worker imports the package as it starts (2 s of numpy, scipy, control,
+        # MuJoCo and numba), not on its first run: a reused cluster's sweeps do not pay it.
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            preload=[WORKER_PRELOAD])
     finally:
         for k, v in saved.items():
             if v is None:
