@@ -56,3 +56,12 @@ __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
            "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES",
            "DAMPING_MODELS"]
+
+
+def worker_blas_threads() -> int:
+    """BLAS/OpenMP threads of each worker process of a parallel stage (reproduce's runs and
+    figures, a study's Dask workers): 1, since the workers already fill the cores and the
+    matrices are small; the environment variable FLEXARM_BLAS_THREADS overrides it."""
+    import os
+
+    return int(os.environ.get("FLEXARM_BLAS_THREADS", "1"))

@@ -56,14 +56,8 @@ def tick_rows():
 def render_rows():
     import bench_render as br
 
-    from flexarm_mj.output.render import render_frames
-    from flexarm_mj.simulation.runs import RunSpec, simulate
-
-    r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
-    raw = br.raw_fps()
-    t0 = time.perf_counter()
-    frames = render_frames(r, fps=30, size=(640, 480))
-    fps = len(frames) / (time.perf_counter() - t0)
+    _, frames, t_r, raw = br.project_and_raw()
+    fps = len(frames) / t_r
     return [("offscreen 640 × 480: project's frames ÷ raw mujoco.Renderer", f"{fps:.2f} ÷ {raw:.2f} fps", fps / raw,
              "≥ 0.9")]
 

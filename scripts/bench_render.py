@@ -36,12 +36,18 @@ def raw_fps(size=(640, 480), n: int = 20) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def main():
+def project_and_raw(size=(640, 480)):
+    """(run, frames, render time s, raw fps): the project's frames of the feed-forward run on
+    MuJoCo at 30 fps, and MuJoCo's raw Renderer on the same scene, measured side by side."""
     r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
-    raw = raw_fps()
+    raw = raw_fps(size)
     t0 = time.perf_counter()
-    frames = render_frames(r, fps=30, size=(640, 480))
-    t_r = time.perf_counter() - t0
+    frames = render_frames(r, fps=30, size=size)
+    return r, frames, time.perf_counter() - t0, raw
+
+
+def main():
+    r, frames, t_r, raw = project_and_raw()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         write_video(Path(tmp) / "clip.mp4", frames, fps=30)

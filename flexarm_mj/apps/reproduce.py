@@ -189,13 +189,11 @@ def _warm(specs: dict, feedforwards, feedforward_modes) -> None:
 
 
 def _worker_init() -> None:
-    import os
-
     from threadpoolctl import threadpool_limits
 
     # One BLAS thread per worker (the workers already fill the cores; these are 4-24 state
     # matrices); FLEXARM_BLAS_THREADS overrides it.
-    threadpool_limits(int(os.environ.get("FLEXARM_BLAS_THREADS", "1")))
+    threadpool_limits(constants.worker_blas_threads())
 
 
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
@@ -346,14 +344,10 @@ def _draw(jobs) -> list:
     """Run the figure (and video) jobs (fn, args, kwargs) on every core: matplotlib spends
     about a second on each figure's layout and text, the video tens of seconds in the
     renderer. Returns the jobs' results, in order."""
-    import multiprocessing as mp
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
-    n = min(len(jobs), os.cpu_count() or 1)
-    if n < 2 or "fork" not in mp.get_all_start_methods():
+    pool = _pool(min(len(jobs), _default_workers()))
+    if pool is None:
         return [fn(*args, **kw) for fn, args, kw in jobs]
-    with ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
+    with pool:
         # a failed figure raises here, with its own error
         return [f.result(timeout=600) for f in [pool.submit(fn, *args, **kw) for fn, args, kw in jobs]]
 

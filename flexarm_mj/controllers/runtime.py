@@ -17,7 +17,6 @@ nominal output; δu adds to the feed-forward u_n.
 
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
@@ -64,14 +63,20 @@ def controller_state_space(A, B, C, F, L, weight, W2=None):
 
 
 @njit(cache=True)
+def _table_segment(nodes, theta2):
+    """(i, w): θ2 (rad) clamped to the table's nodes lies in segment i at fraction w."""
+    n = nodes.shape[0]
+    th = min(max(theta2, nodes[0]), nodes[n - 1])
+    i = min(np.searchsorted(nodes, th, side="right") - 1, n - 2)
+    return i, (th - nodes[i]) / (nodes[i + 1] - nodes[i])
+
+
+@njit(cache=True)
 def _table_tick(packed, slope, nodes, theta2, z, y, y_n, r0):
     """One tick of a tabled compensator: r = M(θ2) [z; y − y_n] with M(θ2) = M_i + w (M_{i+1} −
     M_i) the packed [[Φ, Γ], [C_K, 0]] interpolated at θ2 (rad, clamped to the nodes); y and
     y_n are read from row r0 on. Returns r (n_z + m,): [z_next; δu]."""
-    n = nodes.shape[0]
-    th = min(max(theta2, nodes[0]), nodes[n - 1])
-    i = min(np.searchsorted(nodes, th, side="right") - 1, n - 2)
-    w = (th - nodes[i]) / (nodes[i + 1] - nodes[i])
+    i, w = _table_segment(nodes, theta2)
     nz = z.shape[0]
     rows, cols = packed.shape[1], packed.shape[2]
     v = np.empty(cols)
@@ -115,18 +120,14 @@ class DiscreteSchedule:
         self._grid = None
         if table:
             self._grid = self.domain.grid(int(table))
-            self._nodes = self._grid.tolist()  # for bisect (a Python float list: no numpy call per tick)
             # One packed matrix per node, [[Φ, Γ], [C_K, 0]]: a tick is one interpolation and one
             # product with [z; δy], giving z_next and δu = C_K z together.
             mats = [self.exact(float(t)) for t in self._grid]
             self._packed = np.array([self._pack(*m) for m in mats])
             self._slope = np.diff(self._packed, axis=0)
-            self._nodes_arr = np.asarray(self._grid, dtype=float)
             self._nz = mats[0][0].shape[0]
-            self._packed_cols = self._packed.shape[2]
         else:
-            Phi, Gam, _ = self.exact(self.domain.lo)
-            self._nz, self._packed_cols = Phi.shape[0], Phi.shape[0] + Gam.shape[1]
+            self._nz = self.exact(self.domain.lo)[0].shape[0]
 
     @staticmethod
     def _pack(Phi, Gam, CK):
@@ -142,30 +143,22 @@ class DiscreteSchedule:
         Phi, Gam = zoh(AK, BK, self.dt)
         return Phi, Gam, CK
 
-    def packed(self, theta2: float, out: np.ndarray | None = None) -> np.ndarray:
+    def packed(self, theta2: float) -> np.ndarray:
         """[[Φ, Γ], [C_K, 0]] at θ2 (rad, clamped), shape (n_z + m, n_z + p): linearly
-        interpolated in the table (M_i + w (M_{i+1} − M_i)), or exact without one.
-        ``out``: an array of that shape to write into (the controller's, reused every tick)."""
+        interpolated in the table (M_i + w (M_{i+1} − M_i)), or exact without one."""
         if self._grid is None:
-            M = self._pack(*self.exact(theta2))
-            if out is None:
-                return M
-            out[...] = M
-            return out
-        nodes = self._nodes
-        theta2 = min(max(theta2, nodes[0]), nodes[-1])  # the domain's clamp (its grid spans it)
-        i = min(bisect.bisect_right(nodes, theta2) - 1, len(nodes) - 2)
-        out = np.multiply(self._slope[i], (theta2 - nodes[i]) / (nodes[i + 1] - nodes[i]), out=out)
-        out += self._packed[i]
-        return out
+            return self._pack(*self.exact(theta2))
+        i, w = _table_segment(self._grid, float(theta2))
+        return self._slope[i] * w + self._packed[i]
 
     def tick(self, theta2: float, z: np.ndarray, y: np.ndarray, y_n: np.ndarray, r0: int) -> np.ndarray:
         """[z_next; δu] = M(θ2) [z; y[r0:] − y_n[r0:]] with M = :meth:`packed` (the compiled
         table path: one interpolation and one product in one call; exact without a table)."""
         if self._grid is None:
-            r1 = r0 + self._packed_cols - z.size
-            return self.packed(theta2) @ np.concatenate([z, y[r0:r1] - y_n[r0:r1]])
-        return _table_tick(self._packed, self._slope, self._nodes_arr, float(theta2), z, y, y_n, r0)
+            M = self.packed(theta2)
+            r1 = r0 + M.shape[1] - z.size
+            return M @ np.concatenate([z, y[r0:r1] - y_n[r0:r1]])
+        return _table_tick(self._packed, self._slope, self._grid, float(theta2), z, y, y_n, r0)
 
     def __call__(self, theta2: float):
         """(Φ, Γ, C_K) at θ2 (rad): from the table when there is one, else exact."""
@@ -249,7 +242,7 @@ class FeedForward:
 
     def __call__(self, t: float, sensors: np.ndarray) -> np.ndarray:
         """u_n(t), (2,) N m."""
-        b, i = divmod(int(round(t / self.control_dt)), self._BLOCK)
+        b, i = divmod(self.tick(t), self._BLOCK)
         return self._block(b)[0][i]
 
 

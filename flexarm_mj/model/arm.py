@@ -179,8 +179,7 @@ class AssumedModesArm:
         #: (φ1(l1), φ1'(l1), φ2(l2), l1, l2): what kernels.tip_position, sensor_vector and
         #: state_check take after the state.
         self.tip_constants = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), float(m1.length), float(m2.length))
-        self._kconst = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), vec(doff),
-                        tuple(float(v) for v in self._consts[1]))
+        self._kconst = (*self.tip_constants[:3], vec(doff), tuple(float(v) for v in self._consts[1]))
         q0 = np.zeros(nq)
         q0[1] = math.pi / 2  # η = 0 and cos β = 0: every f_k vanishes except f_4 = sin β · 0
         self._M0 = self._mass(q0[None])[0] - np.tensordot(self._f(q0)[0], self._B, axes=1)

@@ -416,16 +416,18 @@ def _fixed_point(col: _Collocation, step, Q, tip_d, s: InversionSettings):
     the iterates pick up the direction the tip cannot follow. It stops at the smallest
     residual: below ``tol`` ("converged"), at the first step that does not reduce it
     ("smallest residual", the best least-residual iterate is kept) or after ``max_iter``."""
-    best = float(np.max(np.abs(col.merit(col.residual(Q, tip_d)))))
+    R = col.residual(Q, tip_d)
+    best = float(np.max(np.abs(col.merit(R))))
     for it in range(2, s.max_iter + 1):
         if best < s.tol:
             return Q, it - 1, "converged"
         with np.errstate(all="ignore"):
-            Qn = Q + step(col.residual(Q, tip_d))
-            res = float(np.max(np.abs(col.merit(col.residual(Qn, tip_d)))))
+            Qn = Q + step(R)
+            Rn = col.residual(Qn, tip_d)
+            res = float(np.max(np.abs(col.merit(Rn))))
         if not res < best:
             return Q, it - 1, "smallest residual"
-        Q, best = Qn, res
+        Q, R, best = Qn, Rn, res
     return Q, s.max_iter, "converged" if best < s.tol else "max_iter"
 
 

@@ -165,9 +165,9 @@ def rk4(q, qd, u, h, steps, a1, b1, a2, dof, c2, M0, Bk, KD):
 
 
 @njit(cache=True)
-def tip_position(q, a1, b1, a2, l1, l2):
-    """Tip of link 2 in the base frame (x, y), m: R(θ1)[l1, w1(l1)] + R(ψ)[l2, w2(l2)] with
-    ψ = θ1 + θ2 + φ1'(l1)·η1 (a1 = φ1(l1), b1 = φ1'(l1), a2 = φ2(l2), (n,))."""
+def _tip_deflections(q, a1, b1, a2):
+    """(w1(l1), φ1'(l1)·η1, w2(l2)): link 1's tip deflection (m) and slope (rad), link 2's
+    tip deflection (m), from the modal amplitudes of q."""
     n = a1.shape[0]
     w1 = 0.0
     w2 = 0.0
@@ -176,6 +176,14 @@ def tip_position(q, a1, b1, a2, l1, l2):
         w1 += q[2 + j] * a1[j]
         slope += q[2 + j] * b1[j]
         w2 += q[2 + n + j] * a2[j]
+    return w1, slope, w2
+
+
+@njit(cache=True)
+def tip_position(q, a1, b1, a2, l1, l2):
+    """Tip of link 2 in the base frame (x, y), m: R(θ1)[l1, w1(l1)] + R(ψ)[l2, w2(l2)] with
+    ψ = θ1 + θ2 + φ1'(l1)·η1 (a1 = φ1(l1), b1 = φ1'(l1), a2 = φ2(l2), (n,))."""
+    w1, slope, w2 = _tip_deflections(q, a1, b1, a2)
     c0, s0 = math.cos(q[0]), math.sin(q[0])
     psi = q[0] + q[1] + slope
     cp, sp = math.cos(psi), math.sin(psi)
@@ -193,7 +201,7 @@ def sensor_vector(q, qd, a1, b1, a2, l1, l2):
 
 
 @njit(cache=True)
-def state_check(q, qd, a1, a2, max_deflection, max_rate):
+def state_check(q, qd, a1, b1, a2, max_deflection, max_rate):
     """(code, value) of the first limit the state breaks: 0 none; 1 a non-finite entry;
     2 / 3 link 1 / 2 tip deflection |w(l)| > max_deflection (value: m); 4 / 5 joint 1 / 2
     rate > max_rate (value: rad/s, the larger of the two)."""
@@ -203,12 +211,7 @@ def state_check(q, qd, a1, a2, max_deflection, max_rate):
     for v in qd:
         if not math.isfinite(v):
             return 1, 0.0
-    n = a1.shape[0]
-    w1 = 0.0
-    w2 = 0.0
-    for j in range(n):
-        w1 += q[2 + j] * a1[j]
-        w2 += q[2 + n + j] * a2[j]
+    w1, _, w2 = _tip_deflections(q, a1, b1, a2)
     if abs(w1) > max_deflection:
         return 2, abs(w1)
     if abs(w2) > max_deflection:

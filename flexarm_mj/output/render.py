@@ -41,16 +41,11 @@ def make_renderer(model, width: int, height: int):
 _ZERO3, _EYE9 = np.zeros(3), np.eye(3).ravel()  # mjv_initGeom's size, position, orientation
 
 
-def _add_segment(scene, a, b, width, rgba, line: bool = False):
-    """A capsule from a to b (width: radius, m), or with ``line`` a GL line (width in px,
-    unlit so that it keeps its colour): the tip trace's hundreds of segments cost the
-    renderer almost nothing as lines, where as capsules they cut its frame rate by two thirds."""
-    _add_polyline(scene, np.array([a, b], dtype=float), width, rgba, line)
-
-
 def _add_polyline(scene, points: np.ndarray, width, rgba, line: bool = False) -> None:
-    """Segments between consecutive rows of ``points`` (k, 3), m, as in :func:`_add_segment`
-    (one conversion of the colour and of the points for all of them)."""
+    """Segments between consecutive rows of ``points`` (k, 3), m: capsules (width: radius,
+    m), or with ``line`` GL lines (width in px, unlit so that they keep their colour): the
+    tip trace's segments cost the renderer almost nothing as lines, where as capsules they
+    cut its frame rate by two thirds. One conversion of the colour and points for all."""
     import mujoco
 
     kind = mujoco.mjtGeom.mjGEOM_LINE if line else mujoco.mjtGeom.mjGEOM_CAPSULE
@@ -205,7 +200,7 @@ class _Scene:
         self.renderer.update_scene(self.data, camera="overview")
         sc = self.renderer.scene
         z = 0.03
-        _add_segment(sc, [*line[0], z], [*line[1], z], 0.006, REFERENCE_RGBA)
+        _add_polyline(sc, np.array([[*line[0], z], [*line[1], z]]), 0.006, REFERENCE_RGBA)
         pts = np.empty((trace.shape[0], 3))
         pts[:, :2], pts[:, 2] = trace, z + 0.005
         _add_polyline(sc, pts, self.trace_px, TRACE_RGBA, line=True)

@@ -56,8 +56,7 @@ class AnalyticPlant(Plant):
     def step(self, u):
         q, qd = self.arm.rk4(self.q, self.qd, u, self.h, self.n_sub)
         self.time += self.control_dt
-        tc = self.arm.tip_constants
-        code, value = kernels.state_check(q, qd, tc[0], tc[2], MAX_DEFLECTION_M, MAX_RATE)
+        code, value = kernels.state_check(q, qd, *self.arm.tip_constants[:3], MAX_DEFLECTION_M, MAX_RATE)
         if code:
             raise SimulationDiverged(self.time, _REASONS[code].format(value=value))
         self.q, self.qd = q, qd

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from flexarm_mj import __version__
+from flexarm_mj.constants import worker_blas_threads
 from flexarm_mj.errors import ClusterError, ParameterError
 from flexarm_mj.studies.spec import StudySpec
 
@@ -218,7 +219,7 @@ def _local_cluster(workers: int):
 
     keys = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     saved = {k: os.environ.get(k) for k in keys}
-    os.environ.update({k: os.environ.get("FLEXARM_BLAS_THREADS", "1") for k in keys})
+    os.environ.update({k: str(worker_blas_threads()) for k in keys})
     try:
         # Each worker imports the package as it starts (2 s of numpy, scipy, control,
         # MuJoCo and numba), not on its first run: a reused cluster's sweeps do not pay it.
