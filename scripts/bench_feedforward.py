@@ -88,6 +88,37 @@ def decoupling_along(nom) -> dict:
             else float("nan")}
 
 
+def elbow_split(modes=None, settle: float = 1.0) -> tuple[float, float, float]:
+    """RMS over t >= 0 (mrad) of the deviations from the flexible nominal on MuJoCo under the
+    feed-forward alone: the elbow angle θ2, link 2's absolute orientation ψ (its first body's
+    frame in MuJoCo; θ1 + θ2 + φ1'(l1)·η1 in the model) and their difference, link 1's tip
+    slope plus θ1 (where the elbow's deviation comes from)."""
+    import numpy as np
+
+    from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.model.inversion import flexible_nominal
+    from flexarm_mj.plants.mujoco import MujocoPlant
+
+    p = seed_params(modes or 1)
+    nom, arm = flexible_nominal(p, TipLine()), AssumedModesArm(p)
+    plant = MujocoPlant(seed_params(2))
+    plant.reset(nom.q[0])
+    dt = nom.settings.control_dt
+    times = nom.t_start + np.arange(int(round((nom.line.duration + settle - nom.t_start) / dt)) + 1) * dt
+    S = nom.sample(times)
+    body = plant.model.body("link2_seg0").id
+    d_th2, d_psi = np.empty(times.size), np.empty(times.size)
+    for k in range(times.size):
+        xm = plant.data.xmat[body]
+        q = S["q"][k]
+        d_psi[k] = np.arctan2(xm[3], xm[0]) - (q[0] + q[1] + q[arm.i_eta1] @ arm.modes[0].tip_slope)
+        d_th2[k] = plant.sensors()[3] - q[1]
+        plant.step(S["u"][k])
+    keep = times >= 0
+    rms = lambda a: 1e3 * float(np.sqrt(np.mean(a[keep] ** 2)))  # noqa: E731
+    return rms(d_th2), rms(d_psi), rms(d_psi - d_th2)
+
+
 def why_the_loop_does_not_help() -> str:
     """Where the flexible feed-forward's error on MuJoCo has its energy, and the output
     sensitivity of the default design's frozen loop (tip rows) there, at θ2 = −65°."""
@@ -125,6 +156,7 @@ def why_the_loop_does_not_help() -> str:
         return tip, 1e3 * np.sqrt(np.mean((r.sensors[k, 2:4] - r.theta_ref[k]) ** 2, axis=0))
 
     dev = {(c, m): deviations(c, m) for m in (None, 2) for c in ("ff", "scheduled")}
+    split = elbow_split()
 
     def dv(c, m):
         tip, j = dev[(c, m)]
@@ -134,7 +166,9 @@ def why_the_loop_does_not_help() -> str:
             f"the flexible nominal; with the 2-mode inverse {dv('ff', 2)}. The tip is close, the elbow angle is "
             "not: the nominal's θ2 carries the truncated model's error in link 1's tip slope (one assumed mode "
             "fixes the slope per unit of tip deflection; the beam's real shape under the inertial load is not "
-            "that mode), which MuJoCo's hinge chain does not share. The loop regulates tip and joints together "
+            "that mode), which MuJoCo's hinge chain does not share. Measured in MuJoCo's own frames: link 2's "
+            f"absolute orientation is {split[1]:.1f} mrad RMS off the nominal's while θ2 is {split[0]:.1f} mrad off; "
+            f"the difference, link 1's tip slope (with θ1), {split[2]:.1f} mrad. The loop regulates tip and joints together "
             f"(W2 weights both) and pulls the elbow towards the nominal, moving the tip: {dv('scheduled', None)} "
             f"(model8 inverse), {dv('scheduled', 2)} (2-mode). In frequency, {100 * frac(0, 2):.0f} % of the "
             f"feed-forward's tip error lies below 2 rad/s, {100 * frac(2, 8):.0f} % in 2-8 rad/s, "
