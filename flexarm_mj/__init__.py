@@ -15,11 +15,12 @@ Importing the package selects headless rendering (MUJOCO_GL=egl) unless the user
 backend, since mujoco reads the variable when it is first imported.
 """
 
-import importlib
 import importlib.abc
 import importlib.util
 import os
 import sys
+
+from flexarm_mj._lazy import lazy_exports
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -109,16 +110,4 @@ _API = {
     "RenderError": "flexarm_mj.errors",
 }
 
-__all__ = sorted(_API) + ["__version__"]
-
-
-def __getattr__(name: str):
-    if name in _API:
-        value = getattr(importlib.import_module(_API[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'flexarm_mj' has no attribute {name!r}")
-
-
-def __dir__():
-    return __all__
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _API, defined=("__version__",))

@@ -318,6 +318,24 @@ def test_help_imports_no_heavy_library():
     assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
 
 
+@pytest.mark.parametrize("argv,body", [
+    (["sweep", "{spec}", "--out", "{out}"], 'name = "bad"\nseed = -1\n'),
+    (["simulate", "--param", "link1.EI=-2"], None),
+])
+def test_bad_input_is_refused_before_the_numerical_stack_loads(tmp_path, argv, body):
+    """A refusal costs no python-control, scipy, MuJoCo or matplotlib import (each layer's names
+    load lazily), so a bad input comes back in a fraction of a second."""
+    spec = tmp_path / "s.toml"
+    if body is not None:
+        spec.write_text(body)
+    argv = [a.format(spec=spec, out=tmp_path / "o") for a in argv]
+    code = ("import sys; from flexarm_mj.apps.cli import main; status = main(" + repr(argv) + "); "
+            "print(status, sorted(m for m in ('scipy', 'control', 'mujoco', 'matplotlib') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "2 []", r.stdout + r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
 def test_help_shows_every_default():
     from flexarm_mj.apps.cli import build_parser
 
@@ -406,8 +424,8 @@ def test_points_are_named_by_magnitude():
     assert controller_names(PAPER_POINTS_DEG)[1:4] == ("lti-90", "lti-65", "lti-36")
 
 
-LAYERS = ("constants", "errors", "progress", "registry", "protocols", "storage", "model", "robust", "scheduling", "design", "controllers",
-          "plants", "simulation", "output", "analysis", "studies", "apps")
+LAYERS = ("_lazy", "constants", "errors", "progress", "registry", "protocols", "storage", "model", "robust",
+          "scheduling", "design", "controllers", "plants", "simulation", "output", "analysis", "studies", "apps")
 
 
 def test_layers_import_only_from_the_layers_before_them():

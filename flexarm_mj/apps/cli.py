@@ -303,9 +303,10 @@ def cmd_simulate(args):
     import numpy as np
 
     from flexarm_mj.protocols import SENSOR_NAMES, SENSOR_UNITS
+
+    params, plant_params = _params(args)  # refused before the numerical stack loads
     from flexarm_mj.simulation.runs import simulate
 
-    params, plant_params = _params(args)
     spec = _run_spec(args, args.controller, params, plant_params)
     out = _outdir(args.out) if args.out else None
     res = simulate(spec)
@@ -350,9 +351,6 @@ def _video_path(path: str) -> Path:
 
 
 def cmd_render(args):
-    from flexarm_mj.output.render import render_result
-    from flexarm_mj.simulation.runs import simulate
-
     try:
         w, h = (int(x) for x in args.size.lower().split("x"))
         if not (16 <= w <= 1920 and 16 <= h <= 1080):
@@ -360,6 +358,9 @@ def cmd_render(args):
     except ValueError:
         raise UsageError(f"--size must be WxH with 16 <= W <= 1920 and 16 <= H <= 1080, got {args.size!r}") from None
     params, plant_params = _params(args)
+    from flexarm_mj.output.render import render_result
+    from flexarm_mj.simulation.runs import simulate
+
     spec = _run_spec(args, args.controller, params, plant_params)
     other_spec = _run_spec(args, args.compare, params, plant_params) if args.compare else None
     path = _video_path(args.out)

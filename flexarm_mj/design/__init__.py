@@ -1,19 +1,16 @@
 """The loop-shaping design applied to the arm (Sec. VII): shaped plants along θ2, the
 γ_min and distance curves (Figs. 3-4), design points and the NCF controllers at them."""
 
-from flexarm_mj.constants import PAPER_GAMMA, PAPER_POINTS_DEG
-from flexarm_mj.design.loopshape import (
-    SNAP_DEG,
-    WEIGHTS,
-    ArmDesign,
-    DesignSpec,
-    output_weight,
-    paper_spec,
-    robust_weight,
-    seed_weight,
-    trim_weight,
-    weight_ss,
-)
+from flexarm_mj._lazy import lazy_exports
 
-__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight",
-           "ArmDesign", "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS", "SNAP_DEG"]
+#: public name -> module that defines it
+_API = {
+    "DesignSpec": "flexarm_mj.design.loopshape", "paper_spec": "flexarm_mj.design.loopshape",
+    "seed_weight": "flexarm_mj.design.loopshape", "robust_weight": "flexarm_mj.design.loopshape",
+    "trim_weight": "flexarm_mj.design.loopshape", "weight_ss": "flexarm_mj.design.loopshape",
+    "output_weight": "flexarm_mj.design.loopshape", "ArmDesign": "flexarm_mj.design.loopshape",
+    "WEIGHTS": "flexarm_mj.design.loopshape", "SNAP_DEG": "flexarm_mj.design.loopshape",
+    "PAPER_POINTS_DEG": "flexarm_mj.constants", "PAPER_GAMMA": "flexarm_mj.constants",
+}
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

@@ -1,10 +1,16 @@
 """The analytic model: arm parameters, clamped-free beam modes, the assumed-modes arm, the
 rigid arm, the reference motion and its inverse kinematics, and linearization."""
 
-from flexarm_mj.model.arm import AssumedModesArm
-from flexarm_mj.model.linearize import OUTPUTS, crossover_frequency, frozen_matrices, frozen_plant
-from flexarm_mj.model.params import MAX_MODES, ArmParams, LinkParams, seed_params
-from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+from flexarm_mj._lazy import lazy_exports
 
-__all__ = ["ArmParams", "LinkParams", "seed_params", "MAX_MODES", "AssumedModesArm", "ReferenceMotion", "TipLine",
-           "OUTPUTS", "frozen_plant", "frozen_matrices", "crossover_frequency"]
+#: public name -> module that defines it
+_API = {
+    "ArmParams": "flexarm_mj.model.params", "LinkParams": "flexarm_mj.model.params",
+    "seed_params": "flexarm_mj.model.params", "MAX_MODES": "flexarm_mj.model.params",
+    "AssumedModesArm": "flexarm_mj.model.arm",
+    "ReferenceMotion": "flexarm_mj.model.trajectory", "TipLine": "flexarm_mj.model.trajectory",
+    "OUTPUTS": "flexarm_mj.model.linearize", "frozen_plant": "flexarm_mj.model.linearize",
+    "frozen_matrices": "flexarm_mj.model.linearize", "crossover_frequency": "flexarm_mj.model.linearize",
+}
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

@@ -1,25 +1,19 @@
 """Scheduling observer-based compensators between design points: the paper's law
 (Theorems 1-2, corollary), its rivals, the scheduling domain and frozen-point certificates."""
 
-from flexarm_mj.robust.linalg import spd_sqrt
-from flexarm_mj.scheduling.domain import SchedulingDomain
-from flexarm_mj.scheduling.laws import (
-    DesignPoint,
-    FrozenReport,
-    LTIScheduler,
-    NaiveScheduler,
-    PaperScheduler,
-    Scheduler,
-    SchedulingError,
-    SwitchingScheduler,
-    Transforms,
-    frozen_closed_loop,
-    frozen_stability_report,
-    lyapunov_similarity,
-    spectral_abscissa,
-    theorem1_interpolation,
-)
+from flexarm_mj._lazy import lazy_exports
 
-__all__ = ["SchedulingDomain", "SchedulingError", "spd_sqrt", "lyapunov_similarity", "theorem1_interpolation",
-           "DesignPoint", "Scheduler", "PaperScheduler", "NaiveScheduler", "SwitchingScheduler", "LTIScheduler",
-           "Transforms", "frozen_closed_loop", "spectral_abscissa", "FrozenReport", "frozen_stability_report"]
+#: public name -> module that defines it
+_API = {
+    "SchedulingDomain": "flexarm_mj.scheduling.domain",
+    "SchedulingError": "flexarm_mj.scheduling.laws", "lyapunov_similarity": "flexarm_mj.scheduling.laws",
+    "theorem1_interpolation": "flexarm_mj.scheduling.laws", "DesignPoint": "flexarm_mj.scheduling.laws",
+    "Scheduler": "flexarm_mj.scheduling.laws", "PaperScheduler": "flexarm_mj.scheduling.laws",
+    "NaiveScheduler": "flexarm_mj.scheduling.laws", "SwitchingScheduler": "flexarm_mj.scheduling.laws",
+    "LTIScheduler": "flexarm_mj.scheduling.laws", "Transforms": "flexarm_mj.scheduling.laws",
+    "frozen_closed_loop": "flexarm_mj.scheduling.laws", "spectral_abscissa": "flexarm_mj.scheduling.laws",
+    "FrozenReport": "flexarm_mj.scheduling.laws", "frozen_stability_report": "flexarm_mj.scheduling.laws",
+    "spd_sqrt": "flexarm_mj.robust.linalg",
+}
+
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _API)
