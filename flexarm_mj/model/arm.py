@@ -173,18 +173,19 @@ class AssumedModesArm:
         self._Bflat = self._B.reshape(6, -1)
         doff = -(m2.rho * m2.int_phi + p.payload_mass * m2.tip)
         m12 = p.elbow_mass + m2.rho * m2.length + p.payload_mass
-        self._consts = ((m1.tip.tolist(), m1.tip_slope.tolist(), m2.tip.tolist(), doff.tolist()),
-                        (m1.rho * m1.length, m2.rho * m2.length, p.payload_mass, m12))
         vec = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
         #: (φ1(l1), φ1'(l1), φ2(l2), l1, l2): what kernels.tip_position, sensor_vector and
         #: state_check take after the state.
         self.tip_constants = (vec(m1.tip), vec(m1.tip_slope), vec(m2.tip), float(m1.length), float(m2.length))
-        self._kconst = (*self.tip_constants[:3], vec(doff), tuple(float(v) for v in self._consts[1]))
+        # The kernels' constants (kernels module docstring): the f_k's (a1, b1, a2, dof, masses)
+        # first, then M0, B_k and [K D] once M0 is known (it is M at a q where every f_k is 0).
+        structure = (*self.tip_constants[:3], vec(doff),
+                     (float(m1.rho * m1.length), float(m2.rho * m2.length), float(p.payload_mass), float(m12)))
         q0 = np.zeros(nq)
         q0[1] = math.pi / 2  # η = 0 and cos β = 0: every f_k vanishes except f_4 = sin β · 0
-        self._M0 = self._mass(q0[None])[0] - np.tensordot(self._f(q0)[0], self._B, axes=1)
-        self._kconst = (*self._kconst, np.ascontiguousarray(self._M0), np.ascontiguousarray(self._B),
-                        np.ascontiguousarray(self.KD))
+        f0 = kernels.structure_functions(q0, *structure)[0]
+        self._M0 = self._mass(q0[None])[0] - np.tensordot(f0, self._B, axes=1)
+        self._kconst = (*structure, vec(self._M0), vec(self._B), vec(self.KD))
 
     def _f(self, q):
         """(f, ∂f/∂q) of _build_structure: shapes (6,), (nq, 6) (the compiled kernel)."""
@@ -195,9 +196,7 @@ class AssumedModesArm:
         """(f, ∂f/∂q) of :meth:`_f` for a batch q (B, nq), real or complex (the stable
         inversion differentiates through it by complex step): shapes (B, 6), (B, nq, 6).
         The same formulas, element-wise; a test keeps the two equal."""
-        c1, c2 = self._consts
-        a1, b1, a2, dof = (np.asarray(v) for v in c1)
-        r1l1, r2l2, mp, m12 = c2
+        a1, b1, a2, dof, (r1l1, r2l2, mp, m12) = self._kconst[:5]
         n = self.n
         e1, e2 = q[:, 2:2 + n], q[:, 2 + n:]
         w1l, w2l, off = e1 @ a1, e2 @ a2, e2 @ dof
@@ -298,10 +297,9 @@ class AssumedModesArm:
         return np.array(kernels.tip_position(np.asarray(q, dtype=float), *self.tip_constants))
 
     def tip_jacobian(self, q) -> np.ndarray:
-        """∂y/∂q of the tip position, shape (2, nq). Scalar Python: it runs every tick."""
+        """∂y/∂q of the tip position, shape (2, nq) (scalar Python: nq ≤ 10)."""
         m1, m2 = self.modes
-        c1, _ = self._consts
-        a1, b1, a2, _dof = c1
+        a1, b1, a2 = (v.tolist() for v in self.tip_constants[:3])
         n = self.n
         qq = np.asarray(q, dtype=float).tolist()
         e1, e2 = qq[2:2 + n], qq[2 + n:]
@@ -362,8 +360,6 @@ class AssumedModesArm:
         q = np.zeros(self.nq)
         q[0], q[1] = theta1, theta2
         return damped_modes(self.mass_matrix(q), self.K, self.D)
-
-
 
 
 def damped_modes(M: np.ndarray, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -36,7 +36,7 @@ Three methods (``InversionSettings.method``):
   as the iterates pick up the direction the tip cannot follow, and the iteration stops at its
   smallest residual (semi-convergence, as an iterative regularisation: the kept iterate is
   the one with the smallest residual of the full model). For the default 4 s move: 5 steps,
-  0.6 s, and the torque applied open loop to the model keeps the tip within 0.008 mm RMS of
+  0.5 s, and the torque applied open loop to the model keeps the tip within 0.008 mm RMS of
   the line, against 3.1 mm for one step (README, ``scripts/bench_feedforward.py``).
 - ``"linear"``: the first step alone, i.e. the exact stable inverse of the model linearised
   about the rigid motion along the line (the linear time-varying model of Eqs. 2-3,

@@ -9,7 +9,7 @@ classical Runge-Kutta steps under a constant torque (one control period of a pla
 batch, complex-capable form of the same f_k (the stable inversion differentiates through it
 by complex step) is :meth:`AssumedModesArm._f_batch`; a test keeps the two equal.
 
-``consts`` is the tuple :meth:`AssumedModesArm.kernel_constants` returns:
+The constants after the state are the tuple the arm builds once (``AssumedModesArm._kconst``):
 (a1, b1, a2, dof, (r1l1, r2l2, mp, m12), M0, Bk, KD) with a1 = φ1(l1), b1 = φ1'(l1),
 a2 = φ2(l2) (n,), dof the link-2 offset row (n,), the four mass constants, M0 (nq, nq),
 Bk (6, nq, nq) and KD = [K D] (nq, 2 nq). The kernels are compiled on first use and cached
@@ -23,7 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["structure_functions", "mass_and_velocity_terms", "forward_dynamics", "rk4"]
+__all__ = ["structure_functions", "mass_and_velocity_terms", "forward_dynamics", "rk4", "tip_position",
+           "sensor_vector", "state_check"]
 
 
 @njit(cache=True)
