@@ -6,11 +6,10 @@ in the same run, with the target beside it.
 
 Default: the control tick (three controllers against the raw MuJoCo loop), the renderer
 (project frames against MuJoCo's raw Renderer), the design curves, the analytic plant's
-forward dynamics, the Dask sweep (2 workers against 1) and `flexarm reproduce --quick`
-(2 worker processes against 1). --full adds the full `flexarm reproduce`, the test suite,
-and reproduce --quick with the default BLAS threads against OPENBLAS_NUM_THREADS=1 (paired
-runs). The rate certificate's SDP (minutes per scheme) is measured by `flexarm certify`,
-whose wall time the README's certificate section states.
+forward dynamics, the rate certificate per scheme (bench_certify.py), the Dask sweep (2
+workers against 1) and `flexarm reproduce --quick` (2 worker processes against 1). --full
+adds the full `flexarm reproduce`, the test suite, and reproduce --quick with the default
+BLAS threads against OPENBLAS_NUM_THREADS=1 (paired runs).
 """
 
 import os
@@ -105,6 +104,14 @@ def sweep_rows():
             ("same on a started cluster (reused, `--scheduler`)", f"{r1:.1f} s ÷ {r2:.1f} s", r1 / r2, "≥ 1.85")]
 
 
+def certify_rows():
+    import bench_certify as bc
+
+    return [(f"rate certificate (SDP, default grid), {name} ÷ 60 s; bound {c['max_rate_rad_s']:.3g} rad/s "
+             f"(24-state SDP: {bc.RECORDED[name]:.3g})", f"{c['wall_s']:.1f} s", c["wall_s"] / 60.0, "≤ 1, bound within 2 %")
+            for name, c in bc.split_certificates().items()]
+
+
 def reproduce_rows(full: bool):
     q1 = _reproduce(["--quick", "--workers", "1"])
     q2 = _reproduce(["--quick", "--workers", "2"])
@@ -124,7 +131,7 @@ def reproduce_rows(full: bool):
 def main():
     full = "--full" in sys.argv
     rows = []
-    for part in (tick_rows, render_rows, curve_rows, plant_rows, sweep_rows):
+    for part in (tick_rows, render_rows, curve_rows, plant_rows, certify_rows, sweep_rows):
         rows += part()
         print(f"  measured: {part.__name__}", file=sys.stderr)
     rows += reproduce_rows(full)

@@ -175,6 +175,21 @@ def render(n: dict) -> dict[str, str]:
             f"cond(T_L) ≤ {s['max_cond_TL']:.3g}; naive interpolation {nv['max_dF_per_rad']:.3g} and "
             f"{nv['max_dL_per_rad']:.3g} /rad; switching jumps (finite differences of {sw['max_dF_per_rad']:.3g} and "
             f"{sw['max_dL_per_rad']:.3g} /rad across the switch), on a 271-point θ2 grid, default design.")
+    cert = n.get("certify_schemes")
+    if cert:
+        label = {"scheduled": "the paper's law", "naive": "naive interpolation"}
+        parts = []
+        for name, c in cert.items():
+            rate = "any rate (quadratic)" if c["quadratic"] else f"|dθ2/dt| ≤ {c['max_rate_rad_s']:.3g} rad/s"
+            split = " + ".join(str(b) for b in c["blocks"])
+            parts.append(f"{label.get(name, name)}: **{rate}** ({len(c['grid_deg'])} θ2 nodes, between-node check "
+                         f"{c['dense_check']:.3g} < 0; "
+                         f"{c['wall_s']:.0f} s, {c['solves']} SDP solves of {split} states"
+                         + (f"; undecided at {', '.join(f'{r:.3g}' for r in c['undecided_rad_s'])} rad/s"
+                            if c["undecided_rad_s"] else "") + ")")
+        rates = n["certify_move_rates"]
+        blocks["certify"] = ("; ".join(parts) + ". The moves' peak θ2 rates: "
+                             + ", ".join(f"{v:.2f} rad/s ({k})" for k, v in rates.items()) + ".")
     return blocks
 
 
@@ -200,7 +215,12 @@ def main():
     src = Path(args[0] if args else "results")
     numbers = extract(src)
     if certify is not None:
-        numbers["certify_profile"] = json.loads((certify / "certify.json").read_text())["profile"]
+        cj = json.loads((certify / "certify.json").read_text())
+        numbers["certify_profile"] = cj["profile"]
+        numbers["certify_schemes"] = {k: {f: v[f] for f in ("max_rate_rad_s", "quadratic", "dense_check", "wall_s",
+                                                           "solves", "blocks", "undecided_rad_s", "grid_deg")}
+                                      for k, v in cj["schemes"].items()}
+        numbers["certify_move_rates"] = cj["move_rates_rad_s"]
     NUMBERS.write_text(json.dumps(numbers, indent=1, allow_nan=False) + "\n")
     readme = HERE.parent / "README.md"
     readme.write_text(update_readme(render(numbers), readme))

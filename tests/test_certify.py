@@ -1,6 +1,7 @@
 """The rate-bounded certificate on an LPV system whose destabilizing rate is known, checked
 against simulation; and on the arm (heavy)."""
 
+import functools
 import math
 
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from flexarm_mj.analysis.certify import lyapunov_rate_certificate, rate_certificate
+from flexarm_mj.errors import ParameterError
 
 A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
 S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -32,9 +34,13 @@ def growth(rate, T):
     return np.linalg.norm(sol.y[:, -1])
 
 
+@functools.cache
+def rotating_certificate():
+    return rate_certificate(a_of, np.linspace(0, 2 * math.pi, 25), "rotating", nu_max=1.0, periodic=True)
+
+
 def test_certificate_below_the_destabilizing_rate_and_checked_in_simulation():
-    grid = np.linspace(0, 2 * math.pi, 25)
-    cert = rate_certificate(a_of, grid, "rotating", nu_max=1.0, periodic=True)
+    cert = rotating_certificate()
     assert not cert.quadratic
     assert 0.0 < cert.max_rate_rad_s <= NU_CRIT
     assert cert.dense_check < 0
@@ -61,14 +67,98 @@ def test_quadratically_stable_family_certifies_any_rate():
     assert cert.quadratic and cert.max_rate_rad_s == math.inf
 
 
+def triangular(theta):
+    # [[rotating A0 (critical rate 0.101), coupling], [0, a quadratically stable block]]
+    A = np.zeros((4, 4))
+    A[:2, :2] = a_of(theta)
+    A[:2, 2:] = [[1.0, 0.5 * math.cos(theta)], [0.0, 2.0]]
+    A[2:, 2:] = [[-3.0, 0.4 * math.sin(theta)], [0.0, -2.0]]
+    return A
+
+
+def test_split_certificate_of_a_block_triangular_family_is_sound_and_matches_its_blocks():
+    grid = np.linspace(0, 2 * math.pi, 25)
+    split = rate_certificate(triangular, grid, "split", nu_max=1.0, periodic=True, split=2)
+    assert split.blocks == (2, 2) and not split.quadratic and split.dense_check < 0
+    assert 0.0 < split.max_rate_rad_s <= NU_CRIT
+    # The coupling does not change the rate: the top block alone, with the same decay
+    # margin (α from the whole family: decay × its slowest frozen rate, 1 here as for A0).
+    alone = rotating_certificate()
+    assert split.max_rate_rad_s == pytest.approx(alone.max_rate_rad_s, rel=1e-12)
+    # The whole 4-state problem, unsplit, is sound too (never above the critical rate).
+    whole = rate_certificate(triangular, grid, "whole", nu_max=1.0, periodic=True)
+    assert whole.blocks == (4,) and whole.max_rate_rad_s <= NU_CRIT
+
+
+def test_bad_certificate_arguments_are_refused_before_any_solve():
+    calls = []
+
+    def counted(theta):
+        calls.append(theta)
+        return triangular(theta)
+
+    grid = np.linspace(0, 1, 3)
+    with pytest.raises(ParameterError, match="split must be an integer in 1..3"):
+        rate_certificate(counted, grid, split=4)
+    with pytest.raises(ParameterError, match="nu_min < nu_max"):
+        rate_certificate(counted, grid, nu_min=2.0, nu_max=1.0)
+    with pytest.raises(ParameterError, match="not block upper-triangular"):
+        rate_certificate(lambda t: triangular(t).T, grid, split=2)
+    assert len(calls) <= 2  # the shape and nothing else: no SDP was built
+
+
+def _arm_family(scheme):
+    from flexarm_mj.analysis.certify import certify_grid
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.design import DesignSpec
+
+    bank = controller_bank(DesignSpec())
+    grid = certify_grid(bank.design, 3)
+    return bank, grid, bank.scheduler(scheme)
+
+
+def test_arm_loops_separate_into_plant_and_estimation_error_for_the_scheduled_laws():
+    from flexarm_mj.analysis.certify import loop_family, separated_family
+
+    for scheme in ("scheduled", "naive"):
+        bank, grid, sch = _arm_family(scheme)
+        a_sep, k = separated_family(bank.design, sch, grid)
+        a_of = loop_family(bank.design, sch)
+        assert k == 12 and a_of(grid[0]).shape == (24, 24)
+        for th in (grid[0], 0.5 * (grid[1] + grid[2]), grid[-1]):
+            A, As = a_of(th), a_sep(th)
+            assert np.abs(As[k:, :k]).max() < 1e-12 * np.abs(As).max()  # ė = (A_s + L C_s) e
+            np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(As)), np.sort_complex(np.linalg.eigvals(A)),
+                                       rtol=1e-8, atol=1e-8)
+    bank, grid, sch = _arm_family("switching")  # the observer's model is a design point's, not θ's
+    assert separated_family(bank.design, sch, grid) is None
+
+
+def test_arm_certificate_brackets_the_recorded_bound():
+    """The default design's scheduled loop: certified at 2 % under the bound recorded by the
+    24-state SDP before the split (7.8125 rad/s, `flexarm certify --grid 3`, README), not at
+    2 % over it; the estimation-error block is quadratically stable."""
+    from flexarm_mj.analysis.certify import separated_family
+
+    bank, grid, sch = _arm_family("scheduled")
+    a_sep, k = separated_family(bank.design, sch, grid)
+    recorded = 7.8125
+    cert = rate_certificate(a_sep, grid, "scheduled", nu_min=0.98 * recorded, nu_max=1.02 * recorded, tol=0.05,
+                            split=k)
+    assert cert.max_rate_rad_s == pytest.approx(0.98 * recorded) and cert.dense_check < 0
+    assert cert.undecided_rad_s == () and cert.blocks == (12, 12)
+
+
 @pytest.mark.heavy
-def test_arm_certificate_covers_the_default_move_and_simulation_agrees():
+def test_arm_certificate_matches_the_recorded_bounds_and_covers_the_default_move():
     from flexarm_mj.analysis.certify import certify_design
     from flexarm_mj.design import DesignSpec
 
-    res = certify_design(DesignSpec(), schemes=("scheduled",), grid_points=3, method="sdp", nu_max=10.0)
-    nu = res["schemes"]["scheduled"]["max_rate_rad_s"]
-    assert nu > res["move_rates_rad_s"]["4s"]
+    res = certify_design(DesignSpec(), schemes=("scheduled", "naive"), grid_points=3, method="sdp", nu_max=10.0)
+    for scheme, recorded in (("scheduled", 7.81), ("naive", 7.97)):  # the 24-state SDP's, README
+        c = res["schemes"][scheme]
+        assert c["max_rate_rad_s"] == pytest.approx(recorded, rel=0.02) and c["undecided_rad_s"] == []
+        assert c["max_rate_rad_s"] > res["move_rates_rad_s"]["4s"]
 
 
 def test_arm_lpv_loop_decays_at_the_move_rate_and_at_the_certified_rate():

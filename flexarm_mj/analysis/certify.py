@@ -14,10 +14,10 @@ import numpy as np
 from flexarm_mj.constants import CERTIFY_METHODS
 from flexarm_mj.progress import progress
 from flexarm_mj.robust.linalg import closed_loop_matrix
-from flexarm_mj.robust.lpv import RateCertificate, lyapunov_rate_certificate, rate_certificate
+from flexarm_mj.robust.lpv import RateCertificate, block_triangular, lyapunov_rate_certificate, rate_certificate
 
 __all__ = ["RateCertificate", "rate_certificate", "lyapunov_rate_certificate", "schedule_profile", "certify_design",
-           "lpv_response", "loop_family", "CERTIFY_METHODS"]
+           "lpv_response", "loop_family", "separated_family", "certify_grid", "CERTIFY_METHODS"]
 
 
 
@@ -33,6 +33,48 @@ def loop_family(design, scheduler):
                                                                 design.W2))
 
     return a_of
+
+
+def separated_family(design, scheduler, grid):
+    """The loop family of :func:`loop_family` in the coordinates (x_s, x_s − x̂): the shaped
+    plant's state x_s = [plant state, W1's state] and the observer's error, a fixed
+    similarity (no eigenvalue changes). When the scheme's observer runs on the design plant
+    at θ (the paper's law, the naive interpolation) the separation principle makes the loop
+    block upper-triangular at every θ, ė = (A_s + L C_s)(θ) e, and the rate certificate
+    splits into two SDPs of half the size (:func:`~flexarm_mj.robust.lpv.rate_certificate`,
+    ``split``). Returns (a_of, k), k = the size of x_s, when A[k:, :k] vanishes on ``grid``;
+    None otherwise (an observer on a fixed design point: lti, switching)."""
+    a_of = loop_family(design, scheduler)
+    n_p = design.plant_matrices(float(grid[0]))[0].shape[0]
+    n_w = design.W1_matrices[0].shape[0]
+    n_hat = scheduler.controller(float(grid[0]))[0].shape[0]
+    n = a_of(float(grid[0])).shape[0]
+    if n_hat != n_p + n_w or n != n_p + n_hat + n_w:
+        return None
+    # closed-loop states: [x_p (n_p), x̂ = (x̂_p, x̂_w) (n_hat), x_w (n_w)] (controller_state_space)
+    xp, xh_p, xh_w, xw = (np.arange(n_p), n_p + np.arange(n_p), 2 * n_p + np.arange(n_w),
+                          2 * n_p + n_w + np.arange(n_w))
+    T = np.zeros((n, n))
+    k = n_p + n_w
+    T[np.arange(n_p), xp] = 1.0
+    T[n_p + np.arange(n_w), xw] = 1.0
+    T[k + np.arange(n_p), xp] = 1.0
+    T[k + np.arange(n_p), xh_p] = -1.0
+    T[k + n_p + np.arange(n_w), xw] = 1.0
+    T[k + n_p + np.arange(n_w), xh_w] = -1.0
+    Ti = np.linalg.inv(T)
+
+    def a_sep(th):
+        return T @ a_of(th) @ Ti
+
+    return (a_sep, k) if block_triangular(a_sep, grid, k) else None
+
+
+def certify_grid(design, grid_points: int) -> np.ndarray:
+    """The certificate's θ2 nodes (rad): ``grid_points`` across the scheduling domain, the
+    design points and the midpoints between them (where the paper's law switches)."""
+    pts = np.asarray(design.points, dtype=float)
+    return np.unique(np.concatenate([design.domain.grid(grid_points), pts, 0.5 * (pts[:-1] + pts[1:])]))
 
 
 def schedule_profile(bank, grid) -> dict:
@@ -90,8 +132,7 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
     for name in schemes:
         bank.scheduler(name)  # every scheme exists on this design, before any work
     lo, hi = d.domain.lo, d.domain.hi
-    grid = np.unique(np.concatenate([d.domain.grid(grid_points), d.points,
-                                     0.5 * (np.array(d.points[:-1]) + np.array(d.points[1:]))]))
+    grid = certify_grid(d, grid_points)
     res = {"design": {"weight": spec.weight, "outputs": spec.outputs, "gamma": spec.gamma}, "schemes": {},
            "move_rates_rad_s": {}}
     for T in (2.0, 4.0, 8.0, 16.0):
@@ -104,14 +145,19 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
             cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
         else:
             if method == "sdp":
-                cert = rate_certificate(a_of, grid, name, nu_max=nu_max)
+                sep = separated_family(d, bank.scheduler(name), grid)
+                cert = (rate_certificate(sep[0], grid, name, nu_max=nu_max, split=sep[1]) if sep
+                        else rate_certificate(a_of, grid, name, nu_max=nu_max))
             else:
                 cert = lyapunov_rate_certificate(a_of, np.unique(np.concatenate([grid, np.linspace(lo, hi, 33)])), name)
         res["schemes"][name] = {**cert.to_dict(), "frozen_stable": frozen_ok}
         if log:
             rate = "any rate (quadratic)" if cert.quadratic else f"{cert.max_rate_rad_s:.3g} rad/s"
+            undecided = (f"; undecided at {', '.join(f'{r:.3g}' for r in cert.undecided_rad_s)} rad/s"
+                         if cert.undecided_rad_s else "")
             log(f"{name:10s} frozen-stable {frozen_ok}; certified |dθ2/dt| ≤ {rate} "
-                f"(dense check {cert.dense_check:.3g}, {cert.wall_s:.0f} s, {cert.solver})")
+                f"(dense check {cert.dense_check:.3g}, {cert.wall_s:.0f} s, {cert.solves} solves of "
+                f"{' + '.join(map(str, cert.blocks))} states, {cert.solver}{undecided})")
     prof = schedule_profile(bank, np.linspace(lo, hi, 271))
     res["profile"] = {k: {kk: vv for kk, vv in v.items() if not isinstance(vv, list)} for k, v in prof.items()}
     if log:

@@ -8,18 +8,39 @@ on a θ grid (nodes P_i, slope D_i on segment i), V decreases along every trajec
 |θ̇| ≤ ν if, on every segment and at both of its ends θ_e (A taken from inside the segment,
 so a switching point between segments is handled) and at its middle,
 
-    A(θ_e)ᵀ P(θ_e) + P(θ_e) A(θ_e) ± ν D_i ⪯ −2α P(θ_e),      I ⪯ P_i ⪯ t I  (t minimised),
+    A(θ_e)ᵀ P(θ_e) + P(θ_e) A(θ_e) ± ν D_i ⪯ −2α P(θ_e),      P_i ≻ 0,
 
 with a small decay α > 0 (a fraction of the slowest frozen decay rate).
 
-These LMIs are solved with cvxpy (Clarabel, else SCS) and ν is maximised by bisection (ν
-is a cvxpy Parameter: the problem is compiled once per grid, not once per solve);
-a constant P (D_i = 0) feasible for all θ proves quadratic stability (any rate, ν = ∞).
+The LMIs are homogeneous in P, so at each rate their strict feasibility is the sign of the
+phase-I value s*(ν) = max s subject to (left side + 2αP) ⪯ −s I, P_i ⪰ s I and
+Σ_i tr P_i = G n (G nodes of n states): s* > 0 gives a P, s* < 0 proves that none exists.
+Unlike the plain feasibility problem, this one is strictly feasible and bounded at every
+rate, so the solver (cvxpy with Clarabel, else SCS) converges to an optimum instead of
+having to detect infeasibility. ν is maximised by bisection (ν is a cvxpy Parameter: the
+problem is compiled once per grid, not once per solve); a constant P (D_i = 0) with s* > 0
+proves quadratic stability (any rate, ν = ∞). A solve that fails, or whose s* is within the
+solver's accuracy of 0, proves nothing: it bounds the bisection from above (the certified
+rate stays a proven lower bound) and is reported (``undecided_rad_s``), never counted as
+infeasible.
+
 Since A(θ) is not affine in θ, every candidate is checked again on a grid 4 times finer
 with the interpolated P (``dense_check``, its worst eigenvalue, must be < 0); the grid is
 refined where that check fails. The certificate is therefore a gridded one (the standard
 practice for LPV analysis), confirmed between nodes on the finer grid, not a proof for
 every real θ.
+
+Block-triangular families (``split``): when A(θ) = [[A11(θ), A12(θ)], [0, A22(θ)]] in fixed
+coordinates, as the closed loop of an observer-based controller is in (plant state,
+estimation error), the certificate is the smaller of those of A11 and A22 with the same α:
+their P11, P22 give P = diag(P11, k P22) for the whole loop once k is large enough (on the
+finitely many LMIs, the Schur complement of k·(negative definite) swamps the fixed coupling
+P11 A12), and conversely any P of the whole loop restricts to one of A11 (compress to the
+invariant subspace x2 = 0) — so the two smaller SDPs decide exactly the same rates. The
+arm's loops have two blocks of 12 states instead of one of 24: about ten times less per
+solve, and the 24-state problem's degeneracy (P supported on the estimation error alone,
+which is quadratically stable, satisfies the LMIs non-strictly at every rate, so the larger
+problem is only weakly infeasible above the bound) is gone.
 States are balanced once by a fixed diagonal similarity, which changes no eigenvalue.
 """
 
@@ -27,14 +48,20 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
 
+from flexarm_mj.errors import ParameterError
 from flexarm_mj.progress import counter
 
-__all__ = ["RateCertificate", "rate_certificate", "lyapunov_rate_certificate"]
+__all__ = ["RateCertificate", "RateLMI", "rate_certificate", "lyapunov_rate_certificate", "block_triangular"]
+
+#: |s*| below this (after normalisation Σ tr P_i = G n) decides nothing: the solvers'
+#: default accuracy is about 1e-8; "optimal_inaccurate" solutions get the looser bound.
+_S_TOL = {"optimal": 1e-7, "optimal_inaccurate": 1e-4}
 
 
 @dataclass(frozen=True)
@@ -47,6 +74,10 @@ class RateCertificate:
         grid_deg: the grid.  dense_check: worst max-eigenvalue of the LMI on the 4x finer
             grid at the certified rate (< 0 confirms between grid points).
         wall_s: time of the computation.  solver: the SDP solver used.
+        undecided_rad_s: rates at which the solver failed or could not tell the sign of s*
+            (they bounded the bisection from above; the certified rate is below them).
+        blocks: sizes of the diagonal blocks certified separately (one entry: no split).
+        solves: SDP solves done.
     """
 
     name: str
@@ -56,11 +87,15 @@ class RateCertificate:
     dense_check: float
     wall_s: float
     solver: str
+    undecided_rad_s: tuple = ()
+    blocks: tuple = ()
+    solves: int = 0
 
     def to_dict(self) -> dict:
         return {"name": self.name, "max_rate_rad_s": self.max_rate_rad_s, "quadratic": self.quadratic,
                 "grid_deg": list(self.grid_deg), "dense_check": self.dense_check, "wall_s": self.wall_s,
-                "solver": self.solver}
+                "solver": self.solver, "undecided_rad_s": list(self.undecided_rad_s), "blocks": list(self.blocks),
+                "solves": self.solves}
 
 
 def _balancing(a_of_theta, grid):
@@ -79,8 +114,23 @@ def _solver():
     raise RuntimeError("no SDP solver: install clarabel or scs (pip install clarabel)")
 
 
+def block_triangular(a_of_theta, grid, split: int) -> bool:
+    """Whether A(θ)[split:, :split] vanishes (relative to max |A|, 1e-10) at every θ of grid."""
+    for th in grid:
+        A = np.asarray(a_of_theta(th))
+        if np.abs(A[split:, :split]).max() > 1e-10 * np.abs(A).max():
+            return False
+    return True
+
+
+def _frozen_decay(a_of_theta, grid) -> float:
+    """Smallest decay rate −max Re λ(A(θ)) over the grid (1/s; ≤ 0 if a frozen loop is unstable)."""
+    return min(-np.max(np.linalg.eigvals(a_of_theta(t)).real) for t in grid)
+
+
 def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol: float = 0.02,
-                     decay: float = 0.2, max_nodes: int = 64, periodic: bool = False) -> RateCertificate:
+                     decay: float = 0.2, max_nodes: int = 64, periodic: bool = False,
+                     split: int | None = None, nu_min: float = 0.0) -> RateCertificate:
     """Certify the largest θ-rate ν (rad/s) for the loop family ``a_of_theta(θ) -> A``.
 
     A rate counts as certified only if the grid LMIs are feasible *and* the a-posteriori
@@ -91,111 +141,184 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
         a_of_theta: θ (rad) -> closed-loop A (n, n), Hurwitz at every θ.
         grid: increasing θ nodes (rad), including every point where A jumps.
         nu_max: upper end of the bisection (rad/s); tol: relative bisection tolerance.
+        nu_min: a rate to try first (rad/s): when certified, the bisection runs on
+            [nu_min, nu_max] and skips ν = 0 (and the grid refinement there); else as if 0.
         decay: the LMIs ask for V̇ ≤ −2α V with α = decay × the smallest frozen decay rate
             on the grid: a margin relative to P, so that the conditions still hold between
             nodes (the dense check) instead of only at them.
         periodic: θ is an angle and the grid one full period: P(θ_first) = P(θ_last), so the
             certificate holds for all time, not only while θ crosses the range once.
+        split: k when A(θ) is block upper-triangular with diagonal blocks A[:k, :k] and
+            A[k:, k:] (checked at every grid node): each block is certified on its own, with
+            the whole family's α, and the rate is the smaller (module docstring).
 
     Over a finite range (the arm's θ2 sweeps it once) V = xᵀP(θ)x decreases while θ stays
     in the range: |x| may still grow by up to √(λmax P / λmin P) on the way.
-    """
-    import cvxpy as cp
 
+    Raises:
+        ParameterError: ``split`` outside 1..n−1, or A(θ) not block-triangular for it;
+            not 0 ≤ nu_min < nu_max.
+    """
     t0 = time.perf_counter()
     grid = np.asarray(grid, dtype=float)
-    S, Si, n = _balancing(a_of_theta, grid)
+    if not 0.0 <= nu_min < nu_max:
+        raise ParameterError(f"need 0 <= nu_min < nu_max (rad/s), got nu_min = {nu_min!r}, nu_max = {nu_max!r}")
+    n = np.asarray(a_of_theta(grid[0])).shape[0]
+    parts = [slice(0, n)]
+    if split is not None:
+        if isinstance(split, bool) or not isinstance(split, int) or not 0 < split < n:
+            raise ParameterError(f"split must be an integer in 1..{n - 1}, got {split!r}")
+        if not block_triangular(a_of_theta, grid, split):
+            raise ParameterError(f"split = {split}: A(θ)[{split}:, :{split}] does not vanish on the grid "
+                                 "(A(θ) is not block upper-triangular)")
+        parts = [slice(0, split), slice(split, n)]
     solver = _solver()
-
-    alpha = decay * min(-np.max(np.linalg.eigvals(a_of_theta(t)).real) for t in grid)
+    alpha = decay * _frozen_decay(a_of_theta, grid)
     if not alpha > 0:
         return RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), time.perf_counter() - t0,
-                               "none: a frozen loop on the grid is not stable")
+                               "none: a frozen loop on the grid is not stable", blocks=(n,))
+    bar = counter(f"SDP solves, {name or 'rate certificate'}", unit="solve")
+    try:
+        found = [_certify_block(lambda th, sl=sl: np.asarray(a_of_theta(th))[sl, sl], grid, alpha, nu_min, nu_max,
+                                tol, max_nodes, periodic, solver, bar) for sl in parts]
+    finally:
+        bar.close()
+    nu = min(f[0] for f in found)
+    grids = np.unique(np.concatenate([f[3] for f in found]))
+    return RateCertificate(name, float(nu), all(f[1] for f in found), tuple(np.degrees(grids)),
+                           float(max(f[2] for f in found)), time.perf_counter() - t0, solver,
+                           tuple(sorted({r for f in found for r in f[4]})),
+                           tuple(sl.stop - sl.start for sl in parts), int(sum(f[5] for f in found)))
 
-    def setup(grid):
+
+class RateLMI:
+    """The phase-I SDP of one family on one grid (module docstring), compiled once: ν is a
+    cvxpy Parameter, so :meth:`margin` at another rate re-solves without rebuilding.
+
+    Args:
+        a_of_theta: θ (rad) -> A (n, n).  grid: increasing θ nodes (rad).
+        alpha: decay margin (1/s).  constant: one P for every θ (quadratic stability; ν
+            plays no part).  periodic: P at the first and last node equal.
+        solver: a cvxpy solver name (default: Clarabel, else SCS).
+    """
+
+    def __init__(self, a_of_theta, grid, alpha: float, constant: bool = False, periodic: bool = False,
+                 solver: str | None = None):
+        import cvxpy as cp
+
+        self.grid = np.asarray(grid, dtype=float)
+        self.alpha, self.constant, self.solver = float(alpha), constant, solver or _solver()
+        self.a_of_theta = a_of_theta
+        self.S, self.Si, n = _balancing(a_of_theta, self.grid)
         # Per segment: A at the left end, the middle and the right end, each from inside.
-        delta = 1e-9 * max(1.0, float(np.ptp(grid)))
-        ends = [tuple(Si @ a_of_theta(th) @ S for th in (grid[i] + delta, 0.5 * (grid[i] + grid[i + 1]),
-                                                          grid[i + 1] - delta))
-                for i in range(grid.size - 1)]
-        return ends, np.diff(grid)
-
-    problems = {}  # (grid size, constant) -> (problem, P, ν parameter): built once per grid
-
-    def build(ends, h, constant):
-        G = len(ends) + 1
-        P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if constant else G)]
+        delta = 1e-9 * max(1.0, float(np.ptp(self.grid)))
+        g = self.grid
+        ends = [tuple(self.Si @ a_of_theta(th) @ self.S for th in (g[i] + delta, 0.5 * (g[i] + g[i + 1]),
+                                                                    g[i + 1] - delta))
+                for i in range(g.size - 1)]
+        h = np.diff(g)
+        P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if constant else g.size)]
         Pn = (lambda i: P[0]) if constant else (lambda i: P[i])  # noqa: E731
-        t = cp.Variable()
-        nu = cp.Parameter(nonneg=True)  # the rate: one compilation serves the whole bisection
-        # P ⪰ I fixes the scale; the decay margin 2αP and minimising the largest eigenvalue
-        # of the P_i keep them well conditioned, so that P interpolated between nodes stays
-        # a Lyapunov function (the dense check).
-        cons = [p >> np.eye(n) for p in P] + [p << t * np.eye(n) for p in P]
+        self._s = cp.Variable()
+        self._nu = cp.Parameter(nonneg=True)
+        eye = np.eye(n)
+        cons = [p >> self._s * eye for p in P] + [sum(cp.trace(p) for p in P) == len(P) * n]
         if periodic and not constant:
             cons.append(P[0] == P[-1])
         for i, (Al, Am, Ar) in enumerate(ends):
             D = (Pn(i + 1) - Pn(i)) / h[i]
             for A, Pe in ((Al, Pn(i)), (Am, 0.5 * (Pn(i) + Pn(i + 1))), (Ar, Pn(i + 1))):
-                Lm = A.T @ Pe + Pe @ A
+                Lm = A.T @ Pe + Pe @ A + 2 * self.alpha * Pe
                 if constant:
-                    cons.append(Lm << -2 * alpha * Pe)
+                    cons.append(Lm << -self._s * eye)
                 else:
-                    cons += [Lm + sgn * nu * D << -2 * alpha * Pe for sgn in (1.0, -1.0)]
-        return cp.Problem(cp.Minimize(t), cons), P, nu
+                    cons += [Lm + sgn * self._nu * D << -self._s * eye for sgn in (1.0, -1.0)]
+        self._P = P
+        self._problem = cp.Problem(cp.Maximize(self._s), cons)
 
-    def feasible(grid, ends, h, nu, constant=False):
-        G = grid.size
-        key = (G, constant)
-        if key not in problems:  # a refined grid gets its own problem
-            problems[key] = build(ends, h, constant)
-        prob, P, nu_par = problems[key]
-        nu_par.value = float(nu)
+    def margin(self, nu: float):
+        """(status, s*, P) at rate ν (rad/s): the solver's status ("optimal",
+        "optimal_inaccurate", or what went wrong: then s* and P are None), s* and the G nodes
+        P_i (n, n) in the balanced coordinates."""
+        import cvxpy as cp
+
+        self._nu.value = float(nu)
         try:
-            prob.solve(solver=solver)
-        except cp.error.SolverError:
-            return False, None, np.inf
-        finally:
-            bar.update()
-            bar.set_postfix(rate=f"{nu:.3g} rad/s", nodes=G)
-        if prob.status not in ("optimal", "optimal_inaccurate"):
-            return False, None, np.inf
-        Pv = [p.value for p in P] * (G if constant else 1)
-        dense = _dense_check(a_of_theta, grid, Pv, nu, S, Si)
-        return dense < 0, Pv, dense
+            with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is handled
+                warnings.simplefilter("ignore", UserWarning)
+                self._problem.solve(solver=self.solver)
+        except cp.error.SolverError as exc:
+            return f"solver error: {exc}", None, None
+        if self._problem.status not in _S_TOL or self._s.value is None:
+            return str(self._problem.status), None, None
+        return self._problem.status, float(self._s.value), [p.value for p in self._P] * (
+            self.grid.size if self.constant else 1)
 
-    bar = counter(f"SDP solves, {name or 'rate certificate'}", unit="solve")
+    def certified(self, nu: float):
+        """(verdict, dense check) at ν: verdict "certified" (s* > 0 and the between-node check
+        passes), "between nodes" (s* > 0, the check fails), "infeasible" (s* < 0) or
+        "undecided" (the solve failed, or |s*| is within the solver's accuracy)."""
+        status, s, P = self.margin(nu)
+        if s is None or abs(s) <= _S_TOL[status]:
+            return "undecided", math.inf
+        if s < 0:
+            return "infeasible", math.inf
+        dense = _dense_check(self.a_of_theta, self.grid, P, nu, self.S, self.Si)
+        return ("certified" if dense < 0 else "between nodes"), dense
+
+
+def _certify_block(a_of_theta, grid, alpha, nu_min, nu_max, tol, max_nodes, periodic, solver, bar):
+    """The bisection on one family: (ν, quadratic, dense check, grid, undecided rates, solves)."""
+    undecided = []
+    solves = 0
+    problems = {}  # (grid size, constant) -> RateLMI: built once per grid
+
+    def certified(grid, nu, constant=False):
+        nonlocal solves
+        key = (grid.size, constant)
+        if key not in problems:  # a refined grid gets its own problem
+            problems[key] = RateLMI(a_of_theta, grid, alpha, constant=constant, periodic=periodic, solver=solver)
+        solves += 1
+        verdict, dense = problems[key].certified(nu)
+        bar.update()
+        bar.set_postfix(rate=f"{nu:.3g} rad/s", nodes=grid.size)
+        if verdict == "undecided":
+            undecided.append(float(nu))
+        return verdict == "certified", dense
 
     def done(nu, quad, dense, grid):
-        bar.close()
-        return RateCertificate(name, float(nu), quad, tuple(np.degrees(grid)), float(dense),
-                               time.perf_counter() - t0, solver)
+        return float(nu), quad, float(dense), grid, undecided, solves
 
-    ends, h = setup(grid)
-    ok, _, dense = feasible(grid, ends, h, 0.0, constant=True)
+    def bisect(grid, lo, best):
+        """Bisection on [lo, nu_max], lo certified (its dense check ``best``)."""
+        ok, dense = certified(grid, nu_max)
+        if ok:
+            return done(nu_max, False, dense, grid)
+        hi = nu_max
+        while hi - lo > tol * max(hi, 1e-3):
+            mid = 0.5 * (lo + hi)
+            ok, dense = certified(grid, mid)
+            if ok:
+                lo, best = mid, dense
+            else:
+                hi = mid
+        return done(lo, False, best, grid)
+
+    ok, dense = certified(grid, 0.0, constant=True)
     if ok:
         return done(math.inf, True, dense, grid)
+    if nu_min > 0:  # a bracket's lower end to try first: certified, it replaces ν = 0
+        ok, dense = certified(grid, nu_min)
+        if ok:
+            return bisect(grid, nu_min, dense)
     while True:
-        ok, _, dense = feasible(grid, ends, h, 0.0)
+        ok, dense = certified(grid, 0.0)
         if ok or grid.size * 2 - 1 > max_nodes:
             break
         grid = np.sort(np.concatenate([grid, 0.5 * (grid[:-1] + grid[1:])]))
-        ends, h = setup(grid)
     if not ok:
         return done(0.0, False, dense, grid)
-    lo, best = 0.0, dense
-    ok, _, dense = feasible(grid, ends, h, nu_max)
-    if ok:
-        return done(nu_max, False, dense, grid)
-    hi = nu_max
-    while hi - lo > tol * max(hi, 1e-3):
-        mid = 0.5 * (lo + hi)
-        ok, _, dense = feasible(grid, ends, h, mid)
-        if ok:
-            lo, best = mid, dense
-        else:
-            hi = mid
-    return done(lo, False, best, grid)
+    return bisect(grid, 0.0, dense)
 
 
 def lyapunov_rate_certificate(a_of_theta, grid, name: str = "", checks: int = 8,
@@ -239,10 +362,12 @@ def lyapunov_rate_certificate(a_of_theta, grid, name: str = "", checks: int = 8,
             break
         grid = np.sort(np.concatenate([grid, [0.5 * (grid[i] + grid[i + 1]) for i in set(refine)]]))
     return RateCertificate(name, float(nu), False, tuple(np.degrees(grid)), float("nan"),
-                           time.perf_counter() - t0, "lyapunov (no SDP)")
+                           time.perf_counter() - t0, "lyapunov (no SDP)", blocks=(n,))
 
 
 def _dense_check(a_of_theta, grid, P, nu, S, Si) -> float:
+    """Worst max-eigenvalue of AᵀP + PA ± νD (V̇ < 0 needs it negative) at six points inside
+    each segment, P interpolated linearly, A in the balanced coordinates."""
     worst = -np.inf
     for i in range(grid.size - 1):
         D = (P[i + 1] - P[i]) / (grid[i + 1] - grid[i])
