@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 
 from flexarm_mj.analysis.certify import lyapunov_rate_certificate, rate_certificate
 from flexarm_mj.errors import ParameterError
+from flexarm_mj.robust.lpv import RateLMI
 
 A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
 S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -39,6 +40,7 @@ def rotating_certificate():
     return rate_certificate(a_of, np.linspace(0, 2 * math.pi, 25), "rotating", nu_max=1.0, periodic=True)
 
 
+@pytest.mark.xdist_group("rotating")  # with the split test: one worker computes the certificate once
 def test_certificate_below_the_destabilizing_rate_and_checked_in_simulation():
     cert = rotating_certificate()
     assert not cert.quadratic
@@ -76,18 +78,24 @@ def triangular(theta):
     return A
 
 
+@pytest.mark.xdist_group("rotating")
 def test_split_certificate_of_a_block_triangular_family_is_sound_and_matches_its_blocks():
     grid = np.linspace(0, 2 * math.pi, 25)
     split = rate_certificate(triangular, grid, "split", nu_max=1.0, periodic=True, split=2)
     assert split.blocks == (2, 2) and not split.quadratic and split.dense_check < 0
-    assert 0.0 < split.max_rate_rad_s <= NU_CRIT
+    assert 0.0 < split.max_rate_rad_s <= NU_CRIT and split.undecided_rad_s == ()
     # The coupling does not change the rate: the top block alone, with the same decay
     # margin (α from the whole family: decay × its slowest frozen rate, 1 here as for A0).
-    alone = rotating_certificate()
-    assert split.max_rate_rad_s == pytest.approx(alone.max_rate_rad_s, rel=1e-12)
-    # The whole 4-state problem, unsplit, is sound too (never above the critical rate).
-    whole = rate_certificate(triangular, grid, "whole", nu_max=1.0, periodic=True)
-    assert whole.blocks == (4,) and whole.max_rate_rad_s <= NU_CRIT
+    assert split.max_rate_rad_s == pytest.approx(rotating_certificate().max_rate_rad_s, rel=1e-12)
+    # Unsplit, the problem is only weakly infeasible above the bound: P = diag(0, P22), P22
+    # a constant Lyapunov matrix of the quadratically stable lower block, satisfies every
+    # LMI with s = 0, so s* ≥ 0 at any rate (here 0.5 rad/s, five times the critical one),
+    # while the upper block's own s* is clearly negative there.
+    alpha = 0.2 * 1.0
+    status, s_whole, _ = RateLMI(triangular, grid, alpha, periodic=True).margin(0.5)
+    assert status.startswith("optimal") and s_whole > -1e-7
+    status, s_top, _ = RateLMI(lambda t: triangular(t)[:2, :2], grid, alpha, periodic=True).margin(0.5)
+    assert status.startswith("optimal") and s_top < -1e-4
 
 
 def test_bad_certificate_arguments_are_refused_before_any_solve():

@@ -1,18 +1,17 @@
 import json
-import subprocess
-import sys
 
 import pytest
+from cli_runner import flexarm, flexarm_process
 
 from flexarm_mj.apps.cli import main
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", *args], capture_output=True, text=True)
+    return flexarm(*args)
 
 
 def test_help_lists_subcommands():
-    r = run("--help")
+    r = flexarm_process("--help")  # the real entry point, once
     assert r.returncode == 0
     for cmd in ("modes", "plant", "design", "simulate", "reproduce", "render", "bench"):
         assert cmd in r.stdout

@@ -4,22 +4,20 @@ mediapy reading what the package writes, help with defaults."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
 
 import numpy as np
 import pytest
+from cli_runner import flexarm
 
 from flexarm_mj import RunSpec, paper_spec, simulate
 from flexarm_mj.output.render import LEGEND, TRACE_RGBA, caption_lines, render_frames
 
 
 def cli(*args, timeout=300):
-    env = {**os.environ, "FLEXARM_PROGRESS_DELAY": "0"}  # every stage shows its bar, however short
-    return subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, env=env)
+    return flexarm(*args, env={"FLEXARM_PROGRESS_DELAY": "0"})  # every stage shows its bar, however short
 
 
 # ------------------------------------------------------------------------ progress

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from cli_runner import flexarm
 
 from flexarm_mj.errors import StoreError
 from flexarm_mj.storage import ResultStore, atomic_write_text, read_owner, run_key
@@ -32,8 +33,7 @@ def small(grid=(0.1, 0.2), name="tiny", controllers=("ff",)) -> StudySpec:
 
 
 def cli(*args, timeout=300, **kw):
-    return subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, **kw)
+    return flexarm(*args, **kw)
 
 
 def one_line_error(r, needle):
@@ -132,11 +132,13 @@ def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp
 
 
 def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
-    """The second sweep starts once the first has committed a run and has six to go (each
-    a 5 s MuJoCo run, ~1 s): it must be refused, and the first's rows must all be there, once."""
+    """The second sweep starts once the first has committed a run and has six to go (each a
+    2 s move on MuJoCo; six take longer than the second's refusal, which comes before its
+    numerical imports): it must be refused, and the first's rows must all be there, once."""
     spec = tmp_path / "s.toml"
     spec.write_text('name = "race"\nplants = ["mujoco"]\ncontrollers = ["ff"]\n'
-                    '[dimensions.payload_mass]\ngrid = [0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n')
+                    '[dimensions.payload_mass]\ngrid = [0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n'
+                    '[dimensions.duration]\ngrid = [2.0]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
             "--resume", "--json"]
@@ -404,7 +406,8 @@ def _distributed(tmp_path):
         with Client(addr, timeout=30) as c:
             c.wait_for_workers(2, timeout=60)
         spec = StudySpec.from_dict({"name": "dist", "plants": ["mujoco"], "controllers": ["ff"],
-                                    "dimensions": {"payload_mass": {"grid": [0.02 * i for i in range(1, 8)]}}})
+                                    "dimensions": {"payload_mass": {"grid": [0.02 * i for i in range(1, 8)]},
+                                                   "duration": {"grid": [2.0]}}})
         import threading
 
         killed_at = []

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_runner import flexarm
 
 import flexarm_mj
 from flexarm_mj import (
@@ -235,8 +236,7 @@ def test_report_prints_the_constants_from_their_module(tmp_path):
 
 # ------------------------------------------------------------ parameters from the CLI
 def _cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
+    return flexarm(*args)
 
 
 def test_param_changes_the_plant_and_is_recorded(tmp_path):
