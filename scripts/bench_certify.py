@@ -38,14 +38,14 @@ def side_by_side(rates=(7.5, 9.0)) -> list[tuple]:
     from flexarm_mj.analysis.certify import certify_grid, loop_family, separated_family
     from flexarm_mj.controllers.builtin import controller_bank
     from flexarm_mj.design import DesignSpec
-    from flexarm_mj.robust.lpv import RateLMI, _frozen_decay
+    from flexarm_mj.robust.lpv import RateLMI, frozen_decay
 
     bank = controller_bank(DesignSpec())
     grid = certify_grid(bank.design, 3)
     sch = bank.scheduler("scheduled")
     whole = loop_family(bank.design, sch)
     a_sep, k = separated_family(bank.design, sch, grid)
-    alpha = 0.2 * _frozen_decay(whole, grid)  # rate_certificate's default decay margin
+    alpha = 0.2 * frozen_decay(whole, grid)  # rate_certificate's default decay margin
     n = whole(grid[0]).shape[0]
     problems = [(f"whole loop ({n} states)", RateLMI(whole, grid, alpha))]
     for label, sl in ((f"plant block ({k})", slice(0, k)), (f"error block ({n - k})", slice(k, n))):

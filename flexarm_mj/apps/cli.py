@@ -706,7 +706,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--nu-max", type=_number("--nu-max", 0.0, 1e6, lo_open=True), default=10.0,
                     help="upper end of the rate search, rad/s")
     sp.add_argument("--method", choices=c.CERTIFY_METHODS, default="sdp",
-                    help="sdp: P(θ) optimised as an LMI with cvxpy/Clarabel, about 15 minutes per scheme on 2 cores; "
+                    help="sdp: P(θ) optimised as an LMI with cvxpy/Clarabel (the observer-based schemes' loop split into "
+                         "its plant and estimation-error blocks), about 25 s per scheme on 2 cores; "
                          "lyapunov: P(θ) fixed by frozen Lyapunov equations, seconds, sound but very conservative")
     sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")
     add_design(sp)
@@ -717,9 +718,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("bench", help="run a benchmark script of the source checkout (numbers and ratios)")
     sp.add_argument("what", help="limits (every figure of the speed targets, as ratios) | tick | model | design | "
-                                 "scheduling | mujoco | render | sweep | cli | ... (scripts/bench_WHAT.py)")
+                                 "scheduling | mujoco | render | sweep | certify | cli | ... (scripts/bench_WHAT.py)")
     sp.add_argument("--readme", action="store_true", help="write the numbers into the README's block")
-    sp.add_argument("--full", action="store_true", help="limits: also the full reproduce, the tests and BLAS pairs")
+    sp.add_argument("--full", action="store_true", help="limits: also the full reproduce, the tests and BLAS pairs; "
+                    "certify: also one 24-state solve against the split ones")
     add_json(sp)
     sp.set_defaults(func=cmd_bench)
     return p

@@ -37,8 +37,8 @@ their P11, P22 give P = diag(P11, k P22) for the whole loop once k is large enou
 finitely many LMIs, the Schur complement of k·(negative definite) swamps the fixed coupling
 P11 A12), and conversely any P of the whole loop restricts to one of A11 (compress to the
 invariant subspace x2 = 0) — so the two smaller SDPs decide exactly the same rates. The
-arm's loops have two blocks of 12 states instead of one of 24: about ten times less per
-solve, and the 24-state problem's degeneracy (P supported on the estimation error alone,
+arm's loops have two blocks of 12 states instead of one of 24: an order of magnitude less
+per solve, and the 24-state problem's degeneracy (P supported on the estimation error alone,
 which is quadratically stable, satisfies the LMIs non-strictly at every rate, so the larger
 problem is only weakly infeasible above the bound) is gone.
 States are balanced once by a fixed diagonal similarity, which changes no eigenvalue.
@@ -57,7 +57,8 @@ import scipy.linalg as sla
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.progress import counter
 
-__all__ = ["RateCertificate", "RateLMI", "rate_certificate", "lyapunov_rate_certificate", "block_triangular"]
+__all__ = ["RateCertificate", "RateLMI", "rate_certificate", "lyapunov_rate_certificate", "block_triangular",
+           "frozen_decay"]
 
 #: |s*| below this (after normalisation Σ tr P_i = G n) decides nothing: the solvers'
 #: default accuracy is about 1e-8; "optimal_inaccurate" solutions get the looser bound.
@@ -123,7 +124,7 @@ def block_triangular(a_of_theta, grid, split: int) -> bool:
     return True
 
 
-def _frozen_decay(a_of_theta, grid) -> float:
+def frozen_decay(a_of_theta, grid) -> float:
     """Smallest decay rate −max Re λ(A(θ)) over the grid (1/s; ≤ 0 if a frozen loop is unstable)."""
     return min(-np.max(np.linalg.eigvals(a_of_theta(t)).real) for t in grid)
 
@@ -173,7 +174,7 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
                                  "(A(θ) is not block upper-triangular)")
         parts = [slice(0, split), slice(split, n)]
     solver = _solver()
-    alpha = decay * _frozen_decay(a_of_theta, grid)
+    alpha = decay * frozen_decay(a_of_theta, grid)
     if not alpha > 0:
         return RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), time.perf_counter() - t0,
                                "none: a frozen loop on the grid is not stable", blocks=(n,))
