@@ -84,13 +84,15 @@ def test_user_controller_runs_on_every_plant(pd, plant):
 def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
     from flexarm_mj.studies import StudySpec, sweep
 
-    spec = StudySpec.from_dict({"name": "pd_vs_ff", "plants": ["mujoco"], "controllers": [pd, "ff"],
+    # model8: the tables are what is checked here; the user's controller on MuJoCo is
+    # test_user_controller_runs_on_every_plant's
+    spec = StudySpec.from_dict({"name": "pd_vs_ff", "plants": ["model8"], "controllers": [pd, "ff"],
                                 "dimensions": {"payload_mass": {"grid": [0.1, 0.12]}}})
     rows = sweep(spec, tmp_path, workers=1, progress=False)
     assert sorted({r["controller"] for r in rows}) == sorted([pd, "ff"]) and len(rows) == 4
     assert all(r["status"] == "stable" for r in rows)
     csv = (tmp_path / "summary.csv").read_text()
-    assert f"mujoco,{pd}," in csv and "mujoco,ff," in csv
+    assert f"model8,{pd}," in csv and "model8,ff," in csv
 
 
 def test_user_controller_through_the_cli_render_with_a_plugin(tmp_path):
