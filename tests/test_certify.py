@@ -1,5 +1,6 @@
 """The rate-bounded certificate on an LPV system whose destabilizing rate is known, checked
-against simulation; and on the arm (heavy)."""
+against simulation; its split for block-triangular families; and on the arm (a 2 % bracket of
+the recorded bound by default, both schemes' whole bisection heavy)."""
 
 import functools
 import math
@@ -10,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from flexarm_mj.analysis.certify import lyapunov_rate_certificate, rate_certificate
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.robust.lpv import RateLMI
+from flexarm_mj.robust.lpv import RateLMI, frozen_decay
 
 A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
 S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -155,6 +156,9 @@ def test_arm_certificate_brackets_the_recorded_bound():
                             split=k)
     assert cert.max_rate_rad_s == pytest.approx(0.98 * recorded) and cert.dense_check < 0
     assert cert.undecided_rad_s == () and cert.blocks == (12, 12)
+    alpha = 0.2 * frozen_decay(a_sep, grid)  # the whole loop's margin, as rate_certificate uses
+    error_block = RateLMI(lambda th: a_sep(th)[k:, k:], grid, alpha, constant=True)
+    assert error_block.certified(0.0)[0] == "certified"  # one P for every θ2: any rate
 
 
 @pytest.mark.heavy
