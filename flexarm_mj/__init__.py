@@ -65,49 +65,40 @@ elif not any(isinstance(f, _MediapyHook) for f in sys.meta_path):
 
 __version__ = "0.5.0"
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
     # model
-    "ArmParams": "flexarm_mj.model.params", "LinkParams": "flexarm_mj.model.params",
-    "seed_params": "flexarm_mj.model.params", "param_names": "flexarm_mj.model.params",
-    "load_params_file": "flexarm_mj.model.params",
-    "AssumedModesArm": "flexarm_mj.model.arm", "TipLine": "flexarm_mj.model.trajectory",
-    "ReferenceMotion": "flexarm_mj.model.trajectory", "frozen_plant": "flexarm_mj.model.linearize",
-    "stable_inversion": "flexarm_mj.model.inversion", "FlexibleNominal": "flexarm_mj.model.inversion",
-    "InversionSettings": "flexarm_mj.model.inversion",
+    "flexarm_mj.model.params": ("ArmParams", "LinkParams", "seed_params", "param_names", "load_params_file"),
+    "flexarm_mj.model.arm": ("AssumedModesArm",),
+    "flexarm_mj.model.trajectory": ("TipLine", "ReferenceMotion"),
+    "flexarm_mj.model.linearize": ("frozen_plant",),
+    "flexarm_mj.model.inversion": ("stable_inversion", "FlexibleNominal", "InversionSettings"),
     # robust
-    "ncf_synthesis": "flexarm_mj.robust", "gamma_min": "flexarm_mj.robust", "ncf_margin": "flexarm_mj.robust",
-    "gap_metric": "flexarm_mj.robust", "nu_gap": "flexarm_mj.robust", "hinf_norm": "flexarm_mj.robust",
-    "rate_certificate": "flexarm_mj.robust.lpv",
+    "flexarm_mj.robust": ("ncf_synthesis", "gamma_min", "ncf_margin", "gap_metric", "nu_gap", "hinf_norm"),
+    "flexarm_mj.robust.lpv": ("rate_certificate",),
     # design and scheduling
-    "DesignSpec": "flexarm_mj.design", "paper_spec": "flexarm_mj.design", "ArmDesign": "flexarm_mj.design",
-    "SchedulingDomain": "flexarm_mj.scheduling", "PaperScheduler": "flexarm_mj.scheduling",
-    "frozen_stability_report": "flexarm_mj.scheduling",
+    "flexarm_mj.design": ("DesignSpec", "paper_spec", "ArmDesign"),
+    "flexarm_mj.scheduling": ("SchedulingDomain", "PaperScheduler", "frozen_stability_report"),
     # controllers, plants, protocols
-    "Controller": "flexarm_mj.protocols", "Plant": "flexarm_mj.protocols", "BaseController": "flexarm_mj.protocols",
-    "SENSOR_NAMES": "flexarm_mj.protocols", "SENSOR_UNITS": "flexarm_mj.protocols",
-    "ControllerContext": "flexarm_mj.controllers", "ControllerBank": "flexarm_mj.controllers",
-    "FeedForward": "flexarm_mj.controllers", "FeedbackController": "flexarm_mj.controllers",
-    "AnalyticPlant": "flexarm_mj.plants", "MujocoPlant": "flexarm_mj.plants.mujoco",
+    "flexarm_mj.protocols": ("Controller", "Plant", "BaseController", "SENSOR_NAMES", "SENSOR_UNITS"),
+    "flexarm_mj.controllers": ("ControllerContext", "ControllerBank", "FeedForward", "FeedbackController"),
+    "flexarm_mj.plants": ("AnalyticPlant",),
+    "flexarm_mj.plants.mujoco": ("MujocoPlant",),
     # registry
-    "ControllerSpec": "flexarm_mj.registry", "PlantSpec": "flexarm_mj.registry",
-    "register_controller": "flexarm_mj.registry", "register_plant": "flexarm_mj.registry",
-    "unregister": "flexarm_mj.registry", "parse_controller": "flexarm_mj.registry",
-    "parse_plant": "flexarm_mj.registry", "controller_names": "flexarm_mj.registry",
-    "plant_names": "flexarm_mj.registry",
+    "flexarm_mj.registry": (
+        "ControllerSpec", "PlantSpec", "register_controller", "register_plant", "unregister", "parse_controller",
+        "parse_plant", "controller_names", "plant_names"
+    ),
     # simulation
-    "RunSpec": "flexarm_mj.simulation", "simulate": "flexarm_mj.simulation", "run_loop": "flexarm_mj.simulation",
-    "LoopOptions": "flexarm_mj.simulation", "LoopResult": "flexarm_mj.simulation",
+    "flexarm_mj.simulation": ("RunSpec", "simulate", "run_loop", "LoopOptions", "LoopResult"),
     # studies, outputs, apps
-    "StudySpec": "flexarm_mj.studies", "load_spec": "flexarm_mj.studies", "sweep": "flexarm_mj.studies",
-    "ClaimsSpec": "flexarm_mj.studies.claims", "load_claims_spec": "flexarm_mj.studies.claims",
-    "claims_sweep": "flexarm_mj.studies.claims", "evaluate_candidate": "flexarm_mj.studies.claims",
-    "render_result": "flexarm_mj.output.render", "certify_design": "flexarm_mj.analysis.certify",
-    "reproduce": "flexarm_mj.apps.reproduce",
+    "flexarm_mj.studies": ("StudySpec", "load_spec", "sweep"),
+    "flexarm_mj.studies.claims": ("ClaimsSpec", "load_claims_spec", "claims_sweep", "evaluate_candidate"),
+    "flexarm_mj.output.render": ("render_result",),
+    "flexarm_mj.analysis.certify": ("certify_design",),
+    "flexarm_mj.apps.reproduce": ("reproduce",),
     # errors
-    "FlexarmError": "flexarm_mj.errors", "ParameterError": "flexarm_mj.errors",
-    "NumericalError": "flexarm_mj.errors", "SimulationDiverged": "flexarm_mj.errors",
-    "RenderError": "flexarm_mj.errors",
+    "flexarm_mj.errors": ("FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "RenderError"),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API, defined=("__version__",))

@@ -3,15 +3,14 @@ compensator at a fixed rate, and the factories that build them from a run descri
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "Controller": "flexarm_mj.protocols", "BaseController": "flexarm_mj.protocols",
-    "ControllerContext": "flexarm_mj.controllers.builtin", "ControllerBank": "flexarm_mj.controllers.builtin",
-    "arm_design": "flexarm_mj.controllers.builtin", "controller_bank": "flexarm_mj.controllers.builtin",
-    "DiscreteSchedule": "flexarm_mj.controllers.runtime", "FeedForward": "flexarm_mj.controllers.runtime",
-    "FeedbackController": "flexarm_mj.controllers.runtime",
-    "controller_state_space": "flexarm_mj.controllers.runtime",
-    "discrete_frozen_radius": "flexarm_mj.controllers.runtime", "zoh": "flexarm_mj.controllers.runtime",
+    "flexarm_mj.protocols": ("Controller", "BaseController"),
+    "flexarm_mj.controllers.builtin": ("ControllerContext", "ControllerBank", "arm_design", "controller_bank"),
+    "flexarm_mj.controllers.runtime": (
+        "DiscreteSchedule", "FeedForward", "FeedbackController", "controller_state_space", "discrete_frozen_radius",
+        "zoh"
+    ),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

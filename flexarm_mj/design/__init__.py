@@ -3,14 +3,13 @@
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "DesignSpec": "flexarm_mj.design.loopshape", "paper_spec": "flexarm_mj.design.loopshape",
-    "seed_weight": "flexarm_mj.design.loopshape", "robust_weight": "flexarm_mj.design.loopshape",
-    "trim_weight": "flexarm_mj.design.loopshape", "weight_ss": "flexarm_mj.design.loopshape",
-    "output_weight": "flexarm_mj.design.loopshape", "ArmDesign": "flexarm_mj.design.loopshape",
-    "WEIGHTS": "flexarm_mj.design.loopshape", "SNAP_DEG": "flexarm_mj.design.loopshape",
-    "PAPER_POINTS_DEG": "flexarm_mj.constants", "PAPER_GAMMA": "flexarm_mj.constants",
+    "flexarm_mj.design.loopshape": (
+        "DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight",
+        "ArmDesign", "WEIGHTS", "SNAP_DEG"
+    ),
+    "flexarm_mj.constants": ("PAPER_POINTS_DEG", "PAPER_GAMMA"),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

@@ -2,12 +2,10 @@
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "SENSOR_NAMES": "flexarm_mj.plants.base", "SENSOR_UNITS": "flexarm_mj.plants.base",
-    "Plant": "flexarm_mj.plants.base", "SimulationDiverged": "flexarm_mj.plants.base",
-    "substeps": "flexarm_mj.plants.base",
-    "AnalyticPlant": "flexarm_mj.plants.analytic",
+    "flexarm_mj.plants.base": ("SENSOR_NAMES", "SENSOR_UNITS", "Plant", "SimulationDiverged", "substeps"),
+    "flexarm_mj.plants.analytic": ("AnalyticPlant",),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

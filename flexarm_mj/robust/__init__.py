@@ -11,16 +11,16 @@ measure margins take ``sign=+1`` (positive feedback, this package) or ``sign=-1`
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "NCFSynthesis": "flexarm_mj.robust.ncf", "RiccatiError": "flexarm_mj.robust.ncf",
-    "gamma_min": "flexarm_mj.robust.ncf", "left_ncf": "flexarm_mj.robust.ncf", "right_ncf": "flexarm_mj.robust.ncf",
-    "normalized_coprime_factors": "flexarm_mj.robust.ncf", "ncf_synthesis": "flexarm_mj.robust.ncf",
-    "shape_plant": "flexarm_mj.robust.ncf",
-    "closed_loop_four_block": "flexarm_mj.robust.norms", "coprime_distance": "flexarm_mj.robust.norms",
-    "epsilon_max_hankel": "flexarm_mj.robust.norms", "gap_metric": "flexarm_mj.robust.norms",
-    "hankel_norm": "flexarm_mj.robust.norms", "hinf_norm": "flexarm_mj.robust.norms",
-    "ncf_margin": "flexarm_mj.robust.norms", "nu_gap": "flexarm_mj.robust.norms",
+    "flexarm_mj.robust.ncf": (
+        "NCFSynthesis", "RiccatiError", "gamma_min", "left_ncf", "right_ncf", "normalized_coprime_factors",
+        "ncf_synthesis", "shape_plant"
+    ),
+    "flexarm_mj.robust.norms": (
+        "closed_loop_four_block", "coprime_distance", "epsilon_max_hankel", "gap_metric", "hankel_norm", "hinf_norm",
+        "ncf_margin", "nu_gap"
+    ),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

@@ -3,17 +3,15 @@
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "SchedulingDomain": "flexarm_mj.scheduling.domain",
-    "SchedulingError": "flexarm_mj.scheduling.laws", "lyapunov_similarity": "flexarm_mj.scheduling.laws",
-    "theorem1_interpolation": "flexarm_mj.scheduling.laws", "DesignPoint": "flexarm_mj.scheduling.laws",
-    "Scheduler": "flexarm_mj.scheduling.laws", "PaperScheduler": "flexarm_mj.scheduling.laws",
-    "NaiveScheduler": "flexarm_mj.scheduling.laws", "SwitchingScheduler": "flexarm_mj.scheduling.laws",
-    "LTIScheduler": "flexarm_mj.scheduling.laws", "Transforms": "flexarm_mj.scheduling.laws",
-    "frozen_closed_loop": "flexarm_mj.scheduling.laws", "spectral_abscissa": "flexarm_mj.scheduling.laws",
-    "FrozenReport": "flexarm_mj.scheduling.laws", "frozen_stability_report": "flexarm_mj.scheduling.laws",
-    "spd_sqrt": "flexarm_mj.robust.linalg",
+    "flexarm_mj.scheduling.domain": ("SchedulingDomain",),
+    "flexarm_mj.scheduling.laws": (
+        "SchedulingError", "lyapunov_similarity", "theorem1_interpolation", "DesignPoint", "Scheduler",
+        "PaperScheduler", "NaiveScheduler", "SwitchingScheduler", "LTIScheduler", "Transforms", "frozen_closed_loop",
+        "spectral_abscissa", "FrozenReport", "frozen_stability_report"
+    ),
+    "flexarm_mj.robust.linalg": ("spd_sqrt",),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

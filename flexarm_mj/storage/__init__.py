@@ -3,15 +3,13 @@ its ownership and lock, and atomic writes of the files derived from it."""
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "ResultStore": "flexarm_mj.storage.store", "INTENTS": "flexarm_mj.storage.store",
-    "run_key": "flexarm_mj.storage.store", "canonical_json": "flexarm_mj.storage.store",
-    "jsonable": "flexarm_mj.storage.store", "spec_diff": "flexarm_mj.storage.store",
-    "read_owner": "flexarm_mj.storage.store", "read_meta": "flexarm_mj.storage.store",
-    "read_histories": "flexarm_mj.storage.store", "load": "flexarm_mj.storage.store",
-    "atomic_path": "flexarm_mj.storage.atomic", "atomic_write_bytes": "flexarm_mj.storage.atomic",
-    "atomic_write_text": "flexarm_mj.storage.atomic",
+    "flexarm_mj.storage.store": (
+        "ResultStore", "INTENTS", "run_key", "canonical_json", "jsonable", "spec_diff", "read_owner", "read_meta",
+        "read_histories", "load"
+    ),
+    "flexarm_mj.storage.atomic": ("atomic_path", "atomic_write_bytes", "atomic_write_text"),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)

@@ -3,12 +3,10 @@ and plots."""
 
 from flexarm_mj._lazy import lazy_exports
 
-#: public name -> module that defines it
+#: module -> the public names it defines
 _API = {
-    "DIMENSIONS": "flexarm_mj.studies.spec", "Dimension": "flexarm_mj.studies.spec",
-    "StudySpec": "flexarm_mj.studies.spec", "load_spec": "flexarm_mj.studies.spec",
-    "Job": "flexarm_mj.studies.runner", "expand_jobs": "flexarm_mj.studies.runner",
-    "run_job": "flexarm_mj.studies.runner", "sweep": "flexarm_mj.studies.runner",
+    "flexarm_mj.studies.spec": ("DIMENSIONS", "Dimension", "StudySpec", "load_spec"),
+    "flexarm_mj.studies.runner": ("Job", "expand_jobs", "run_job", "sweep"),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API)
