@@ -1,8 +1,12 @@
 """Test-session settings. The suite runs on two pytest-xdist workers (pyproject's addopts);
 each pins BLAS to one thread, since the package's matrices are small (4-24 states) and two
-workers each spawning BLAS threads on two cores only oversubscribe them."""
+workers each spawning BLAS threads on two cores only oversubscribe them. MUJOCO_GL is set
+here as the package sets it on import: some test modules import mujoco first, and mujoco
+picks its GL backend then, for the whole worker (test_render.py checks what happens to a
+user who does that)."""
 
 import os
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+os.environ.setdefault("MUJOCO_GL", "egl")

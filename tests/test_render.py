@@ -37,3 +37,21 @@ def test_video_decodes_to_expected_frames(run, tmp_path):
     assert abs(v.metadata.fps - 5) < 1e-6
     gif = write_video(tmp_path / "clip.gif", fr[:3], fps=5)
     assert gif.stat().st_size > 0
+
+
+def test_mujoco_imported_first_is_named_as_the_cause(tmp_path):
+    """mujoco picks its GL backend when first imported; imported before the package (which
+    sets MUJOCO_GL=egl), it loads its default, glfw, which has no display here. The error
+    must say so, not claim that egl was tried."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    code = ("import mujoco\nfrom flexarm_mj.output.render import make_renderer\n"
+            "make_renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 64, 48)\n")
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0  # no display: glfw cannot open a context
+    last = p.stderr.strip().splitlines()[-1]
+    assert "RenderError" in last and "mujoco was imported before flexarm_mj" in last and "glfw" in last, last
+    assert "Tried: egl" not in p.stderr

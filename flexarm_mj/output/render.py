@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import os
+import sys
 import threading
 from pathlib import Path
 
@@ -23,18 +24,34 @@ __all__ = ["RenderError", "make_renderer", "render_frames", "render_result", "wr
            "caption_lines", "LEGEND"]
 
 
+def _backend_mujoco_loaded() -> str | None:
+    """The MUJOCO_GL value mujoco read when its GL module was first imported (lower-case; ''
+    when it was unset, which on Linux means glfw), or None when that is not known."""
+    module = sys.modules.get("mujoco.rendering.classic.gl_context")
+    chosen = getattr(module, "_MUJOCO_GL", None)
+    return chosen if isinstance(chosen, str) else None
+
+
 def make_renderer(model, width: int, height: int):
-    """mujoco.Renderer, or a RenderError naming the backend tried and how to choose one."""
+    """mujoco.Renderer, or a RenderError naming the backend MuJoCo loaded and how to choose one."""
     import mujoco
 
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as exc:
         backend = os.environ.get("MUJOCO_GL", "(unset)")
+        loaded = _backend_mujoco_loaded()
+        choose = ("MUJOCO_GL=egl (GPU-less EGL, the default here), MUJOCO_GL=osmesa (software, needs "
+                  "libosmesa), or MUJOCO_GL=glfw (needs a display)")
+        if loaded is not None and loaded != backend.lower().strip():
+            raise RenderError(
+                f"could not create an offscreen OpenGL context ({exc}): mujoco was imported before flexarm_mj "
+                f"set MUJOCO_GL={backend}, and had already loaded the {loaded or 'glfw (its default)'} backend. "
+                f"Import flexarm_mj before mujoco, or choose a backend before starting Python: {choose}."
+            ) from exc
         raise RenderError(
             f"could not create an offscreen OpenGL context with MUJOCO_GL={backend} ({exc}). "
-            "Tried: " + backend + ". Choose a backend before starting Python: MUJOCO_GL=egl (GPU-less EGL, "
-            "the default here), MUJOCO_GL=osmesa (software, needs libosmesa), or MUJOCO_GL=glfw (needs a display)."
+            f"Choose a backend before starting Python: {choose}."
         ) from exc
 
 
