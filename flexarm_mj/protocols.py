@@ -61,6 +61,9 @@ class Plant(Protocol):
         time: simulated time since reset, s.
         q: the plant's generalized coordinates now (shape (nq,), plant-specific: assumed
            modes [θ1, θ2, η1.., η2..] or MuJoCo's qpos), logged every tick.
+        q_view: optional; a read-only array that always holds the current q (a live view
+           into the simulator's state). The loop logs from it when present instead of
+           reading ``q``, which saves a copy a tick where ``q`` is a property that copies.
     """
 
     name: str

@@ -133,3 +133,25 @@ def test_divergence_is_an_error_not_numbers():
 def test_non_integer_substeps_refused():
     with pytest.raises(ValueError, match="integer multiple"):
         MujocoPlant(seed_params(), control_dt=1.5e-4)
+
+
+def test_the_loop_logs_each_ticks_configuration_from_the_live_view():
+    """The loop copies MuJoCo's qpos through the plant's read-only ``q_view`` (no copy a
+    tick): each logged row must be that tick's configuration, not the last one's."""
+    from flexarm_mj.controllers.runtime import FeedForward
+    from flexarm_mj.simulation.loop import run_loop
+
+    ref = ReferenceMotion(seed_params())
+    plant = MujocoPlant(control_dt=1e-3)
+    plant.reset(np.r_[ref.joints(0.0)[0], 0.0, 0.0])
+    with pytest.raises(ValueError):
+        plant.q_view[0] = 1.0  # read-only: the loop's log cannot write MuJoCo's state
+    res = run_loop(plant, FeedForward(ref, 1e-3), 0.2, reference=ref)
+    assert np.array_equal(res.q[-1], plant.q)
+    assert np.ptp(res.q[:, 0]) > 1e-4  # θ1 moves: the rows differ
+    replay = MujocoPlant(control_dt=1e-3)
+    replay.reset(np.r_[ref.joints(0.0)[0], 0.0, 0.0])
+    for k in (0, 1, 57):  # the same torques on a fresh plant reach the logged rows
+        while round(replay.time / 1e-3) < k:
+            replay.step(res.torque[round(replay.time / 1e-3)])
+        assert np.array_equal(res.q[k], replay.q)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from mujoco import mj_step, mj_step1, mj_step2, mju_dot
 
 from flexarm_mj.model.beam import mode_shape
 from flexarm_mj.model.params import ArmParams
@@ -74,6 +75,8 @@ class MujocoPlant(Plant):
         # (about a microsecond a tick each).
         self._qpos, self._qvel, self._ctrl, self._sdata = (self.data.qpos, self.data.qvel, self.data.ctrl,
                                                            self.data.sensordata)
+        self.q_view = self._qpos.view()
+        self.q_view.flags.writeable = False
         self.time = 0.0
 
     @property
@@ -104,17 +107,17 @@ class MujocoPlant(Plant):
         return self._sdata[self._sens]  # fancy indexing: already a copy
 
     def step(self, u):
-        m, d = self.model, self.data
+        m, d, v = self.model, self.data, self._qvel
         self._ctrl[:] = u
-        mujoco.mj_step2(m, d)
+        mj_step2(m, d)
         if self.n_sub > 1:
-            mujoco.mj_step(m, d, nstep=self.n_sub - 1)
-        mujoco.mj_step1(m, d)
+            mj_step(m, d, self.n_sub - 1)  # positional: pybind's keyword path costs 0.7 µs a call
+        mj_step1(m, d)
         self.time += self.control_dt
         # ‖v‖ < limit implies every |v_i| < limit (and NaN fails it): one dot product per tick,
-        # the exact per-hinge check only when that does not settle it.
-        v = self._qvel
-        if self._warn.number > 0 or not v @ v < self._rate2:
+        # the exact per-hinge check only when that does not settle it. MuJoCo's own mju_dot:
+        # numpy's `v @ v` on this 22-vector costs 5 µs a tick here, mju_dot 2.
+        if self._warn.number > 0 or not mju_dot(v, v) < self._rate2:
             self._check()
 
     def _check(self):

@@ -181,12 +181,13 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     S = np.empty((n + 1, 6))
     U = np.empty((n + 1, 2))
     Q = np.empty((n + 1, np.asarray(plant.q).size))
-    isfinite = math.isfinite
+    isfinite, ndarray, f64 = math.isfinite, np.ndarray, np.dtype(float)
     prev = None
     diverged_at, reason = None, ""
     T = 0
     controller.reset()
     read, step, delay = plant.sensors, plant.step, opts.delay  # bound once: the loop runs every tick
+    q_view = getattr(plant, "q_view", None)
     for k in range(n + 1):
         t = (k0 + k) * dt
         s = read()
@@ -194,13 +195,13 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
         if delay:
             seen, prev = (seen if prev is None else prev), seen
         u = controller(t, seen)
-        if getattr(u, "shape", None) != (2,):
+        if type(u) is not ndarray or u.dtype is not f64 or u.shape != (2,):
             u = np.asarray(u, dtype=float)
             if u.shape != (2,):
                 diverged_at = t
                 reason = f"controller returned a torque of shape {u.shape}, not (2,)"
                 break
-        u0, u1 = float(u[0]), float(u[1])
+        u0, u1 = u.tolist()
         if not (isfinite(u0) and isfinite(u1)):
             diverged_at = t
             reason = "controller returned a non-finite torque"
@@ -226,7 +227,7 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
         S[k] = s
         Ur = U[k]
         Ur[0], Ur[1] = u0, u1
-        Q[k] = plant.q
+        Q[k] = plant.q if q_view is None else q_view
         T = k + 1
         if k == n:
             break
