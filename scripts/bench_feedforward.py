@@ -180,6 +180,28 @@ def why_the_loop_does_not_help() -> str:
             + ") lets the tip win that trade.")
 
 
+def rounding_sensitivity(eps: float = 1e-15) -> dict:
+    """How much of the 4 s inverse rounding decides: the same inverse with the line's start
+    moved by ``eps`` m (a change at the level of the last bit), for Bayo's iteration and its
+    first step alone. Returns per method the largest torque change relative to the peak
+    torque, the share of that change's energy above 100 Hz (grid-scale, on the 0.5 ms
+    collocation grid) and the open-loop tip RMS on model8 (mm) of both inverses."""
+    import numpy as np
+
+    out = {}
+    for method in ("iterative", "linear"):
+        st = InversionSettings(torque_limits=None, method=method)
+        a = stable_inversion(seed_params(), TipLine(), st)
+        b = stable_inversion(seed_params(), TipLine(start=(TipLine().start[0] + eps, TipLine().start[1])), st)
+        d = b.u_grid - a.u_grid
+        spec = np.abs(np.fft.rfft(d, axis=0)) ** 2
+        f = np.fft.rfftfreq(d.shape[0], a.t[1] - a.t[0])
+        out[method] = {"torque_change_rel": float(np.max(np.abs(d)) / np.max(np.abs(a.u_grid))),
+                       "above_100Hz": float(spec[f > 100].sum() / spec.sum()) if spec.sum() > 0 else 0.0,
+                       "open_loop_mm": (open_loop_rms_mm(a), open_loop_rms_mm(b))}
+    return out
+
+
 def main():
     t0 = time.perf_counter()
     out = {"inverse_time_s": {}, "runs": {}}
@@ -290,6 +312,20 @@ def main():
               f"{max(nom4.summary()['peak_torque_Nm']):.2f} N m (rigid: 0.60 N m); one step (`linear`): "
               f"{out['inverse_time_s']['linear']:.2f} s; the `nonlinear` method on a 12 s move: "
               f"{out['inverse_time_s']['nonlinear_12s']:.2f} s."]
+
+    sens = rounding_sensitivity()
+    out["rounding"] = sens
+    it, lin = sens["iterative"], sens["linear"]
+    lines += ["", "How much rounding decides (the 4 s inverse again with the line's start moved by 1e-15 m): "
+              f"Bayo's iteration changes its torque by up to {100 * it['torque_change_rel']:.2g} % of the peak, "
+              f"{100 * it['above_100Hz']:.1f} % of that change's energy above 100 Hz (grid-scale, on the 0.5 ms "
+              f"collocation grid), and its open-loop tip RMS on model8 from {it['open_loop_mm'][0]:.4f} to "
+              f"{it['open_loop_mm'][1]:.4f} mm; its first step alone (`linear`) by "
+              f"{100 * lin['torque_change_rel']:.1g} %. The kept iterate carries a grid-scale torque component that "
+              "rounding seeds and each step amplifies (the iteration does not converge for this move): the "
+              "open-loop residual on model8 is rounding-level (both values, far inside the 0.5 mm target), and the "
+              "flexible feed-forward's figures reproduce to the last digit only under bit-identical arithmetic "
+              "(same machine, same libraries; the test suite checks them so)."]
 
     loop_md = why_the_loop_does_not_help()
     print(loop_md, flush=True)

@@ -3,6 +3,8 @@
     flexarm reproduce --out results
     python scripts/readme_numbers.py results [--certify results/certify]
 
+Without --certify the certificate's numbers already in scripts/readme/reproduce.json are kept.
+
 Reads the run's results store (summary, design curves, frozen certificates, wall time),
 keeps the numbers the README quotes in scripts/readme/reproduce.json, rewrites the README's
 generated blocks (``<!-- bench:KEY -->`` ... ``<!-- /bench:KEY -->``) from that file, and
@@ -23,6 +25,7 @@ NUMBERS = HERE / "readme" / "reproduce.json"
 FIGURES = ("fig2_loop_gains.png", "fig3_gamma_min.png", "fig4_distance.png", "fig5_design_model_paper.png",
            "fig7_mujoco_robust.png", "frozen_certificates_paper.png", "error_torque_robust.png", "frame.png")
 PLANTS = ("model8", "model12", "mujoco")
+CERTIFY_KEYS = ("certify_profile", "certify_schemes", "certify_move_rates")  # written by --certify only
 
 
 def extract(folder) -> dict:
@@ -221,6 +224,9 @@ def main():
                                                            "solves", "blocks", "undecided_rad_s", "grid_deg")}
                                       for k, v in cj["schemes"].items()}
         numbers["certify_move_rates"] = cj["move_rates_rad_s"]
+    elif NUMBERS.exists():  # a reproduce run alone keeps the certificate's recorded numbers
+        kept = json.loads(NUMBERS.read_text())
+        numbers.update({k: kept[k] for k in CERTIFY_KEYS if k in kept})
     NUMBERS.write_text(json.dumps(numbers, indent=1, allow_nan=False) + "\n")
     readme = HERE.parent / "README.md"
     readme.write_text(update_readme(render(numbers), readme))

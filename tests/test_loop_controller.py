@@ -156,7 +156,14 @@ def test_robust_scheduled_stable_and_beats_feedforward(robust_bank, plant):
 @pytest.mark.parametrize("key", ["robust/mujoco/scheduled", "robust/model12/naive+flexible", "paper/model8/scheduled"])
 def test_runs_agree_with_the_recorded_reproduce_numbers(key):
     """The tick's speed-ups (packed gain table, preallocated logs, cheaper checks) keep the
-    arithmetic: tip errors equal those of scripts/readme/reproduce.json to 1e-9 relative."""
+    arithmetic: tip errors equal those of scripts/readme/reproduce.json to 1e-9 relative.
+
+    A change that alters the floating-point arithmetic itself re-records reproduce.json
+    (``flexarm reproduce`` + scripts/readme_numbers.py) instead: the compiled reference
+    (1e-15 m differences in the line) moved the robust design's rigid runs by < 1e-13, but
+    the flexible feed-forward's by up to 5e-3 and the paper design's on MuJoCo by 4e-5,
+    since the flexible inverse's kept iterate is set partly by rounding (README, "How much
+    rounding decides") and those loops amplify it."""
     import json
     from pathlib import Path
 

@@ -96,11 +96,19 @@ def test_flexible_arm_deviates_under_rigid_feedforward():
     assert 0.02 < err.max() < 0.2
 
 
-def test_vectorised_sample_equals_scalar_path():
-    t = np.linspace(0, REF.line.duration, 37)
+def test_compiled_sample_agrees_with_the_rigid_arms_own_kinematics_and_dynamics():
+    """The compiled reference against independent code: inverse_kinematics for θ, the tip
+    Jacobian of RigidArm.tip_position (complex step) for θ̇, RigidArm.inverse_dynamics for u;
+    θ̈ is checked against finite differences in test_joint_derivatives_match_finite_differences."""
+    t = np.linspace(-0.3, REF.line.duration + 0.3, 41)
     S = REF.sample(t)
-    for i, ti in enumerate(t):
-        th, thd, thdd = REF.joints(ti)
-        np.testing.assert_allclose(S["theta"][i], th, atol=1e-14)
-        np.testing.assert_allclose(S["theta_dd"][i], thdd, atol=1e-12)
-        np.testing.assert_allclose(S["u"][i], REF.feedforward(ti), atol=1e-12)
+    p, pd, _ = REF.line.tip(t)
+    rg = REF.rigid
+    for i in range(t.size):
+        th = S["theta"][i]
+        np.testing.assert_allclose(th, inverse_kinematics(p[i], rg.l1, rg.l2), atol=1e-14)
+        J = np.column_stack([rg.tip_position(th + 1e-30j * e).imag / 1e-30 for e in np.eye(2)])
+        np.testing.assert_allclose(J @ S["theta_d"][i], pd[i], atol=1e-13)
+        np.testing.assert_allclose(S["u"][i], rg.inverse_dynamics(th, S["theta_d"][i], S["theta_dd"][i]), atol=1e-13)
+        np.testing.assert_array_equal(REF.feedforward(t[i]), S["u"][i])
+    assert REF.sample(1.0)["u"].shape == (1, 2)  # a scalar is one time

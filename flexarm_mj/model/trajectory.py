@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from scipy.special import erf
+from numba import njit
 
 from flexarm_mj.constants import DEFAULT_DURATION_S, SPEED_PROFILES
 from flexarm_mj.errors import ParameterError
@@ -81,21 +81,20 @@ class TipLine:
     def delta(self):
         return np.asarray(self.end, dtype=float) - self.p0
 
+    @cached_property
+    def _profile_constants(self) -> tuple[float, float, float]:
+        """(T, σ, c) of :func:`_profile_kernel`: c = g'(0)/T, the subtracted parabola's weight."""
+        T, sig = float(self.duration), self.width * self.duration
+        g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
+        c = (T / 2) / sig**2 * g0 / T if self.speed_profile == "smooth" else 0.0
+        return T, sig, c
+
     def profile(self, t):
         """(s, ṡ, s̈) at times t (s), each shaped like t; s ∈ [0, 1]."""
-        T, sig = self.duration, self.width * self.duration
         t = np.asarray(t, dtype=float)
-        tc = np.clip(t, 0.0, T)
-        g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
-        c = (T / 2) / sig**2 * g0 / T if self.speed_profile == "smooth" else 0.0  # g'(0)/T: the parabola's weight
-        Z = sig * math.sqrt(2 * math.pi) * math.erf(T / (2 * math.sqrt(2) * sig)) - T * g0 - c * T**3 / 6
-        g = np.exp(-((tc - T / 2) ** 2) / (2 * sig**2))
-        s = (sig * math.sqrt(math.pi / 2) * (erf((tc - T / 2) / (math.sqrt(2) * sig))
-             + math.erf(T / (2 * math.sqrt(2) * sig))) - g0 * tc - c * (T * tc**2 / 2 - tc**3 / 3)) / Z
-        inside = (t > 0) & (t < T)
-        sd = np.where(inside, (g - g0 - c * tc * (T - tc)) / Z, 0.0)
-        sdd = np.where(inside, (-(tc - T / 2) / sig**2 * g - c * (T - 2 * tc)) / Z, 0.0)
-        return s, sd, sdd
+        out = np.empty((t.size, 3))
+        _profile_kernel(t.ravel(), *self._profile_constants, out)
+        return out[:, 0].reshape(t.shape), out[:, 1].reshape(t.shape), out[:, 2].reshape(t.shape)
 
     def tip(self, t):
         """(p, ṗ, p̈) of the reference tip at times t: each shape t.shape + (2,), m, m/s, m/s²."""
@@ -159,58 +158,35 @@ class ReferenceMotion:
         return RigidArm(self.params)
 
     def joints(self, t):
-        """(θ, θ̇, θ̈) of the elbow-down rigid arm at scalar time t, each (2,)."""
-        l1, l2 = self.rigid.l1, self.rigid.l2
-        p, pd, pdd = self.line.tip(float(t))
-        th = inverse_kinematics(p, l1, l2)
-        s1, c1 = math.sin(th[0]), math.cos(th[0])
-        s12, c12 = math.sin(th[0] + th[1]), math.cos(th[0] + th[1])
-        J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
-        thd = np.linalg.solve(J, pd)
-        w12 = thd[0] + thd[1]
-        Jdot_thd = np.array([-l1 * c1 * thd[0] ** 2 - l2 * c12 * w12**2,
-                             -l1 * s1 * thd[0] ** 2 - l2 * s12 * w12**2])
-        thdd = np.linalg.solve(J, pdd - Jdot_thd)
-        return th, thd, thdd
+        """(θ, θ̇, θ̈) of the elbow-down rigid arm at scalar time t, each (2,), rad, rad/s, rad/s²."""
+        r = self._sample_rows(np.array([float(t)]))[0]
+        return r[2:4], r[4:6], r[6:8]
 
     def feedforward(self, t) -> np.ndarray:
         """u_n(t): the rigid arm's inverse-dynamics torque along the reference, N m, (2,)."""
-        th, thd, thdd = self.joints(t)
-        return self.rigid.inverse_dynamics(th, thd, thdd)
+        return self._sample_rows(np.array([float(t)]))[0, 8:10]
 
     def sample(self, t):
-        """Vectorised over times t (shape (T,)): dict of tip (T, 2) m, theta, theta_d,
-        theta_dd (T, 2) rad, rad/s, rad/s², and u (T, 2) N m. Same formulas as
-        :meth:`joints` and :meth:`feedforward`, element-wise."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        l1, l2 = self.rigid.l1, self.rigid.l2
-        p, pd, pdd = self.line.tip(t)
-        x, y = p[:, 0], p[:, 1]
-        c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-        t2 = -np.arccos(np.clip(c2, -1.0, 1.0))
-        t1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2))
-        s1, co1, s12, c12 = np.sin(t1), np.cos(t1), np.sin(t1 + t2), np.cos(t1 + t2)
-        # J = [[a, b], [c, d]]; det = l1 l2 sin θ2.
-        a, b = -l1 * s1 - l2 * s12, -l2 * s12
-        c, d = l1 * co1 + l2 * c12, l2 * c12
-        det = a * d - b * c
+        """Vectorised over times t (shape (T,); a scalar is one time): dict of tip (T, 2) m,
+        theta, theta_d, theta_dd (T, 2) rad, rad/s, rad/s², and u (T, 2) N m, the rigid
+        arm's inverse dynamics. Compiled (a few µs a call), so a controller may call it
+        every tick."""
+        rows = self._sample_rows(np.atleast_1d(np.asarray(t, dtype=float)).ravel())
+        return {"tip": rows[:, 0:2], "theta": rows[:, 2:4], "theta_d": rows[:, 4:6], "theta_dd": rows[:, 6:8],
+                "u": rows[:, 8:10]}
 
-        def solve(r0, r1):
-            return (d * r0 - b * r1) / det, (-c * r0 + a * r1) / det
-
-        w1, w2 = solve(pd[:, 0], pd[:, 1])
-        w12 = w1 + w2
-        r0 = pdd[:, 0] + l1 * co1 * w1**2 + l2 * c12 * w12**2
-        r1 = pdd[:, 1] + l1 * s1 * w1**2 + l2 * s12 * w12**2
-        a1_, a2_ = solve(r0, r1)
+    @cached_property
+    def _sample_constants(self) -> tuple:
         rg = self.rigid
-        cth2, sth2 = np.cos(t2), np.sin(t2)
-        m11, m12 = rg.a1 + 2 * rg.a3 * cth2, rg.a2 + rg.a3 * cth2
-        h = rg.a3 * sth2
-        u1 = m11 * a1_ + m12 * a2_ - h * (2 * w1 * w2 + w2**2)
-        u2 = m12 * a1_ + rg.a2 * a2_ + h * w1**2
-        st = lambda u, v: np.column_stack([u, v])  # noqa: E731
-        return {"tip": p, "theta": st(t1, t2), "theta_d": st(w1, w2), "theta_dd": st(a1_, a2_), "u": st(u1, u2)}
+        p0, d = self.line.p0, self.line.delta
+        return (*self.line._profile_constants, float(p0[0]), float(p0[1]), float(d[0]), float(d[1]),
+                float(rg.l1), float(rg.l2), float(rg.a1), float(rg.a2), float(rg.a3))
+
+    def _sample_rows(self, t: np.ndarray) -> np.ndarray:
+        """(T, 10) rows [tip x, y, θ1, θ2, θ̇1, θ̇2, θ̈1, θ̈2, u1, u2] at times t (T,)."""
+        out = np.empty((t.shape[0], 10))
+        _reference_kernel(t, *self._sample_constants, out)
+        return out
 
     # ------------------------------------------------------------ the θ2 parameterisation
     @cached_property
@@ -268,3 +244,59 @@ class ReferenceMotion:
         s = min(max(s, s_star), 1.0)
         th = inverse_kinematics(p0 + s * d, l1, l2)
         return np.array([th[0], theta2])
+
+
+@njit(cache=True)
+def _profile_at(t, T, sig, c):
+    """(s, ṡ, s̈) of the speed profile at one time t (s); T, σ, c as in TipLine._profile_constants."""
+    r2 = math.sqrt(2.0)
+    g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
+    e0 = math.erf(T / (2 * r2 * sig))
+    Z = sig * math.sqrt(2 * math.pi) * e0 - T * g0 - c * T**3 / 6
+    tc = min(max(t, 0.0), T)
+    g = math.exp(-((tc - T / 2) ** 2) / (2 * sig**2))
+    s = (sig * math.sqrt(math.pi / 2) * (math.erf((tc - T / 2) / (r2 * sig)) + e0) - g0 * tc
+         - c * (T * tc**2 / 2 - tc**3 / 3)) / Z
+    if 0.0 < t < T:
+        return s, (g - g0 - c * tc * (T - tc)) / Z, (-(tc - T / 2) / sig**2 * g - c * (T - 2 * tc)) / Z
+    return s, 0.0, 0.0
+
+
+@njit(cache=True)
+def _profile_kernel(t, T, sig, c, out):
+    """out[i] = (s, ṡ, s̈) at t[i] (T,): out (T, 3)."""
+    for i in range(t.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = _profile_at(t[i], T, sig, c)
+
+
+@njit(cache=True)
+def _reference_kernel(t, T, sig, c, px, py, dx, dy, l1, l2, a1, a2, a3, out):
+    """out[i] = [tip (2), θ (2), θ̇ (2), θ̈ (2), u (2)] at t[i]: the tip on the line p0 + s d,
+    elbow-down inverse kinematics, θ̇ = J⁻¹ ṗ, θ̈ = J⁻¹ (p̈ − J̇ θ̇) and the rigid arm's
+    inverse dynamics u = M(θ2) θ̈ + C(θ, θ̇) (M11 = a1 + 2 a3 cos θ2, M12 = a2 + a3 cos θ2,
+    M22 = a2; :class:`~flexarm_mj.model.rigid.RigidArm`, which a test keeps equal)."""
+    for i in range(t.shape[0]):
+        s, sd, sdd = _profile_at(t[i], T, sig, c)
+        x, y = px + s * dx, py + s * dy
+        c2 = min(max((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0), 1.0)
+        t2 = -math.acos(c2)
+        t1 = math.atan2(y, x) - math.atan2(l2 * math.sin(t2), l1 + l2 * math.cos(t2))
+        s1, co1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t1 + t2), math.cos(t1 + t2)
+        # J = [[a, b], [c, d]]; det = l1 l2 sin θ2.
+        ja, jb = -l1 * s1 - l2 * s12, -l2 * s12
+        jc, jd = l1 * co1 + l2 * c12, l2 * c12
+        det = ja * jd - jb * jc
+        w1 = (jd * sd * dx - jb * sd * dy) / det
+        w2 = (-jc * sd * dx + ja * sd * dy) / det
+        w12 = w1 + w2
+        r0 = sdd * dx + l1 * co1 * w1**2 + l2 * c12 * w12**2
+        r1 = sdd * dy + l1 * s1 * w1**2 + l2 * s12 * w12**2
+        al1 = (jd * r0 - jb * r1) / det
+        al2 = (-jc * r0 + ja * r1) / det
+        cth2, sth2 = math.cos(t2), math.sin(t2)
+        m11, m12 = a1 + 2 * a3 * cth2, a2 + a3 * cth2
+        h = a3 * sth2
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x, y, t1, t2
+        out[i, 4], out[i, 5], out[i, 6], out[i, 7] = w1, w2, al1, al2
+        out[i, 8] = m11 * al1 + m12 * al2 - h * (2 * w1 * w2 + w2**2)
+        out[i, 9] = m12 * al1 + a2 * al2 + h * w1**2
