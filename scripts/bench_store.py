@@ -48,13 +48,13 @@ def main():
         runner.run_job = lambda j: {**row, "id": j.id}
         try:
             t0 = time.perf_counter()
-            sweep(spec, work, workers=1, progress=False, yes=True, _derive=False)
+            sweep(spec, work, workers=1, progress=False, yes=True, figures=False)
             t_fill = time.perf_counter() - t0
         finally:
             runner.run_job = real
         # Resume start-up: what sweep() does before its first run, with all 10 000 finished.
         t0 = time.perf_counter()
-        rows = sweep(spec, work, workers=1, progress=False, intent="resume", yes=True, _derive=False)
+        rows = sweep(spec, work, workers=1, progress=False, intent="resume", yes=True, figures=False)
         t_resume = time.perf_counter() - t0
         assert len(rows) == N
         run_s = 0.5  # a MuJoCo run of the default 5 s on this machine, for scale

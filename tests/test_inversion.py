@@ -261,7 +261,7 @@ def test_a_study_runs_both_feedforwards_side_by_side(tmp_path):
 
     spec = StudySpec.from_dict({"name": "ff_both", "plants": ["model8"], "controllers": ["ff"],
                                 "feedforwards": ["rigid", "flexible"], "dimensions": {"duration": {"grid": [6.0]}}})
-    rows = sweep(spec, tmp_path, workers=1, progress=False)
+    rows = sweep(spec, tmp_path, workers=1, progress=False, figures=False)
     by = {r["feedforward"]: r for r in rows}
     assert set(by) == {"rigid", "flexible"} and all(r["status"] == "stable" for r in rows)
     assert by["flexible"]["rms_tip_error_m"] < 0.1 * by["rigid"]["rms_tip_error_m"]

@@ -142,6 +142,19 @@ def test_study_plots_group_by_the_other_dimension_and_label_units(tmp_path):
     assert prov["flexarm_mj"] and prov["study"] == "plots"
 
 
+def test_a_sweep_without_figures_writes_the_tables_and_report_draws_the_figures_later(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text('name = "nofig"\nplants = ["model8"]\ncontrollers = ["ff"]\n'
+                    '[dimensions.payload_mass]\ngrid = [0.0, 0.1]\n[dimensions.duration]\ngrid = [0.5]\n')
+    out = tmp_path / "out"
+    r = cli("sweep", str(spec), "--out", str(out), "--workers", "1", "--no-figures", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert (out / "summary.csv").exists() and (out / "runs.csv").exists() and not list(out.glob("*.png"))
+    r = cli("report", str(out))
+    assert r.returncode == 0, r.stderr
+    assert (out / "error_vs_payload_mass_model8.png").stat().st_size > 0
+
+
 def test_a_flexible_feedforward_panel_says_so_and_shows_the_pre_actuation():
     r = simulate(RunSpec(plant="model8", controller="ff", feedforward="flexible", settle=0.0))
     assert r.t[0] < 0

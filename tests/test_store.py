@@ -71,11 +71,11 @@ def test_run_key_is_a_content_hash():
 
 # --------------------------------------------------------- resume with a changed spec
 def test_resume_with_changed_grid_is_refused_naming_the_difference(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     with pytest.raises(StoreError, match=r"another spec \(dimensions\.payload_mass\.grid: \[0\.1, ?0\.2\] -> "
                                          r"\[0\.1, ?0\.3\]\)"):
-        sweep(small(grid=(0.1, 0.3)), tmp_path, workers=1, progress=False, intent="resume")
-    rows = sweep(small(grid=(0.1, 0.3)), tmp_path, workers=1, progress=False, intent="extend")
+        sweep(small(grid=(0.1, 0.3)), tmp_path, workers=1, progress=False, intent="resume", figures=False)
+    rows = sweep(small(grid=(0.1, 0.3)), tmp_path, workers=1, progress=False, intent="extend", figures=False)
     assert sorted(r["payload_mass"] for r in rows) == [0.1, 0.2, 0.3]  # extended: one new run, nothing redone
     with ResultStore(tmp_path, {"kind": "study", "name": "tiny", "spec": small(grid=(0.1, 0.3)).to_dict()},
                      "resume") as st:
@@ -83,16 +83,16 @@ def test_resume_with_changed_grid_is_refused_naming_the_difference(tmp_path):
 
 
 def test_same_folder_without_resume_is_refused_and_keeps_its_rows(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     before = (tmp_path / "runs.csv").read_text()
     with pytest.raises(StoreError, match="already holds 2 finished runs of study 'tiny'; --resume"):
-        sweep(small(), tmp_path, workers=1, progress=False)
+        sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     assert (tmp_path / "runs.csv").read_text() == before
 
 
 def test_replace_keeps_the_old_results_beside(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
-    rows = sweep(small(grid=(0.3,)), tmp_path, workers=1, progress=False, intent="replace")
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
+    rows = sweep(small(grid=(0.3,)), tmp_path, workers=1, progress=False, intent="replace", figures=False)
     assert [r["payload_mass"] for r in rows] == [0.3]
     aside = list(tmp_path.glob("results.replaced-*.sqlite"))
     assert len(aside) == 1
@@ -101,9 +101,9 @@ def test_replace_keeps_the_old_results_beside(tmp_path):
 
 
 def test_another_study_or_reproduce_cannot_take_a_study_folder(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     with pytest.raises(StoreError, match="belongs to study 'tiny' \\(2 finished runs\\), not to study 'other'"):
-        sweep(small(name="other"), tmp_path, workers=1, progress=False, intent="resume")
+        sweep(small(name="other"), tmp_path, workers=1, progress=False, figures=False, intent="resume")
     r = cli("reproduce", "--quick", "--no-video", "--out", str(tmp_path))
     one_line_error(r, "belongs to study 'tiny'")
     assert read_owner(tmp_path)["finished_runs"] == 2
@@ -123,11 +123,11 @@ def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp
     try:
         assert p.stdout.readline().strip() == "locked"
         with pytest.raises(StoreError, match=r"is being written by flexarm pid \d+"):
-            sweep(small(), tmp_path, workers=1, progress=False, intent="resume")
+            sweep(small(), tmp_path, workers=1, progress=False, figures=False, intent="resume")
     finally:
         p.kill()
         p.wait()
-    rows = sweep(small(), tmp_path, workers=1, progress=False, intent="resume")  # a dead owner leaves no lock
+    rows = sweep(small(), tmp_path, workers=1, progress=False, figures=False, intent="resume")  # a dead owner leaves no lock
     assert len(rows) == 2
 
 
@@ -141,7 +141,7 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
                     '[dimensions.duration]\ngrid = [2.0]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
-            "--resume", "--json"]
+            "--resume", "--json", "--no-figures"]
     a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_runs(out / "results.sqlite", 1)
     b = subprocess.run(args, capture_output=True, text=True, timeout=120)
@@ -160,7 +160,7 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
                     '[dimensions.duration]\ngrid = [1.0]\n')
     out = tmp_path / "out"
     p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out),
-                          "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                          "--workers", "1", "--no-figures"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     db = out / "results.sqlite"
     _wait_for_runs(db, 3)
     p.send_signal(signal.SIGKILL)
@@ -170,7 +170,7 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
     con.close()
     assert 3 <= len(before) < 8
     rows = sweep(StudySpec.from_dict(__import__("tomllib").loads(spec.read_text())), out, workers=1, progress=False,
-                 intent="resume")
+                 intent="resume", figures=False)
     con = sqlite3.connect(db)
     after = dict(con.execute("SELECT key, finished FROM runs"))
     assert len(rows) == len(after) == 8
@@ -207,22 +207,22 @@ def test_a_cut_last_write_is_recovered_and_that_run_redone_once(tmp_path):
     real = runner.run_job
     try:
         runner.run_job = lambda j: redone.append(j.id) or real(j)
-        rows = sweep(spec, crashed, workers=1, progress=False, intent="resume")
+        rows = sweep(spec, crashed, workers=1, progress=False, figures=False, intent="resume")
     finally:
         runner.run_job = real
     assert redone == [jobs[2].id] and len(rows) == 3
 
 
 def test_stray_or_foreign_files_do_not_break_resume(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     (tmp_path / "runs.jsonl").write_text('{"foo": 1}\n{"cut')  # a file of an older version, or junk
-    rows = sweep(small(), tmp_path, workers=1, progress=False, intent="resume")
+    rows = sweep(small(), tmp_path, workers=1, progress=False, figures=False, intent="resume")
     assert len(rows) == 2
 
 
 # --------------------------------------------------------------- derived files
 def test_derived_files_are_atomic_and_a_full_disk_leaves_them_intact(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     before = {f: (tmp_path / f).read_bytes() for f in ("summary.csv", "summary.json", "runs.csv")}
     code = textwrap.dedent(f"""
         import resource, signal
@@ -242,7 +242,7 @@ def test_derived_files_are_atomic_and_a_full_disk_leaves_them_intact(tmp_path):
 
 
 def test_full_disk_through_the_cli_is_one_line(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     before = (tmp_path / "summary.csv").read_bytes()
     code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
             "resource.setrlimit(resource.RLIMIT_FSIZE, (100, 100)); from flexarm_mj.apps.cli import main; "
@@ -253,7 +253,7 @@ def test_full_disk_through_the_cli_is_one_line(tmp_path):
 
 
 def test_report_regenerates_derived_files_from_the_store_alone(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     want = (tmp_path / "summary.csv").read_text()
     for f in ("summary.csv", "summary.json", "runs.csv"):
         (tmp_path / f).unlink()
@@ -273,7 +273,7 @@ def test_atomic_write_replaces_whole(tmp_path):
 def test_diverged_and_errors_are_counted_apart(tmp_path):
     spec = StudySpec.from_dict({"name": "div", "plants": ["model8"], "controllers": ["ff"],
                                 "dimensions": {"duration": {"grid": [0.5, 4.0]}}})
-    rows = sweep(spec, tmp_path, workers=1, progress=False)
+    rows = sweep(spec, tmp_path, workers=1, progress=False, figures=False)
     assert sorted(r["status"] for r in rows) == ["diverged", "stable"]
     summ = json.loads((tmp_path / "summary.json").read_text())[0]
     assert (summ["stable"], summ["diverged"], summ["errors"]) == (1, 1, 0)
@@ -371,7 +371,7 @@ def test_read_only_out_is_refused_before_work(tmp_path):
 
 # ------------------------------------------------------------ the distributed path
 def test_unreachable_scheduler_is_one_line_within_10_s_and_the_folder_untouched(tmp_path):
-    sweep(small(), tmp_path, workers=1, progress=False)
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     snapshot = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
     spec = tmp_path.parent / f"{tmp_path.name}.toml"
     spec.write_text('name = "tiny"\nplants = ["model8"]\ncontrollers = ["ff"]\n'
@@ -419,9 +419,9 @@ def _distributed(tmp_path):
 
         killer = threading.Thread(target=kill_one_worker_mid_study, daemon=True)
         killer.start()
-        dist = sweep(spec, tmp_path / "dist", scheduler=addr, progress=False)
+        dist = sweep(spec, tmp_path / "dist", scheduler=addr, progress=False, figures=False)
         assert killed_at and killed_at[0] < 7  # a worker died with runs still to do
-        serial = sweep(spec, tmp_path / "serial", workers=1, progress=False)
+        serial = sweep(spec, tmp_path / "serial", workers=1, progress=False, figures=False)
         key = lambda rows: sorted((r["key"], r["rms_tip_error_m"]) for r in rows)  # noqa: E731
         assert key(dist) == key(serial) and len(dist) == 7  # the same rows: nothing lost
     finally:
@@ -430,7 +430,30 @@ def _distributed(tmp_path):
             p.wait()
 
 
+@pytest.mark.heavy
 def test_real_scheduler_and_two_workers_same_rows_as_serial_and_a_killed_worker_loses_nothing(tmp_path):
     """A real `dask scheduler` and two `dask worker` processes on localhost; one worker is
-    killed after two runs are committed."""
+    killed after two runs are committed (17 s: five processes start; the default selection
+    has the scheduler-address test below and the serial kill-and-resume tests)."""
     _distributed(tmp_path)
+
+
+def test_a_scheduler_address_runs_the_study_on_its_workers_with_the_serial_rows(tmp_path):
+    """``sweep(scheduler=address)`` against a Dask scheduler at a tcp:// address, here an
+    in-process one with two single-threaded workers (the path a real cluster takes, without
+    starting processes): every run lands once, with the serial rows."""
+    from dask.distributed import LocalCluster
+
+    spec = StudySpec.from_dict({"name": "addr", "plants": ["model8"], "controllers": ["ff"],
+                                "dimensions": {"payload_mass": {"grid": [0.02, 0.05, 0.08, 0.11]},
+                                               "duration": {"grid": [1.0]}}})
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")
+        dist = sweep(spec, tmp_path / "dist", scheduler=cluster.scheduler_address, progress=False, figures=False)
+        assert len(cluster.scheduler.workers) == 2
+    serial = sweep(spec, tmp_path / "serial", workers=1, progress=False, figures=False)
+    key = lambda rows: sorted((r["key"], r["rms_tip_error_m"]) for r in rows)  # noqa: E731
+    assert key(dist) == key(serial) and len(dist) == 4
+    con = sqlite3.connect(tmp_path / "dist" / "results.sqlite")
+    assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone() == (4, 4)

@@ -50,9 +50,11 @@ def _stable_part(rows):
 
 
 def test_local_cluster_equals_serial(tmp_path):
-    spec = StudySpec.from_dict(SMALL)
-    serial = sweep(spec, tmp_path / "serial", workers=1, progress=False)
-    dask = sweep(spec, tmp_path / "dask", workers=2, progress=False)
+    """The package's own LocalCluster (worker processes, their preload and BLAS pinning):
+    the feed-forward alone, so that the workers' start is what this measures, not designs."""
+    spec = StudySpec.from_dict({**SMALL, "controllers": ["ff"]})
+    serial = sweep(spec, tmp_path / "serial", workers=1, progress=False, figures=False)
+    dask = sweep(spec, tmp_path / "dask", workers=2, progress=False, figures=False)
     assert _stable_part(serial) == _stable_part(dask)
     assert (tmp_path / "dask" / "summary.csv").exists() and (tmp_path / "dask" / "runs.csv").exists()
 
@@ -60,6 +62,6 @@ def test_local_cluster_equals_serial(tmp_path):
 def test_failing_run_recorded_not_fatal(tmp_path):
     spec = StudySpec.from_dict({**SMALL, "dimensions": {"duration": {"grid": [0.5]},
                                                         "EI1_pct": {"grid": [-90.0]}}})
-    rows = sweep(spec, tmp_path, workers=1, progress=False)
+    rows = sweep(spec, tmp_path, workers=1, progress=False, figures=False)
     assert len(rows) == 2 and all(r["status"] in ("diverged", "error") for r in rows)
     assert all(r.get("reason") or r.get("exception") for r in rows)

@@ -88,7 +88,7 @@ def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
     # test_user_controller_runs_on_every_plant's
     spec = StudySpec.from_dict({"name": "pd_vs_ff", "plants": ["model8"], "controllers": [pd, "ff"],
                                 "dimensions": {"payload_mass": {"grid": [0.1, 0.12]}}})
-    rows = sweep(spec, tmp_path, workers=1, progress=False)
+    rows = sweep(spec, tmp_path, workers=1, progress=False, figures=False)
     assert sorted({r["controller"] for r in rows}) == sorted([pd, "ff"]) and len(rows) == 4
     assert all(r["status"] == "stable" for r in rows)
     csv = (tmp_path / "summary.csv").read_text()

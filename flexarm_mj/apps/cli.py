@@ -395,7 +395,7 @@ def cmd_sweep(args):
     spec = load_spec(args.spec)  # validated before any run starts
     out = _outdir(args.out, create=False)
     rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, intent=intent, yes=args.yes,
-                 progress=not args.json and not args.quiet, log=None if args.quiet else _stderr)
+                 progress=not args.json and not args.quiet, log=None if args.quiet else _stderr, figures=args.figures)
     summ = summarize(rows)
     if args.json:
         from flexarm_mj.simulation.runs import design_dict
@@ -676,6 +676,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_intent(sp)
     sp.add_argument("--yes", action="store_true",
                     help="launch a study of more than 2000 runs (its run count and time estimate are printed first)")
+    sp.add_argument("--no-figures", dest="figures", action="store_false",
+                    help="write the store and the tables only; `flexarm report OUT` draws the figures later")
     add_quiet(sp)
     add_json(sp)
     sp.set_defaults(func=cmd_sweep)

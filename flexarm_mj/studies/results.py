@@ -83,19 +83,22 @@ def _ticks(ax, dim: str, which: str = "x") -> None:
         (ax.set_xticks if which == "x" else ax.set_yticks)(range(len(names)), names)
 
 
-def write_outputs(rows: list[dict], spec, out) -> None:
-    """Write every derived file of a study into ``out``, each atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
+    """Write every derived file of a study into ``out``, each atomically: the tables, and
+    the figures unless ``figures`` is False."""
     out = Path(out)
     rows = [{**r, "status": _status(r)} for r in rows]
     atomic_write_text(out / "runs.csv", _csv(rows))
     summ = summarize(rows)
     atomic_write_text(out / "summary.csv", _csv(summ))
     atomic_write_text(out / "summary.json", json.dumps(summ, indent=1, allow_nan=False))
+    if not figures:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     dims = [d.name for d in spec.dimensions]
     from flexarm_mj.simulation.runs import run_label
 

@@ -285,7 +285,7 @@ def execute(todo, fn, client, record) -> int:
 
 def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, resume: bool = False,
           progress: bool = True, jobs: list | None = None, intent: str | None = None, yes: bool = False,
-          log=None, _derive: bool = True) -> list[dict]:
+          log=None, figures: bool = True) -> list[dict]:
     """Run the study into ``out``; returns every row the folder holds for it.
 
     Args:
@@ -297,6 +297,8 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
             kept beside). ``resume=True`` means intent "resume".
         yes: launch a study above RUNS_NEEDING_YES runs.
         log: where the run count and time estimate go before launching (None: silent).
+        figures: draw the study's PNG figures (a few tenths of a second each); False writes
+            the store and the tables only, and ``flexarm report`` draws the figures later.
     Raises (before any run): ParameterError for a study too large without ``yes``;
     StoreError when the folder refuses the intent; ClusterError for an unreachable
     scheduler. Nothing in ``out`` is changed by a refused sweep.
@@ -361,8 +363,7 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
             if counts["lost"] and log:
                 log(f"{counts['lost']} runs were lost with failed workers and not recorded; --resume reruns them")
             rows = store.rows(set(keys)) if intent != "extend" else store.rows()
-            if _derive:  # (the store benchmark times the resume path without the plots)
-                write_outputs(rows, spec, out)
+            write_outputs(rows, spec, out, figures=figures)
     finally:
         if client is not None:
             client.close()
