@@ -141,8 +141,8 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
                     '[dimensions.duration]\ngrid = [2.0]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
-            "--resume", "--json", "--no-figures"]
-    a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            "--resume", "--json"]
+    a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # with its figures: ~3 s to go
     _wait_for_runs(out / "results.sqlite", 1)
     b = subprocess.run(args, capture_output=True, text=True, timeout=120)
     _, ea = a.communicate(timeout=300)
@@ -150,6 +150,31 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
     one_line_error(b, "is being written by flexarm pid")
     con = sqlite3.connect(out / "results.sqlite")
     assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone() == (7, 7)
+
+
+def test_a_second_writer_is_refused_before_its_spec_loads_or_a_cluster_starts(tmp_path, monkeypatch):
+    """Found timing the test above: the second writer was refused only once it had expanded
+    its jobs (2.6 s of numerical imports) and, with --workers 2, started a Dask cluster."""
+    from flexarm_mj.storage.store import _acquire_lock
+    from flexarm_mj.studies import runner
+
+    sweep(small(), tmp_path, workers=1, progress=False, figures=False)
+    fd = _acquire_lock(tmp_path)  # a live writer holds the folder (another open of the lock file)
+    try:
+        monkeypatch.setattr(runner, "_client", lambda *a: pytest.fail("a cluster started"))
+        monkeypatch.setattr(runner, "expand_jobs", lambda *a: pytest.fail("the jobs were expanded"))
+        with pytest.raises(StoreError, match="is being written by flexarm pid"):
+            sweep(small(), tmp_path, workers=2, progress=False, intent="resume")
+        spec = tmp_path.parent / f"{tmp_path.name}.toml"
+        spec.write_text('name = "tiny"\nplants = ["model8"]\ncontrollers = ["ff"]\n'
+                        '[dimensions.payload_mass]\ngrid = [0.1, 0.2]\n[dimensions.duration]\ngrid = [0.5]\n')
+        code = ("import sys; from flexarm_mj.apps.cli import main; status = main(['sweep', "
+                f"{str(spec)!r}, '--out', {str(tmp_path)!r}, '--resume']); "
+                "print(status, sorted(m for m in ('scipy', 'control', 'mujoco', 'matplotlib') if m in sys.modules))")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+        assert r.stdout.strip() == "2 []" and "is being written by flexarm pid" in r.stderr, r.stdout + r.stderr
+    finally:
+        os.close(fd)
 
 
 # --------------------------------------------------------------- crashes and cuts

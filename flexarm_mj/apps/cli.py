@@ -143,6 +143,10 @@ def _outdir(path: str, create: bool = True) -> Path:
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise UsageError(f"output folder {path!r} is a file; choose a folder for --out")
+    if not create and p.is_dir():
+        from flexarm_mj.storage.store import check_unlocked
+
+        check_unlocked(p)  # a folder another flexarm is writing: refused before any import or work
     probe_in = p
     while not probe_in.exists():
         probe_in = probe_in.parent
@@ -392,8 +396,8 @@ def cmd_sweep(args):
     from flexarm_mj.studies.results import summarize
 
     intent = _intent(args)
-    spec = load_spec(args.spec)  # validated before any run starts
     out = _outdir(args.out, create=False)
+    spec = load_spec(args.spec)  # validated before any run starts
     rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, intent=intent, yes=args.yes,
                  progress=not args.json and not args.quiet, log=None if args.quiet else _stderr, figures=args.figures)
     summ = summarize(rows)

@@ -32,7 +32,7 @@ from pathlib import Path
 from flexarm_mj.errors import ParameterError, StoreError
 
 __all__ = ["ResultStore", "run_key", "canonical_json", "jsonable", "INTENTS", "DB_NAME", "spec_diff", "read_owner",
-           "read_meta", "read_histories", "load", "check_owner"]
+           "read_meta", "read_histories", "load", "check_owner", "check_unlocked"]
 
 DB_NAME = "results.sqlite"
 LOCK_NAME = ".lock"
@@ -192,7 +192,7 @@ class ResultStore:
         self.folder.mkdir(parents=True, exist_ok=True)
         self._lock = _acquire_lock(self.folder)
         try:
-            check_owner(self.folder, self.owner, intent)  # again, now that no one else can write
+            check_owner(self.folder, self.owner, intent, unlocked=False)  # again, now that no one else can write
             if intent == "replace" and self.path.exists():
                 self._set_aside()
             self.con = _connect(self.path)
@@ -328,8 +328,12 @@ def load(folder) -> tuple[dict, list[dict], dict]:
         raise StoreError(f"could not read {path} ({exc}); is the disk full?") from None
 
 
-def check_owner(folder: Path, owner: dict, intent: str) -> None:
-    """Refuse, read-only, what the intent does not allow on this folder (StoreError)."""
+def check_owner(folder: Path, owner: dict, intent: str, *, unlocked: bool = True) -> None:
+    """Refuse, read-only, what the intent does not allow on this folder (StoreError),
+    including, with ``unlocked``, a folder another live process is writing
+    (:func:`check_unlocked`; False for the writer that holds the lock itself)."""
+    if unlocked:
+        check_unlocked(folder)
     have = read_owner(folder)
     if have is None:
         if intent in ("resume",) and (folder / "runs.jsonl").exists():
@@ -354,11 +358,11 @@ def check_owner(folder: Path, owner: dict, intent: str) -> None:
                          "--replace starts over (the old results are kept beside)")
 
 
-def _acquire_lock(folder: Path) -> int:
+def _lock_or_refuse(folder: Path, fd: int) -> None:
+    """Take the writer's lock on the open lock file ``fd``, or close it and refuse
+    (StoreError) naming the process that holds it."""
     import fcntl
 
-    path = folder / LOCK_NAME
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -368,6 +372,28 @@ def _acquire_lock(folder: Path) -> int:
             os.close(fd)
         raise StoreError(f"{folder} is being written by {holder}; wait for it to finish or choose another "
                          "--out") from None
+
+
+def check_unlocked(folder) -> None:
+    """Refuse (StoreError) a folder that another live process is writing: its lock is tried
+    and released at once, so a second writer is refused before it loads a spec, expands its
+    jobs or starts a cluster (the store takes the lock for good when it opens)."""
+    import fcntl
+
+    path = Path(folder) / LOCK_NAME
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except FileNotFoundError:
+        return
+    _lock_or_refuse(Path(folder), fd)
+    fcntl.flock(fd, fcntl.LOCK_UN)
+    os.close(fd)
+
+
+def _acquire_lock(folder: Path) -> int:
+    path = folder / LOCK_NAME
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    _lock_or_refuse(folder, fd)
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"flexarm pid {os.getpid()} since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
     return fd

@@ -321,10 +321,10 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
     if n_runs > RUNS_NEEDING_YES and not yes:
         raise ParameterError(f"study {spec.name!r} has {n_runs:,} runs (about {eta / 3600:.1f} h); "
                              f"pass --yes to launch a study above {RUNS_NEEDING_YES} runs")
+    owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
+    check_owner(out, owner, intent)  # read-only, before the jobs are expanded or any cluster starts
     given = jobs is not None
     jobs = expand_jobs(spec) if jobs is None else jobs
-    owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
-    check_owner(out, owner, intent)  # read-only, before any cluster starts
     # The keys of this spec, as this version computed them when it first ran it (resume);
     # else every RunSpec is built and hashed: bad names and values are refused here.
     keys = None if given else cached_job_keys(out, owner)
