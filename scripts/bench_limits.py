@@ -97,11 +97,14 @@ def sweep_rows():
 
     t1, n = bs.timed(1)
     t2, _ = bs.timed(2)
-    _, r1 = bs.reused(1)
-    _, r2 = bs.reused(2)
+    _, f1, r1 = bs.reused(1)
+    _, f2, r2 = bs.reused(2)
     return [(f"sweep of {n} MuJoCo runs, Dask 1 worker ÷ 2 workers, cluster started by each sweep",
              f"{t1:.1f} s ÷ {t2:.1f} s", t1 / t2, "≥ 1.85 (two bare physics processes)"),
-            ("same on a started cluster (reused, `--scheduler`)", f"{r1:.1f} s ÷ {r2:.1f} s", r1 / r2, "≥ 1.85")]
+            ("same, first sweep on a started cluster (`--scheduler`; each worker builds the design)",
+             f"{f1:.1f} s ÷ {f2:.1f} s", f1 / f2, "(reported)"),
+            ("same, a later sweep on that cluster (reused: the workers hold the design)", f"{r1:.1f} s ÷ {r2:.1f} s",
+             r1 / r2, "≥ 1.85")]
 
 
 def certify_rows():

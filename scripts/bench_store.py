@@ -1,7 +1,7 @@
 """Benchmark: the results store. Overhead per finished run (insert + commit, one
 transaction each, WAL) against the time of the run it records, and the start-up of a
 resumed study whose store holds 10 000 finished runs (spec expanded, every run's key
-computed, the store's keys read, nothing left to run).
+computed, the store's keys read, its tables written, nothing left to run).
 
     python scripts/bench_store.py [--json] [--readme]
 """
@@ -62,7 +62,7 @@ def main():
         shutil.rmtree(work, ignore_errors=True)
     report("results store (SQLite, WAL, one transaction per run)", [
         ("insert + commit of one finished run", t_add * 1e3, "ms"),
-        (f"resume start-up, {N} finished runs (expand, keys, store read)", t_resume, "s"),
+        (f"resume start-up, {N} finished runs (expand, keys, store read, tables)", t_resume, "s"),
         (f"computing the {N} content-hash keys (a first run, or another version)", t_keys, "s"),
         (f"a whole sweep of {N} stub runs (keys, {N} commits)", t_fill, "s"),
     ], [("insert + commit / 5 ms target", t_add / 5e-3), ("resume start-up / 2 s target", t_resume / 2.0),
@@ -71,7 +71,7 @@ def main():
         "| what | measured | target |", "|---|---|---|",
         f"| store: insert + commit of one finished run | {t_add * 1e3:.2f} ms ({100 * t_add / run_s:.2f} % of a "
         f"0.5 s MuJoCo run) | ≤ 5 ms |",
-        f"| resume start-up with {N:,} finished runs (expand the spec, read its keys and the store) | {t_resume:.2f} s "
+        f"| resume start-up with {N:,} finished runs (expand the spec, read its keys and the store, write the tables) | {t_resume:.2f} s "
         f"(the keys are computed once, {t_keys:.2f} s, and kept in the store) | ≤ 2 s |"]))
 
 

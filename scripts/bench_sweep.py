@@ -37,19 +37,24 @@ def _dask(tmp, workers):
         cluster.close()
 
 
-def reused(workers) -> tuple[float, float]:
-    """(cluster start s, sweep s on the started cluster): a cluster started once and reused,
-    as `flexarm sweep --scheduler ADDRESS` does."""
+def reused(workers) -> tuple[float, float, float]:
+    """(cluster start s, first sweep s, second sweep s) on one started cluster, as
+    `flexarm sweep --scheduler ADDRESS` uses it: the first sweep's workers build the design
+    (about 1 s each, once per worker process), the second, into another folder, runs the
+    same 24 runs again on workers that already hold it."""
     from flexarm_mj.studies.runner import _local_cluster
 
     t0 = time.perf_counter()
     cluster = _local_cluster(workers)
     start = time.perf_counter() - t0
     try:
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            sweep(SPEC, tmp, scheduler=cluster.scheduler_address, progress=False)
-            return start, time.perf_counter() - t0
+        times = []
+        for _ in range(2):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                sweep(SPEC, tmp, scheduler=cluster.scheduler_address, progress=False)
+                times.append(time.perf_counter() - t0)
+        return start, times[0], times[1]
     finally:
         cluster.close()
 
@@ -58,8 +63,8 @@ def main():
     t_serial, n = timed(1, serial=True)
     t1, _ = timed(1)
     t2, _ = timed(2)
-    s1, r1 = reused(1)
-    s2, r2 = reused(2)
+    s1, f1, r1 = reused(1)
+    s2, f2, r2 = reused(2)
     report(f"study throughput, {n} MuJoCo runs (5 s each, N = 10)", [
         ("serial, in process: runs/s", n / t_serial, "runs/s"),
         ("Dask, 1 worker: runs/s", n / t1, "runs/s"),
@@ -68,10 +73,13 @@ def main():
          (t1 - t_serial) / n, "s"),
         ("cluster start, 1 worker", s1, "s"),
         ("cluster start, 2 workers", s2, "s"),
-        ("on a started cluster (reused), 1 worker: runs/s", n / r1, "runs/s"),
-        ("on a started cluster (reused), 2 workers: runs/s", n / r2, "runs/s"),
+        ("on a started cluster, first sweep, 1 worker: runs/s", n / f1, "runs/s"),
+        ("on a started cluster, first sweep, 2 workers: runs/s", n / f2, "runs/s"),
+        ("on a reused cluster, a later sweep, 1 worker: runs/s", n / r1, "runs/s"),
+        ("on a reused cluster, a later sweep, 2 workers: runs/s", n / r2, "runs/s"),
     ], [("speed-up, 2 workers / 1 worker, cluster started by the sweep", t1 / t2),
-        ("speed-up, 2 workers / 1 worker, cluster reused", r1 / r2)])
+        ("speed-up, 2 workers / 1 worker, first sweep on a started cluster", f1 / f2),
+        ("speed-up, 2 workers / 1 worker, a later sweep on the reused cluster", r1 / r2)])
 
 
 if __name__ == "__main__":
