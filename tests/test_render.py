@@ -1,5 +1,9 @@
 """Offscreen rendering (MUJOCO_GL=egl, set by the package unless the user chose one)."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -43,10 +47,6 @@ def test_mujoco_imported_first_is_named_as_the_cause(tmp_path):
     """mujoco picks its GL backend when first imported; imported before the package (which
     sets MUJOCO_GL=egl), it loads its default, glfw, which has no display here. The error
     must say so, not claim that egl was tried."""
-    import os
-    import subprocess
-    import sys
-
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
     code = ("import mujoco\nfrom flexarm_mj.output.render import make_renderer\n"
             "make_renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 64, 48)\n")
