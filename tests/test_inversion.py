@@ -10,7 +10,7 @@ import pytest
 from flexarm_mj.design import ArmDesign, DesignSpec
 from flexarm_mj.errors import NumericalError, ParameterError
 from flexarm_mj.model.arm import AssumedModesArm
-from flexarm_mj.model.inversion import InversionSettings, stable_inversion, zero_dynamics_rates
+from flexarm_mj.model.inversion import InversionSettings, flexible_nominal, stable_inversion, zero_dynamics_rates
 from flexarm_mj.model.linearize import frozen_matrices, linearize, motion_matrices
 from flexarm_mj.model.params import seed_params
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
@@ -215,6 +215,29 @@ def test_design_on_plants_along_the_motion_changes_gamma_min():
     assert abs(g1 - g0) > 0.05 and 1 < g1 < 10
     with pytest.raises(ParameterError, match="linearization"):
         DesignSpec(linearization="moving")
+
+
+def test_compiled_nominal_sample_is_numpys_interpolation_bit_for_bit():
+    """FlexibleNominal.sample is compiled (a controller may call it every tick); it must give
+    exactly what np.interp of each column gives (left/right: end values for q, zero for the
+    rates), and the tick torque of the period a time starts, zero outside the window."""
+    nom = flexible_nominal(seed_params(), TipLine())
+    dt = nom.settings.control_dt
+    rng = np.random.default_rng(3)
+    t = np.concatenate([np.arange(-600, 4700) * dt, rng.uniform(-1.0, 5.5, 5000), nom.t[::7], [nom.t[0], nom.t[-1]]])
+    got = nom.sample(t)
+    col = lambda a, j, **kw: np.interp(t, nom.t, a[:, j], **kw)  # noqa: E731
+    want_q = np.column_stack([col(nom.q, j) for j in range(nom.q.shape[1])])
+    want_qd = np.column_stack([col(nom.qd, j, left=0.0, right=0.0) for j in range(2)])
+    want_qdd = np.column_stack([col(nom.qdd, j, left=0.0, right=0.0) for j in range(2)])
+    k = np.rint((t - nom.t_start) / dt).astype(int)
+    inside = (k >= 0) & (k < nom._tick_u.shape[0])
+    want_u = np.zeros((t.size, 2))
+    want_u[inside] = nom._tick_u[k[inside]]
+    for name, want in (("q", want_q), ("theta_d", want_qd), ("theta_dd", want_qdd), ("u", want_u)):
+        assert np.array_equal(got[name], want), name
+    assert np.array_equal(got["theta"], want_q[:, :2]) and np.array_equal(got["tip"], nom.line.tip(t)[0])
+    assert nom.sample(0.25)["q"].shape == (1, nom.q.shape[1])  # a scalar is one time
 
 
 def test_flexible_feedforward_run_starts_before_the_move_and_is_reproducible():

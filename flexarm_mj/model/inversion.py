@@ -85,6 +85,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.linalg as sla
+from numba import njit
 
 from flexarm_mj.constants import CONTROL_DT, TORQUE_LIMITS
 from flexarm_mj.errors import NumericalError, ParameterError
@@ -249,23 +250,22 @@ class FlexibleNominal:
         return np.einsum("kij,j->ki", blocks[idx].transpose(0, 2, 1), w)
 
     def sample(self, t) -> dict:
-        """Vectorised over times t (shape (T,)), for the runtime controllers: tip (T, 2) m
-        (the line), theta (T, 2) rad and theta_d (T, 2) rad/s of the flexible nominal, q
-        (T, nq), and u (T, 2) N m: the torque averaged over [t, t + control_dt] (t on the
-        control grid), theta_dd (T, 2) rad/s². Outside the window the arm is at rest with
-        zero torque."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        dt = self.settings.control_dt
-        k = np.rint((t - self.t_start) / dt).astype(int)
-        ku = self._tick_u
-        inside = (k >= 0) & (k < ku.shape[0])
-        u = np.zeros((t.size, 2))
-        u[inside] = ku[k[inside]]
-        q = np.column_stack([np.interp(t, self.t, self.q[:, j]) for j in range(self.q.shape[1])])
-        qd = np.column_stack([np.interp(t, self.t, self.qd[:, j], left=0.0, right=0.0) for j in range(2)])
+        """Vectorised over times t (shape (T,); a scalar is one time), for the runtime
+        controllers: tip (T, 2) m (the line), theta (T, 2) rad and theta_d (T, 2) rad/s of
+        the flexible nominal, q (T, nq), and u (T, 2) N m: the torque averaged over
+        [t, t + control_dt] (t on the control grid), theta_dd (T, 2) rad/s². Outside the
+        window the arm is at rest with zero torque. Compiled: numpy's linear interpolation
+        (``np.interp``, bit for bit, tested) of every column in one call, a few µs for one
+        time, so a controller may call it every tick."""
+        t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
+        nq = self.q.shape[1]
+        rows = np.empty((t.size, nq + 6))
+        _nominal_rows(t, self.t, self.q, self.qd, self.qdd, self._tick_u, self.t_start, self.settings.control_dt,
+                      rows)
         tip, _, _ = self.line.tip(t)
-        qdd = np.column_stack([np.interp(t, self.t, self.qdd[:, j], left=0.0, right=0.0) for j in range(2)])
-        return {"tip": tip, "theta": q[:, :2], "theta_d": qd, "theta_dd": qdd, "q": q, "u": u}
+        q = rows[:, :nq]
+        return {"tip": tip, "theta": q[:, :2], "theta_d": rows[:, nq:nq + 2], "theta_dd": rows[:, nq + 2:nq + 4],
+                "q": q, "u": rows[:, nq + 4:]}
 
     def state(self, t: float):
         """(q, q̇, q̈, u) of the nominal at time t (s), linearly interpolated on the grid;
@@ -513,3 +513,53 @@ def flexible_nominal(params: ArmParams, line: TipLine, control_dt: float = CONTR
     torque-limit check (a run checks its own limits), computed once per process: the
     nominal that runs follow and that design plants along the motion are linearised about."""
     return stable_inversion(params, line, InversionSettings(control_dt=control_dt, torque_limits=None))
+
+
+@njit(cache=True)
+def _interp_at(x, xp, fp, col, left, right):
+    """``np.interp(x, xp, fp[:, col], left, right)`` at one x, with numpy's own formula and
+    special cases (a node returns its value exactly), so the two agree bit for bit."""
+    n = xp.shape[0]
+    if x != x:
+        return x
+    if x < xp[0]:
+        return left
+    if x > xp[n - 1]:
+        return right
+    if x == xp[n - 1]:
+        return fp[n - 1, col]
+    lo, hi = 0, n - 1  # xp[lo] <= x < xp[hi]
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    if xp[lo] == x:
+        return fp[lo, col]
+    slope = (fp[lo + 1, col] - fp[lo, col]) / (xp[lo + 1] - xp[lo])
+    r = slope * (x - xp[lo]) + fp[lo, col]
+    if r != r:  # numpy's fallback for a non-finite slope
+        r = slope * (x - xp[lo + 1]) + fp[lo + 1, col]
+        if r != r and fp[lo, col] == fp[lo + 1, col]:
+            r = fp[lo, col]
+    return r
+
+
+@njit(cache=True)
+def _nominal_rows(t, xp, q, qd, qdd, tick_u, t_start, dt, out):
+    """out[i] = [q (nq), θ̇ (2), θ̈ (2), u (2)] of a FlexibleNominal at t[i]: q held at its end
+    values outside the grid, the rates zero there, u the tick torque of the control period
+    starting at t[i] (zero outside the window)."""
+    nq, nk, last = q.shape[1], tick_u.shape[0], q.shape[0] - 1
+    for i in range(t.shape[0]):
+        x = t[i]
+        for c in range(nq):
+            out[i, c] = _interp_at(x, xp, q, c, q[0, c], q[last, c])
+        for c in range(2):
+            out[i, nq + c] = _interp_at(x, xp, qd, c, 0.0, 0.0)
+            out[i, nq + 2 + c] = _interp_at(x, xp, qdd, c, 0.0, 0.0)
+        k = np.rint((x - t_start) / dt)
+        inside = 0 <= k < nk
+        out[i, nq + 4] = tick_u[int(k), 0] if inside else 0.0
+        out[i, nq + 5] = tick_u[int(k), 1] if inside else 0.0

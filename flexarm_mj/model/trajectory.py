@@ -98,10 +98,17 @@ class TipLine:
 
     def tip(self, t):
         """(p, ṗ, p̈) of the reference tip at times t: each shape t.shape + (2,), m, m/s, m/s²."""
-        s, sd, sdd = self.profile(t)
-        d = self.delta
-        return (self.p0 + np.multiply.outer(s, d), np.multiply.outer(sd, d),
-                np.multiply.outer(sdd, d))
+        t = np.asarray(t, dtype=float)
+        out = np.empty((t.size, 6))
+        _tip_kernel(t.ravel(), *self._line_constants, out)
+        shape = t.shape + (2,)
+        return out[:, 0:2].reshape(shape), out[:, 2:4].reshape(shape), out[:, 4:6].reshape(shape)
+
+    @cached_property
+    def _line_constants(self) -> tuple[float, ...]:
+        """(T, σ, c, x0, y0, dx, dy) of the compiled kernels: the profile's and the line's."""
+        (x0, y0), (dx, dy) = self.start, (self.end[0] - self.start[0], self.end[1] - self.start[1])
+        return (*self._profile_constants, x0, y0, dx, dy)
 
 
 def inverse_kinematics(p, l1: float, l2: float) -> np.ndarray:
@@ -178,9 +185,7 @@ class ReferenceMotion:
     @cached_property
     def _sample_constants(self) -> tuple:
         rg = self.rigid
-        p0, d = self.line.p0, self.line.delta
-        return (*self.line._profile_constants, float(p0[0]), float(p0[1]), float(d[0]), float(d[1]),
-                float(rg.l1), float(rg.l2), float(rg.a1), float(rg.a2), float(rg.a3))
+        return (*self.line._line_constants, float(rg.l1), float(rg.l2), float(rg.a1), float(rg.a2), float(rg.a3))
 
     def _sample_rows(self, t: np.ndarray) -> np.ndarray:
         """(T, 10) rows [tip x, y, θ1, θ2, θ̇1, θ̇2, θ̈1, θ̈2, u1, u2] at times t (T,)."""
@@ -267,6 +272,15 @@ def _profile_kernel(t, T, sig, c, out):
     """out[i] = (s, ṡ, s̈) at t[i] (T,): out (T, 3)."""
     for i in range(t.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = _profile_at(t[i], T, sig, c)
+
+
+@njit(cache=True)
+def _tip_kernel(t, T, sig, c, px, py, dx, dy, out):
+    """out[i] = [p (2), ṗ (2), p̈ (2)] of the tip line p0 + s(t) d at t[i]: out (T, 6)."""
+    for i in range(t.shape[0]):
+        s, sd, sdd = _profile_at(t[i], T, sig, c)
+        out[i, 0], out[i, 1] = px + s * dx, py + s * dy
+        out[i, 2], out[i, 3], out[i, 4], out[i, 5] = sd * dx, sd * dy, sdd * dx, sdd * dy
 
 
 @njit(cache=True)
