@@ -255,8 +255,8 @@ class FlexibleNominal:
         the flexible nominal, q (T, nq), and u (T, 2) N m: the torque averaged over
         [t, t + control_dt] (t on the control grid), theta_dd (T, 2) rad/s². Outside the
         window the arm is at rest with zero torque. Compiled: numpy's linear interpolation
-        (``np.interp``, bit for bit, tested) of every column in one call, a few µs for one
-        time, so a controller may call it every tick."""
+        (``np.interp``, bit for bit, tested) of every column in one call, about 15 µs for
+        one time, so a controller may call it every tick."""
         t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
         nq = self.q.shape[1]
         rows = np.empty((t.size, nq + 6))
