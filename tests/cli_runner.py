@@ -19,25 +19,19 @@ def flexarm(*args, env: dict | None = None, cwd=None, timeout: float | None = No
     callers' symmetry and not enforced."""
     from flexarm_mj import progress
     from flexarm_mj.apps.cli import main
+    from flexarm_mj.environ import temporary_environ
 
     out, err = io.StringIO(), io.StringIO()
-    saved = {k: os.environ.get(k) for k in (env or {})}
     old_cwd, quiet = os.getcwd(), progress.quiet()
     try:
-        os.environ.update(env or {})
-        if cwd is not None:
-            os.chdir(cwd)
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with temporary_environ(env or {}), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            if cwd is not None:
+                os.chdir(cwd)
             try:
                 code = main([str(a) for a in args])
             except SystemExit as exc:  # argparse's --help (0) and usage errors (2)
                 code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
     finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
         os.chdir(old_cwd)
         progress.set_quiet(quiet)  # --quiet switches the bars off process-wide
     return subprocess.CompletedProcess(["flexarm", *map(str, args)], code, out.getvalue(), err.getvalue())

@@ -213,24 +213,16 @@ def _local_cluster(workers: int):
     per worker (set in the environment the worker processes inherit): the runs are many
     small matrix products, and two workers each spawning BLAS threads on two cores only
     oversubscribe them."""
-    import os
-
     from dask.distributed import LocalCluster
 
+    from flexarm_mj.environ import temporary_environ
+
     keys = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    saved = {k: os.environ.get(k) for k in keys}
-    os.environ.update({k: str(worker_blas_threads()) for k in keys})
-    try:
+    with temporary_environ({k: str(worker_blas_threads()) for k in keys}):
         # Each worker imports the package as it starts (2 s of numpy, scipy, control,
         # MuJoCo and numba), not on its first run: a reused cluster's sweeps do not pay it.
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                             preload=[WORKER_PRELOAD])
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def _probe(scheduler: str) -> None:
