@@ -252,12 +252,19 @@ class ReferenceMotion:
 
 
 @njit(cache=True)
-def _profile_at(t, T, sig, c):
-    """(s, ṡ, s̈) of the speed profile at one time t (s); T, σ, c as in TipLine._profile_constants."""
-    r2 = math.sqrt(2.0)
+def _profile_scalars(T, sig, c):
+    """(g0, e0, Z) of the speed profile: g(0), erf(T / (2√2 σ)) and the normaliser Z, the
+    same for every time of a line (computed once per kernel call)."""
     g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
-    e0 = math.erf(T / (2 * r2 * sig))
-    Z = sig * math.sqrt(2 * math.pi) * e0 - T * g0 - c * T**3 / 6
+    e0 = math.erf(T / (2 * math.sqrt(2.0) * sig))
+    return g0, e0, sig * math.sqrt(2 * math.pi) * e0 - T * g0 - c * T**3 / 6
+
+
+@njit(cache=True)
+def _profile_at(t, T, sig, c, g0, e0, Z):
+    """(s, ṡ, s̈) of the speed profile at one time t (s); T, σ, c as in
+    TipLine._profile_constants, g0, e0, Z from :func:`_profile_scalars`."""
+    r2 = math.sqrt(2.0)
     tc = min(max(t, 0.0), T)
     g = math.exp(-((tc - T / 2) ** 2) / (2 * sig**2))
     s = (sig * math.sqrt(math.pi / 2) * (math.erf((tc - T / 2) / (r2 * sig)) + e0) - g0 * tc
@@ -270,15 +277,17 @@ def _profile_at(t, T, sig, c):
 @njit(cache=True)
 def _profile_kernel(t, T, sig, c, out):
     """out[i] = (s, ṡ, s̈) at t[i] (T,): out (T, 3)."""
+    g0, e0, Z = _profile_scalars(T, sig, c)
     for i in range(t.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = _profile_at(t[i], T, sig, c)
+        out[i, 0], out[i, 1], out[i, 2] = _profile_at(t[i], T, sig, c, g0, e0, Z)
 
 
 @njit(cache=True)
 def _tip_kernel(t, T, sig, c, px, py, dx, dy, out):
     """out[i] = [p (2), ṗ (2), p̈ (2)] of the tip line p0 + s(t) d at t[i]: out (T, 6)."""
+    g0, e0, Z = _profile_scalars(T, sig, c)
     for i in range(t.shape[0]):
-        s, sd, sdd = _profile_at(t[i], T, sig, c)
+        s, sd, sdd = _profile_at(t[i], T, sig, c, g0, e0, Z)
         out[i, 0], out[i, 1] = px + s * dx, py + s * dy
         out[i, 2], out[i, 3], out[i, 4], out[i, 5] = sd * dx, sd * dy, sdd * dx, sdd * dy
 
@@ -289,8 +298,9 @@ def _reference_kernel(t, T, sig, c, px, py, dx, dy, l1, l2, a1, a2, a3, out):
     elbow-down inverse kinematics, θ̇ = J⁻¹ ṗ, θ̈ = J⁻¹ (p̈ − J̇ θ̇) and the rigid arm's
     inverse dynamics u = M(θ2) θ̈ + C(θ, θ̇) (M11 = a1 + 2 a3 cos θ2, M12 = a2 + a3 cos θ2,
     M22 = a2; :class:`~flexarm_mj.model.rigid.RigidArm`, which a test keeps equal)."""
+    g0, e0, Z = _profile_scalars(T, sig, c)
     for i in range(t.shape[0]):
-        s, sd, sdd = _profile_at(t[i], T, sig, c)
+        s, sd, sdd = _profile_at(t[i], T, sig, c, g0, e0, Z)
         x, y = px + s * dx, py + s * dy
         c2 = min(max((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0), 1.0)
         t2 = -math.acos(c2)
