@@ -35,7 +35,7 @@ OUTPUTS = ("tip", "joints", "both")
 #: Eq. 41, this project's robust shape, a low-gain shape for a loop around the flexible
 #: feed-forward, or none (identity).
 WEIGHT_NAMES = ("seed", "robust", "trim", "none")
-#: Rate-certificate methods: an SDP over P(θ) (cvxpy/Clarabel), or P(θ) fixed by frozen
+#: Rate-certificate methods: an SDP over P(θ) (Clarabel), or P(θ) fixed by frozen
 #: Lyapunov equations.
 CERTIFY_METHODS = ("sdp", "lyapunov")
 #: Speed profiles of the tip line: a Gaussian bell with continuous acceleration, or the bell

@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from flexarm_mj.analysis.certify import lyapunov_rate_certificate, rate_certificate
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.robust.lpv import RateLMI, frozen_decay
+from flexarm_mj.robust.lpv import RateLMI
 
 A0 = np.array([[-1.0, 10.0], [0.0, -1.0]])
 S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -99,6 +99,59 @@ def test_split_certificate_of_a_block_triangular_family_is_sound_and_matches_its
     assert status.startswith("optimal") and s_top < -1e-4
 
 
+def _phase_one_cvxpy(a_of_theta, grid, alpha, nu, periodic):
+    """s* of the same phase-I problem written in cvxpy: the independent formulation of the
+    conic data RateLMI assembles by hand."""
+    import cvxpy as cp
+
+    n = a_of_theta(grid[0]).shape[0]
+    P = [cp.Variable((n, n), symmetric=True) for _ in grid]
+    s = cp.Variable()
+    cons = [p >> s * np.eye(n) for p in P] + [sum(cp.trace(p) for p in P) == len(P) * n]
+    if periodic:
+        cons.append(P[0] == P[-1])
+    d = 1e-9 * max(1.0, float(np.ptp(grid)))
+    for i in range(grid.size - 1):
+        D = (P[i + 1] - P[i]) / (grid[i + 1] - grid[i])
+        for th, Pe in ((grid[i] + d, P[i]), (0.5 * (grid[i] + grid[i + 1]), 0.5 * (P[i] + P[i + 1])),
+                       (grid[i + 1] - d, P[i + 1])):
+            A = a_of_theta(th)
+            cons += [A.T @ Pe + Pe @ A + 2 * alpha * Pe + sgn * nu * D << -s * np.eye(n) for sgn in (1.0, -1.0)]
+    cp.Problem(cp.Maximize(s), cons).solve(solver="CLARABEL")
+    return float(s.value)
+
+
+def test_phase_one_margin_equals_the_modelling_layers_and_its_p_satisfies_the_lmis():
+    """RateLMI assembles Clarabel's svec data by hand: its s* must be cvxpy's for the same
+    problem (same balanced coordinates, to the solvers' accuracy) where it certifies and
+    where it refutes, periodic or not, and its P must satisfy every LMI with that margin."""
+    A1 = np.array([[-1.0, 3.0], [0.0, -1.0]])  # rotating like A0, critical rate (3 − √5)/2
+
+    def a1_of(theta):
+        return rot(theta) @ A1 @ rot(theta).T
+
+    grid = np.linspace(0, 2 * math.pi, 9)
+    alpha = 0.2
+    for periodic, nu, sign in ((True, 0.0, 1), (True, 0.2, -1), (False, 0.6, -1)):
+        lmi = RateLMI(a1_of, grid, alpha, periodic=periodic)
+        status, s, P = lmi.margin(nu)
+        assert status == "optimal" and len(P) == grid.size and np.sign(s) == sign and abs(s) > 1e-3
+        if periodic:
+            assert np.array_equal(P[0], P[-1])
+        ref = _phase_one_cvxpy(lambda th, lmi=lmi: lmi.Si @ a1_of(th) @ lmi.S, grid, alpha, nu, periodic)
+        assert s == pytest.approx(ref, abs=1e-6)
+        worst = -np.inf
+        for i in range(grid.size - 1):
+            D = (P[i + 1] - P[i]) / (grid[i + 1] - grid[i])
+            for th, Pe in ((grid[i] + 1e-8, P[i]), (0.5 * (grid[i] + grid[i + 1]), 0.5 * (P[i] + P[i + 1])),
+                           (grid[i + 1] - 1e-8, P[i + 1])):
+                A = lmi.Si @ a1_of(th) @ lmi.S
+                for sgn in (1.0, -1.0):
+                    worst = max(worst, np.linalg.eigvalsh(A.T @ Pe + Pe @ A + 2 * alpha * Pe + sgn * nu * D)[-1])
+        assert worst <= -s + 1e-6 and min(np.linalg.eigvalsh(p)[0] for p in P) >= s - 1e-6
+        assert sum(np.trace(p) for p in P) == pytest.approx(grid.size * 2, rel=1e-6)
+
+
 def test_bad_certificate_arguments_are_refused_before_any_solve():
     calls = []
 
@@ -146,7 +199,8 @@ def test_arm_loops_separate_into_plant_and_estimation_error_for_the_scheduled_la
 def test_arm_certificate_brackets_the_recorded_bound():
     """The default design's scheduled loop: certified at 2 % under the bound recorded by the
     24-state SDP before the split (7.8125 rad/s, `flexarm certify --grid 3`, README), not at
-    2 % over it; the estimation-error block is quadratically stable."""
+    2 % over it; the estimation-error block is quadratically stable (a constant P certifies it
+    with the whole loop's margin)."""
     from flexarm_mj.analysis.certify import separated_family
 
     bank, grid, sch = _arm_family("scheduled")
@@ -156,9 +210,7 @@ def test_arm_certificate_brackets_the_recorded_bound():
                             split=k)
     assert cert.max_rate_rad_s == pytest.approx(0.98 * recorded) and cert.dense_check < 0
     assert cert.undecided_rad_s == () and cert.blocks == (12, 12)
-    alpha = 0.2 * frozen_decay(a_sep, grid)  # the whole loop's margin, as rate_certificate uses
-    error_block = RateLMI(lambda th: a_sep(th)[k:, k:], grid, alpha, constant=True)
-    assert error_block.certified(0.0)[0] == "certified"  # one P for every θ2: any rate
+    assert cert.block_rates_rad_s == (cert.max_rate_rad_s, math.inf)  # one P for every θ2: any rate
 
 
 @pytest.mark.heavy

@@ -114,7 +114,7 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
     """Rate certificates (max |dθ2/dt|, rad/s) for each scheme of a design, beside the θ2
     rates of the 2, 4, 8, 16 s moves, and the gain-rate profile. Writes certify.json and
     gain_rates.png into ``out`` when given. method: "lyapunov" (fixed P, fast) or "sdp"
-    (P optimised by cvxpy, tighter: the observer-based schemes split, tens of seconds each)."""
+    (P optimised by an SDP with Clarabel, tighter: the observer-based schemes split, tens of seconds each)."""
     import json
 
     from flexarm_mj.controllers.builtin import controller_bank

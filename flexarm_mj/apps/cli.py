@@ -712,7 +712,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--nu-max", type=_number("--nu-max", 0.0, 1e6, lo_open=True), default=10.0,
                     help="upper end of the rate search, rad/s")
     sp.add_argument("--method", choices=c.CERTIFY_METHODS, default="sdp",
-                    help="sdp: P(θ) optimised as an LMI with cvxpy/Clarabel (the observer-based schemes' loop split into "
+                    help="sdp: P(θ) optimised as an LMI with Clarabel (the observer-based schemes' loop split into "
                          "its plant and estimation-error blocks), about 25 s per scheme on 2 cores; "
                          "lyapunov: P(θ) fixed by frozen Lyapunov equations, seconds, sound but very conservative")
     sp.add_argument("--out", default=None, help="folder for certify.json and gain_rates.png")

@@ -16,9 +16,9 @@ The LMIs are homogeneous in P, so at each rate their strict feasibility is the s
 phase-I value s*(ν) = max s subject to (left side + 2αP) ⪯ −s I, P_i ⪰ s I and
 Σ_i tr P_i = G n (G nodes of n states): s* > 0 gives a P, s* < 0 proves that none exists.
 Unlike the plain feasibility problem, this one is strictly feasible and bounded at every
-rate, so the solver (cvxpy with Clarabel, else SCS) converges to an optimum instead of
-having to detect infeasibility. ν is maximised by bisection (ν is a cvxpy Parameter: the
-problem is compiled once per grid, not once per solve); a constant P (D_i = 0) with s* > 0
+rate, so the solver (Clarabel) converges to an optimum instead of having to detect
+infeasibility. ν is maximised by bisection (the conic data is assembled once per grid and
+is affine in ν); a constant P (D_i = 0) with s* > 0
 proves quadratic stability (any rate, ν = ∞). A solve that fails, or whose s* is within the
 solver's accuracy of 0, proves nothing: it bounds the bisection from above (the certified
 rate stays a proven lower bound) and is reported (``undecided_rad_s``), never counted as
@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +62,8 @@ __all__ = ["RateCertificate", "RateLMI", "rate_certificate", "lyapunov_rate_cert
 #: |s*| below this (after normalisation Σ tr P_i = G n) decides nothing: the solvers'
 #: default accuracy is about 1e-8; "optimal_inaccurate" solutions get the looser bound.
 _S_TOL = {"optimal": 1e-7, "optimal_inaccurate": 1e-4}
+#: Clarabel's statuses in the names used here (the rest are reported as Clarabel says them).
+_CLARABEL_STATUS = {"Solved": "optimal", "AlmostSolved": "optimal_inaccurate"}
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,8 @@ class RateCertificate:
         undecided_rad_s: rates at which the solver failed or could not tell the sign of s*
             (they bounded the bisection from above; the certified rate is below them).
         blocks: sizes of the diagonal blocks certified separately (one entry: no split).
+        block_rates_rad_s: each block's own certified rate, in the order of ``blocks``
+            (max_rate_rad_s is the smallest; inf: that block is quadratically stable).
         solves: SDP solves done.
     """
 
@@ -91,12 +94,13 @@ class RateCertificate:
     undecided_rad_s: tuple = ()
     blocks: tuple = ()
     solves: int = 0
+    block_rates_rad_s: tuple = ()
 
     def to_dict(self) -> dict:
         return {"name": self.name, "max_rate_rad_s": self.max_rate_rad_s, "quadratic": self.quadratic,
                 "grid_deg": list(self.grid_deg), "dense_check": self.dense_check, "wall_s": self.wall_s,
                 "solver": self.solver, "undecided_rad_s": list(self.undecided_rad_s), "blocks": list(self.blocks),
-                "solves": self.solves}
+                "solves": self.solves, "block_rates_rad_s": list(self.block_rates_rad_s)}
 
 
 def _balancing(a_of_theta, grid):
@@ -106,13 +110,20 @@ def _balancing(a_of_theta, grid):
     return np.diag(scale), np.diag(1.0 / scale), A_mid.shape[0]
 
 
-def _solver():
-    import cvxpy as cp
-
-    for name in ("CLARABEL", "SCS"):
-        if name in cp.installed_solvers():
-            return name
-    raise RuntimeError("no SDP solver: install clarabel or scs (pip install clarabel)")
+def _svec_basis(n: int):
+    """Clarabel's PSD-triangle coordinates of symmetric n x n matrices: the upper triangle
+    column by column, off-diagonal entries scaled by √2 (so that ⟨X, Y⟩ = svec(X)·svec(Y)).
+    Returns (rows, cols, weights), shapes (m,), m = n(n + 1)/2, and the matrix
+    U (n², m) with vec(X) = U svec(X) (vec: column-major)."""
+    rows, cols = np.triu_indices(n)
+    order = np.lexsort((rows, cols))  # column by column, down each column
+    rows, cols = rows[order], cols[order]
+    w = np.where(rows == cols, 1.0, math.sqrt(2.0))
+    m = rows.size
+    U = np.zeros((n * n, m))
+    U[rows + n * cols, np.arange(m)] = 1.0 / w
+    U[cols + n * rows, np.arange(m)] = 1.0 / w
+    return rows, cols, w, U
 
 
 def block_triangular(a_of_theta, grid, split: int) -> bool:
@@ -173,7 +184,6 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
             raise ParameterError(f"split = {split}: A(θ)[{split}:, :{split}] does not vanish on the grid "
                                  "(A(θ) is not block upper-triangular)")
         parts = [slice(0, split), slice(split, n)]
-    solver = _solver()
     alpha = decay * frozen_decay(a_of_theta, grid)
     if not alpha > 0:
         return RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), time.perf_counter() - t0,
@@ -181,79 +191,125 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
     bar = counter(f"SDP solves, {name or 'rate certificate'}", unit="solve")
     try:
         found = [_certify_block(lambda th, sl=sl: np.asarray(a_of_theta(th))[sl, sl], grid, alpha, nu_min, nu_max,
-                                tol, max_nodes, periodic, solver, bar) for sl in parts]
+                                tol, max_nodes, periodic, bar) for sl in parts]
     finally:
         bar.close()
     nu = min(f[0] for f in found)
     grids = np.unique(np.concatenate([f[3] for f in found]))
     return RateCertificate(name, float(nu), all(f[1] for f in found), tuple(np.degrees(grids)),
-                           float(max(f[2] for f in found)), time.perf_counter() - t0, solver,
+                           float(max(f[2] for f in found)), time.perf_counter() - t0, RateLMI.solver,
                            tuple(sorted({r for f in found for r in f[4]})),
-                           tuple(sl.stop - sl.start for sl in parts), int(sum(f[5] for f in found)))
+                           tuple(sl.stop - sl.start for sl in parts), int(sum(f[5] for f in found)),
+                           tuple(f[0] for f in found))
 
 
 class RateLMI:
-    """The phase-I SDP of one family on one grid (module docstring), compiled once: ν is a
-    cvxpy Parameter, so :meth:`margin` at another rate re-solves without rebuilding.
+    """The phase-I SDP of one family on one grid (module docstring), assembled once for
+    Clarabel's conic form (min −s subject to A x + z = b, z in a zero cone and PSD triangle
+    cones, x = the nodes' svec(P_i) and s): the data is affine in ν, so :meth:`margin` at
+    another rate only adds ν times a fixed matrix. Written for Clarabel directly because a
+    modelling layer's compilation was most of the time of a small family's certificate
+    (cvxpy: 1.7 s a grid for 25 nodes of 2 states, against 0.1 s for Clarabel's solve).
 
     Args:
         a_of_theta: θ (rad) -> A (n, n).  grid: increasing θ nodes (rad).
         alpha: decay margin (1/s).  constant: one P for every θ (quadratic stability; ν
-            plays no part).  periodic: P at the first and last node equal.
-        solver: a cvxpy solver name (default: Clarabel, else SCS).
+            plays no part).  periodic: P at the first and last node equal (one variable).
     """
 
-    def __init__(self, a_of_theta, grid, alpha: float, constant: bool = False, periodic: bool = False,
-                 solver: str | None = None):
-        import cvxpy as cp
+    solver = "CLARABEL"
+
+    def __init__(self, a_of_theta, grid, alpha: float, constant: bool = False, periodic: bool = False):
+        import scipy.sparse as sp
 
         self.grid = np.asarray(grid, dtype=float)
-        self.alpha, self.constant, self.solver = float(alpha), constant, solver or _solver()
+        self.alpha, self.constant = float(alpha), constant
         self.a_of_theta = a_of_theta
         self.S, self.Si, n = _balancing(a_of_theta, self.grid)
-        # Per segment: A at the left end, the middle and the right end, each from inside.
-        delta = 1e-9 * max(1.0, float(np.ptp(self.grid)))
         g = self.grid
-        ends = [tuple(self.Si @ a_of_theta(th) @ self.S for th in (g[i] + delta, 0.5 * (g[i] + g[i + 1]),
-                                                                    g[i + 1] - delta))
-                for i in range(g.size - 1)]
+        G = g.size
+        # Node i's variable block: one for all (constant), the first for the last (periodic).
+        self._var = np.zeros(G, dtype=int) if constant else (np.arange(G) % (G - 1) if periodic else np.arange(G))
+        nv = int(self._var.max()) + 1
+        rows, cols, w, U = _svec_basis(n)
+        m = rows.size
+        self._n, self._m, self._nv, self._rows, self._cols, self._w = n, m, nv, rows, cols, w
+        nx = nv * m + 1  # ..., s
+        eye_m = np.eye(m)
+        I_svec = (rows == cols).astype(float)  # svec(I)
+
+        def lyap(A):  # svec(AᵀP + PA + 2αP) = K svec(P)
+            At = A.T
+            L = np.kron(np.eye(n), At) + np.kron(At, np.eye(n))
+            return (L @ U)[rows + n * cols] * w[:, None] + 2 * self.alpha * eye_m
+
+        # Per segment: A at the left end, the middle and the right end, each from inside.
+        delta = 1e-9 * max(1.0, float(np.ptp(g)))
         h = np.diff(g)
-        P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if constant else g.size)]
-        Pn = (lambda i: P[0]) if constant else (lambda i: P[i])  # noqa: E731
-        self._s = cp.Variable()
-        self._nu = cp.Parameter(nonneg=True)
-        eye = np.eye(n)
-        cons = [p >> self._s * eye for p in P] + [sum(cp.trace(p) for p in P) == len(P) * n]
-        if periodic and not constant:
-            cons.append(P[0] == P[-1])
-        for i, (Al, Am, Ar) in enumerate(ends):
-            D = (Pn(i + 1) - Pn(i)) / h[i]
-            for A, Pe in ((Al, Pn(i)), (Am, 0.5 * (Pn(i) + Pn(i + 1))), (Ar, Pn(i + 1))):
-                Lm = A.T @ Pe + Pe @ A + 2 * self.alpha * Pe
+        blocks0, blocks1 = [], []  # per PSD cone: (rows m, nx) dense at ν = 0, and its ν-coefficient
+        for k in range(nv):  # P_k − s I ⪰ 0:  z = svec(P_k) − s svec(I) = −A x
+            b0 = np.zeros((m, nx))
+            b0[:, k * m:(k + 1) * m] = -eye_m
+            b0[:, -1] = I_svec
+            blocks0.append(b0)
+            blocks1.append(None)
+        for i in range(G - 1):
+            vl, vr = self._var[i], self._var[i + 1]
+            for th, wl in ((g[i] + delta, 1.0), (0.5 * (g[i] + g[i + 1]), 0.5), (g[i + 1] - delta, 0.0)):
+                K = lyap(self.Si @ a_of_theta(th) @ self.S)
+                b0 = np.zeros((m, nx))  # LMI(P) + s I ⪯ 0:  z = −svec(LMI + s I) = −A x
+                b0[:, vl * m:(vl + 1) * m] += wl * K
+                b0[:, vr * m:(vr + 1) * m] += (1.0 - wl) * K
+                b0[:, -1] = I_svec
                 if constant:
-                    cons.append(Lm << -self._s * eye)
-                else:
-                    cons += [Lm + sgn * self._nu * D << -self._s * eye for sgn in (1.0, -1.0)]
-        self._P = P
-        self._problem = cp.Problem(cp.Maximize(self._s), cons)
+                    blocks0.append(b0)
+                    blocks1.append(None)
+                    continue
+                b1 = np.zeros((m, nx))  # ± ν D, D = (P_{i+1} − P_i)/h
+                b1[:, vr * m:(vr + 1) * m] += eye_m / h[i]
+                b1[:, vl * m:(vl + 1) * m] -= eye_m / h[i]
+                for sgn in (1.0, -1.0):
+                    blocks0.append(b0)
+                    blocks1.append(sgn * b1)
+        trace = np.zeros((1, nx))  # Σ over the G nodes of tr P = G n (the zero cone)
+        for k in self._var:
+            trace[0, k * m:(k + 1) * m] += I_svec
+        zero1 = np.zeros((m, nx))
+        self._A0 = sp.csc_matrix(np.vstack([trace, *blocks0]))
+        self._A1 = sp.csc_matrix(np.vstack([np.zeros((1, nx)), *(zero1 if b is None else b for b in blocks1)]))
+        self._b = np.zeros(self._A0.shape[0])
+        self._b[0] = G * n
+        self._q = np.zeros(nx)
+        self._q[-1] = -1.0
+        self._Pq = sp.csc_matrix((nx, nx))
+        self._cones = len(blocks0)
 
     def margin(self, nu: float):
         """(status, s*, P) at rate ν (rad/s): the solver's status ("optimal",
-        "optimal_inaccurate", or what went wrong: then s* and P are None), s* and the G nodes
-        P_i (n, n) in the balanced coordinates."""
-        import cvxpy as cp
+        "optimal_inaccurate", or Clarabel's word for what went wrong: then s* and P are None),
+        s* and the G nodes P_i (n, n) in the balanced coordinates."""
+        import clarabel
 
-        self._nu.value = float(nu)
-        try:
-            with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is handled
-                warnings.simplefilter("ignore", UserWarning)
-                self._problem.solve(solver=self.solver)
-        except cp.error.SolverError as exc:
-            return f"solver error: {exc}", None, None
-        if self._problem.status not in _S_TOL or self._s.value is None:
-            return str(self._problem.status), None, None
-        return self._problem.status, float(self._s.value), [p.value for p in self._P] * (
-            self.grid.size if self.constant else 1)
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        cones = [clarabel.ZeroConeT(1)] + [clarabel.PSDTriangleConeT(self._n)] * self._cones
+        A = self._A0 if self.constant else (self._A0 + float(nu) * self._A1).tocsc()
+        # A failed solve comes back as a status (NumericalError, InsufficientProgress, ...),
+        # which decides nothing; an exception here would be a bug in the data, and is raised.
+        sol = clarabel.DefaultSolver(self._Pq, self._q, A, self._b, cones, settings).solve()
+        status = _CLARABEL_STATUS.get(str(sol.status), str(sol.status))
+        if status not in _S_TOL:
+            return status, None, None
+        x = np.asarray(sol.x)
+        m = self._m
+        nodes = []
+        for k in range(self._nv):
+            P = np.zeros((self._n, self._n))
+            v = x[k * m:(k + 1) * m] / self._w
+            P[self._rows, self._cols] = v
+            P[self._cols, self._rows] = v
+            nodes.append(P)
+        return status, float(x[-1]), [nodes[k] for k in self._var]
 
     def certified(self, nu: float):
         """(verdict, dense check) at ν: verdict "certified" (s* > 0 and the between-node check
@@ -268,7 +324,7 @@ class RateLMI:
         return ("certified" if dense < 0 else "between nodes"), dense
 
 
-def _certify_block(a_of_theta, grid, alpha, nu_min, nu_max, tol, max_nodes, periodic, solver, bar):
+def _certify_block(a_of_theta, grid, alpha, nu_min, nu_max, tol, max_nodes, periodic, bar):
     """The bisection on one family: (ν, quadratic, dense check, grid, undecided rates, solves)."""
     undecided = []
     solves = 0
@@ -278,7 +334,7 @@ def _certify_block(a_of_theta, grid, alpha, nu_min, nu_max, tol, max_nodes, peri
         nonlocal solves
         key = (grid.size, constant)
         if key not in problems:  # a refined grid gets its own problem
-            problems[key] = RateLMI(a_of_theta, grid, alpha, constant=constant, periodic=periodic, solver=solver)
+            problems[key] = RateLMI(a_of_theta, grid, alpha, constant=constant, periodic=periodic)
         solves += 1
         verdict, dense = problems[key].certified(nu)
         bar.update()
