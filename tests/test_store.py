@@ -132,24 +132,50 @@ def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp
 
 
 def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
-    """The second sweep starts once the first has committed a run and has six to go (each a
-    2 s move on MuJoCo; six take longer than the second's refusal, which comes before its
-    numerical imports): it must be refused, and the first's rows must all be there, once."""
+    """Two real `flexarm sweep` processes on one folder. The first has committed a run and
+    is held inside its second (a plugin controller waits for a file) while the second
+    process starts: it must be refused, and, released, the first's rows must all be there,
+    once."""
+    (tmp_path / "gate_plugin.py").write_text(textwrap.dedent(f'''
+        import os, time
+        import numpy as np
+        from flexarm_mj import BaseController, register_controller
+
+        class Gated(BaseController):
+            """Zero torque; the second one built waits until the test writes 'go'."""
+            def __init__(self, ctx):
+                super().__init__(ctx.control_dt)
+                with open({str(tmp_path / "built")!r}, "a") as f:
+                    f.write("x")
+                if os.path.getsize({str(tmp_path / "built")!r}) >= 2:
+                    deadline = time.time() + 120
+                    while not os.path.exists({str(tmp_path / "go")!r}) and time.time() < deadline:
+                        time.sleep(0.01)
+
+            def __call__(self, t, sensors):
+                return np.zeros(2)
+
+        register_controller("gated", Gated)
+    '''))
     spec = tmp_path / "s.toml"
-    spec.write_text('name = "race"\nplants = ["mujoco"]\ncontrollers = ["ff"]\n'
-                    '[dimensions.payload_mass]\ngrid = [0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n'
-                    '[dimensions.duration]\ngrid = [2.0]\n')
+    spec.write_text('name = "race"\nplugins = ["gate_plugin"]\nplants = ["model8"]\ncontrollers = ["gated"]\n'
+                    '[dimensions.payload_mass]\ngrid = [0.1, 0.2]\n[dimensions.duration]\ngrid = [0.5]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
             "--resume", "--json"]
-    a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # with its figures: ~3 s to go
-    _wait_for_runs(out / "results.sqlite", 1)
-    b = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        assert _wait_for_runs(out / "results.sqlite", 1) == 1
+        b = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env)
+        assert _finished(out / "results.sqlite") == 1  # the first was still inside its second run
+    finally:
+        (tmp_path / "go").touch()
     _, ea = a.communicate(timeout=300)
     assert a.returncode == 0, ea
     one_line_error(b, "is being written by flexarm pid")
     con = sqlite3.connect(out / "results.sqlite")
-    assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone() == (7, 7)
+    assert con.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM runs").fetchone() == (2, 2)
 
 
 def test_a_second_writer_is_refused_before_its_spec_loads_or_a_cluster_starts(tmp_path, monkeypatch):

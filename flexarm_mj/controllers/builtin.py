@@ -12,10 +12,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 from flexarm_mj.constants import CONTROL_DT, FEEDFORWARDS, GAIN_TABLE_POINTS
 from flexarm_mj.controllers.runtime import DiscreteSchedule, FeedbackController, FeedForward
-from flexarm_mj.design import ArmDesign, DesignSpec
+from flexarm_mj.design.spec import DesignSpec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.registry import ControllerSpec, parse_controller
 from flexarm_mj.scheduling import (
@@ -27,6 +28,9 @@ from flexarm_mj.scheduling import (
     SwitchingScheduler,
 )
 
+if TYPE_CHECKING:
+    from flexarm_mj.design.loopshape import ArmDesign
+
 __all__ = ["ControllerContext", "ControllerBank", "arm_design", "controller_bank", "nominal_motion",
            "make_feedforward", "make_feedback"]
 
@@ -37,7 +41,16 @@ _LAWS = {"scheduled": PaperScheduler, "naive": NaiveScheduler, "switching": Swit
 @lru_cache(maxsize=16)
 def arm_design(spec: DesignSpec) -> ArmDesign:
     """The :class:`ArmDesign` of a spec, built once per process and shared."""
+    from flexarm_mj.design.loopshape import ArmDesign  # the control stack: only where a design is built
+
     return ArmDesign(spec)
+
+
+@lru_cache(maxsize=16)
+def _rigid_reference(params, line):
+    from flexarm_mj.model.trajectory import ReferenceMotion
+
+    return ReferenceMotion(params, line)
 
 
 @lru_cache(maxsize=32)
@@ -64,8 +77,8 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
 
     if feedforward not in FEEDFORWARDS:
         raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
-    if feedforward == "rigid":
-        return arm_design(design).ref
+    if feedforward == "rigid":  # the design's own reference, without building the design
+        return _rigid_reference(design.params, design.line)
     from flexarm_mj.model.inversion import flexible_nominal
 
     params = design.params if modes is None else replace(design.params, n_modes=modes)

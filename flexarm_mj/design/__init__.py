@@ -5,8 +5,9 @@ from flexarm_mj._lazy import lazy_exports
 
 #: module -> the public names it defines
 _API = {
+    "flexarm_mj.design.spec": ("DesignSpec", "paper_spec"),
     "flexarm_mj.design.loopshape": (
-        "DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight",
+        "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight",
         "ArmDesign", "WEIGHTS", "SNAP_DEG"
     ),
     "flexarm_mj.constants": ("PAPER_POINTS_DEG", "PAPER_GAMMA"),

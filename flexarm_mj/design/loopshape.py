@@ -4,18 +4,18 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from functools import cached_property
 
 import control
 import numpy as np
 
-from flexarm_mj.constants import LINEARIZATIONS, OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG
+from flexarm_mj.constants import PAPER_GAMMA, PAPER_POINTS_DEG
+from flexarm_mj.design.spec import DesignSpec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.linearize import frozen_matrices, motion_matrices, plant_statespace
-from flexarm_mj.model.params import ArmParams, seed_params
-from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+from flexarm_mj.model.trajectory import ReferenceMotion
 from flexarm_mj.progress import progress
 from flexarm_mj.robust import NCFSynthesis, gamma_min, ncf_synthesis, shape_plant
 from flexarm_mj.robust.design_points import DesignPointSelection, select_design_points
@@ -23,14 +23,11 @@ from flexarm_mj.robust.ncf import shape_matrices
 from flexarm_mj.robust.norms import graph_difference_norm, left_graph, ncf_additive_perturbation
 from flexarm_mj.scheduling.domain import SchedulingDomain
 
-__all__ = ["DesignSpec", "paper_spec", "seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight", "ArmDesign",
+__all__ = ["seed_weight", "robust_weight", "trim_weight", "weight_ss", "output_weight", "ArmDesign",
            "PAPER_POINTS_DEG", "PAPER_GAMMA", "WEIGHTS"]
 
 #: Modes per link of the evaluation model Eq. 24 measures the design model against.
 EVALUATION_MODES = 2
-
-#: Allowed output unit scales of W2 (DesignSpec.tip_scale / joint_scale).
-OUTPUT_SCALE_RANGE = (1e-6, 1e6)
 
 #: Design points this close (deg) outside the θ2 range snap to its end.
 SNAP_DEG = 0.5
@@ -75,7 +72,7 @@ def trim_weight() -> control.TransferFunction:
 
 
 #: Named precompensators (per input) and their output weights on [X_p, Y_p, θ1, θ2].
-WEIGHTS = {  # keys: constants.WEIGHT_NAMES (a test keeps them equal)
+WEIGHTS = {  # keys: constants.WEIGHT_NAMES, which DesignSpec checks (a test keeps them equal)
     "seed": (seed_weight, None),
     "robust": (robust_weight, (1.0, 1.0, 0.3, 0.3)),
     "trim": (trim_weight, (1.0, 1.0, 0.05, 0.05)),
@@ -114,78 +111,6 @@ def output_weight(name: str, outputs: str, tip_scale: float = 1.0, joint_scale: 
     if np.all(w[idx] == 1.0):
         return None
     return np.diag(w[idx])
-
-
-@dataclass(frozen=True)
-class DesignSpec:
-    """What a design needs.
-
-    Attributes:
-        params: the design model's arm (n_modes = 1: the paper's 8-state model).
-        outputs: "tip" (the paper's), "joints" or "both" (tip and joint encoders: default,
-            see README — with tip only γ_min ≈ 30, far above the paper's 4.6).
-        The defaults are this project's robust design; :func:`paper_spec` is the paper's.
-        weight: loop shape: "seed" (the paper's W_s, Eq. 41), "robust" (this project's,
-            :func:`robust_weight`, with output weights) or "none".
-        points_deg: design points θ2, deg.
-        gamma: absolute γ (None: factor·γ_min at each point); the paper's 4.6 with the
-            seed weight.
-        factor: γ/γ_min when gamma is None.
-        line: the reference tip line.
-        tip_scale: W2's factor on the tip outputs, 1/m: 1 measures the tip in metres (the
-            default), 1000 in millimetres. joint_scale: on the joint outputs, 1/rad (1: rad).
-            Part of W2 (:func:`output_weight`), so of γ_min, the margins and the controllers.
-        linearization: "rest" (the frozen plants at rest at each θ2: the paper's family)
-            or "motion" (linearised along the flexible nominal motion of the design model,
-            the stable inverse of :mod:`flexarm_mj.model.inversion`, at the time the tip
-            passes each θ2: Eq. 3 with its velocity, acceleration and deflection terms).
-    """
-
-    params: ArmParams = field(default_factory=seed_params)
-    outputs: str = "both"
-    weight: str = "robust"
-    points_deg: tuple = PAPER_POINTS_DEG
-    gamma: float | None = None
-    factor: float = 1.1
-    line: TipLine = field(default_factory=TipLine)
-    linearization: str = "rest"
-    tip_scale: float = 1.0
-    joint_scale: float = 1.0
-
-    def __post_init__(self):
-        for name in ("tip_scale", "joint_scale"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not OUTPUT_SCALE_RANGE[0] <= v <= OUTPUT_SCALE_RANGE[1]:
-                raise ParameterError(f"DesignSpec.{name} must be a number in [{OUTPUT_SCALE_RANGE[0]:g}, "
-                                     f"{OUTPUT_SCALE_RANGE[1]:g}] (W2 per unit of output), got {v!r}")
-            object.__setattr__(self, name, float(v))
-        if self.linearization not in LINEARIZATIONS:
-            raise ParameterError(f"DesignSpec.linearization must be one of {LINEARIZATIONS}, "
-                                 f"got {self.linearization!r}")
-        try:  # a tuple of floats, so that equal specs hash alike (designs are cached by spec)
-            object.__setattr__(self, "points_deg", tuple(float(p) for p in self.points_deg))
-        except (TypeError, ValueError):
-            raise ParameterError(f"DesignSpec.points_deg must be a sequence of angles in deg, "
-                                 f"got {self.points_deg!r}") from None
-        if not isinstance(self.params, ArmParams):
-            raise ParameterError(f"DesignSpec.params must be an ArmParams, got {type(self.params).__name__}")
-        if self.gamma is not None and not (isinstance(self.gamma, (int, float)) and self.gamma > 1):
-            raise ParameterError(f"DesignSpec.gamma must be a number > 1 (it bounds γ_min >= 1) or None, "
-                                 f"got {self.gamma!r}")
-        if not (isinstance(self.factor, (int, float)) and self.factor > 1):
-            raise ParameterError(f"DesignSpec.factor (γ/γ_min) must be > 1, got {self.factor!r}")
-        if self.outputs not in OUTPUTS:
-            raise ParameterError(f"DesignSpec.outputs must be one of {OUTPUTS}, got {self.outputs!r}")
-        if self.weight not in WEIGHTS:
-            raise ParameterError(f"DesignSpec.weight must be one of {tuple(WEIGHTS)}, got {self.weight!r}")
-        if len(self.points_deg) < 1 or any(np.diff(self.points_deg) <= 0):
-            raise ParameterError(f"DesignSpec.points_deg must be increasing, got {self.points_deg!r}")
-
-
-def paper_spec(**changes) -> DesignSpec:
-    """The paper's design: W_s of Eq. 41 on each input, γ = 4.6, the three design points
-    (outputs tip + joints by default; see README for why)."""
-    return replace(DesignSpec(weight="seed", gamma=PAPER_GAMMA), **changes)
 
 
 class ArmDesign:
