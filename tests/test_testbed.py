@@ -96,10 +96,18 @@ def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
 
 
 def test_user_controller_through_the_cli_render_with_a_plugin(tmp_path):
+    """A plugin's controller rendered through the real command line; a run that needs no
+    design (the rigid reference only) does not load python-control (half of the process's
+    start-up before DesignSpec moved out of the design module)."""
     mod = tmp_path / "my_pd_plugin.py"
-    mod.write_text(textwrap.dedent('''
+    loaded = tmp_path / "loaded.txt"
+    mod.write_text(textwrap.dedent(f'''
+        import atexit, sys
         import numpy as np
         from flexarm_mj import BaseController, register_controller
+
+        atexit.register(lambda: open({str(loaded)!r}, "w").write(" ".join(sorted(
+            m for m in ("control", "slycot", "mujoco", "matplotlib") if m in sys.modules))))
 
         class PD(BaseController):
             def __init__(self, ctx):
@@ -120,6 +128,7 @@ def test_user_controller_through_the_cli_render_with_a_plugin(tmp_path):
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 0 and json.loads(r.stdout)["video"] == str(out)
+    assert loaded.read_text() == "matplotlib mujoco"  # the renderer and the figure writer, no control stack
 
 
 # ------------------------------------------------------------------------- registry
