@@ -441,14 +441,28 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
     """The flexible nominal motion and torques along ``line`` for the arm ``params``
     (``params.n_modes`` modes per link); see the module docstring for the method.
 
+    Computed once per process for equal arguments (the torque limits are checked on each
+    call) and shared, so its arrays are read-only: the nominal a run follows
+    (:func:`flexible_nominal`) is the one a user computed with the same settings.
+
     Raises:
         ParameterError: the motion needs more torque than ``settings.torque_limits``
             (the message names the time and the joint), or the tip has no stable inverse.
         NumericalError: Newton did not converge (the message gives iterations and residual).
     """
-    t_begin = time.perf_counter()
     line = line or TipLine()
     s = settings or InversionSettings()
+    nominal = _inverse(params, line, replace(s, torque_limits=None))
+    if s.torque_limits is not None:
+        nominal = replace(nominal, settings=s)
+        nominal.check_torque_limits(s.torque_limits)
+    return nominal
+
+
+@lru_cache(maxsize=32)
+def _inverse(params: ArmParams, line: TipLine, s: InversionSettings) -> FlexibleNominal:
+    """:func:`stable_inversion` without the torque-limit check, cached."""
+    t_begin = time.perf_counter()
     arm = AssumedModesArm(params)
     ref = ReferenceMotion(params, line)
     window, zmin = _window(params, ref, s)
@@ -499,15 +513,13 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
         stopped = "converged"
     res = float(np.max(np.abs(col.merit(col.residual(Q, tip_full)))))
     qd, qdd, U = col.torques(Q)
-    nominal = FlexibleNominal(params=params, line=line, settings=s, t=t, q=Q, qd=qd, qdd=qdd, u_grid=U,
+    for arr in (t, Q, qd, qdd, U):
+        arr.flags.writeable = False  # shared by every caller with these arguments
+    return FlexibleNominal(params=params, line=line, settings=s, t=t, q=Q, qd=qd, qdd=qdd, u_grid=U,
                            pre_s=n_pre * h, post_s=t[-1] - T, zero_rate=zmin, iterations=it, residual=res, stopped=stopped,
                            start_rate=float(np.max(np.abs(qd[1]))), compute_s=time.perf_counter() - t_begin)
-    if s.torque_limits is not None:
-        nominal.check_torque_limits(s.torque_limits)
-    return nominal
 
 
-@lru_cache(maxsize=32)
 def flexible_nominal(params: ArmParams, line: TipLine, control_dt: float = CONTROL_DT) -> FlexibleNominal:
     """:func:`stable_inversion` with the default settings at this control period (s) and no
     torque-limit check (a run checks its own limits), computed once per process: the
