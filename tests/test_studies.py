@@ -1,5 +1,7 @@
 """Studies: spec validation, Dask vs serial equality (kill and resume: test_store.py)."""
 
+import os
+import textwrap
 
 import pytest
 
@@ -49,14 +51,40 @@ def _stable_part(rows):
     return [{k: v for k, v in r.items() if k not in ("wall_s",)} for r in rows]
 
 
-def test_local_cluster_equals_serial(tmp_path):
-    """The package's own LocalCluster (worker processes, their preload and BLAS pinning):
-    the feed-forward alone, so that the workers' start is what this measures, not designs."""
-    spec = StudySpec.from_dict({**SMALL, "controllers": ["ff"]})
+def test_local_cluster_equals_serial(tmp_path, monkeypatch):
+    """The package's own LocalCluster (worker processes, their preload and BLAS pinning)
+    against serial runs. The runs need no design (a plugin's zero-torque controller), so the
+    workers' start is what this measures; the controller notes what its worker had imported
+    before the run: the preload must have brought in the design stack and MuJoCo (found by
+    the sweep benchmark: with DesignSpec out of the design module, the preload stopped
+    importing python-control, and the first sweep on a started cluster paid for it)."""
+    (tmp_path / "preload_probe.py").write_text(textwrap.dedent(f'''
+        import os, sys
+        import numpy as np
+        from flexarm_mj import BaseController, register_controller
+
+        class Probe(BaseController):
+            def __init__(self, ctx):
+                super().__init__(ctx.control_dt)
+                loaded = " ".join(m for m in ("control", "slycot", "mujoco") if m in sys.modules)
+                with open(os.path.join({str(tmp_path)!r}, f"loaded-{{os.getpid()}}"), "w") as f:
+                    f.write(loaded)
+
+            def __call__(self, t, sensors):
+                return np.zeros(2)
+
+        register_controller("probe", Probe)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    spec = StudySpec.from_dict({**SMALL, "controllers": ["probe"], "plugins": ["preload_probe"]})
     serial = sweep(spec, tmp_path / "serial", workers=1, progress=False, figures=False)
     dask = sweep(spec, tmp_path / "dask", workers=2, progress=False, figures=False)
     assert _stable_part(serial) == _stable_part(dask)
     assert (tmp_path / "dask" / "summary.csv").exists() and (tmp_path / "dask" / "runs.csv").exists()
+    workers = [p for p in tmp_path.glob("loaded-*") if p.name != f"loaded-{os.getpid()}"]
+    assert workers and all(p.read_text() == "control slycot mujoco" for p in workers), \
+        {p.name: p.read_text() for p in workers}
 
 
 def test_failing_run_recorded_not_fatal(tmp_path):

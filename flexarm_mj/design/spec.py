@@ -27,8 +27,10 @@ class DesignSpec:
         outputs: "tip" (the paper's), "joints" or "both" (tip and joint encoders: default,
             see README — with tip only γ_min ≈ 30, far above the paper's 4.6).
         The defaults are this project's robust design; :func:`paper_spec` is the paper's.
-        weight: loop shape: "seed" (the paper's W_s, Eq. 41), "robust" (this project's,
-            :func:`robust_weight`, with output weights) or "none".
+        weight: loop shape (:data:`~flexarm_mj.constants.WEIGHT_NAMES`): "seed" (the
+            paper's W_s, Eq. 41), "robust" (this project's,
+            :func:`~flexarm_mj.design.loopshape.robust_weight`, with output weights), "trim"
+            (:func:`~flexarm_mj.design.loopshape.trim_weight`) or "none".
         points_deg: design points θ2, deg.
         gamma: absolute γ (None: factor·γ_min at each point); the paper's 4.6 with the
             seed weight.
@@ -36,7 +38,8 @@ class DesignSpec:
         line: the reference tip line.
         tip_scale: W2's factor on the tip outputs, 1/m: 1 measures the tip in metres (the
             default), 1000 in millimetres. joint_scale: on the joint outputs, 1/rad (1: rad).
-            Part of W2 (:func:`output_weight`), so of γ_min, the margins and the controllers.
+            Part of W2 (:func:`~flexarm_mj.design.loopshape.output_weight`), so of γ_min,
+            the margins and the controllers.
         linearization: "rest" (the frozen plants at rest at each θ2: the paper's family)
             or "motion" (linearised along the flexible nominal motion of the design model,
             the stable inverse of :mod:`flexarm_mj.model.inversion`, at the time the tip

@@ -205,7 +205,7 @@ def run_job(job: Job) -> dict:
 
 
 #: What a study's Dask worker imports as it starts (``dask worker ADDRESS --preload`` this).
-WORKER_PRELOAD = "flexarm_mj.simulation.runs"
+WORKER_PRELOAD = "flexarm_mj.studies.preload"
 
 
 def _local_cluster(workers: int):
