@@ -3,6 +3,7 @@ against simulation; its split for block-triangular families; and on the arm (a 2
 the recorded bound by default, both schemes' whole bisection heavy)."""
 
 import functools
+import json
 import math
 
 import numpy as np
@@ -214,15 +215,38 @@ def test_arm_certificate_brackets_the_recorded_bound():
 
 
 @pytest.mark.heavy
-def test_arm_certificate_matches_the_recorded_bounds_and_covers_the_default_move():
+def test_arm_certificate_matches_the_recorded_bounds_and_covers_the_default_move(tmp_path):
     from flexarm_mj.analysis.certify import certify_design
     from flexarm_mj.design import DesignSpec
 
-    res = certify_design(DesignSpec(), schemes=("scheduled", "naive"), grid_points=3, method="sdp", nu_max=10.0)
+    res = certify_design(DesignSpec(), schemes=("scheduled", "naive"), grid_points=3, method="sdp", nu_max=10.0,
+                         out=tmp_path)
+    written = _strict_json(tmp_path / "certify.json")  # the estimation-error blocks' inf rates as null
+    assert [r is None for r in written["schemes"]["scheduled"]["block_rates_rad_s"]] == [False, True]
     for scheme, recorded in (("scheduled", 7.81), ("naive", 7.97)):  # the 24-state SDP's, README
         c = res["schemes"][scheme]
         assert c["max_rate_rad_s"] == pytest.approx(recorded, rel=0.02) and c["undecided_rad_s"] == []
         assert c["max_rate_rad_s"] > res["move_rates_rad_s"]["4s"]
+
+
+def _strict_json(path):
+    """Parse a file as JSON proper: NaN and Infinity are not JSON (a JavaScript or jq reader
+    refuses them), so they must not appear."""
+    def refuse(name):
+        raise ValueError(f"{path.name}: {name} is not JSON")
+
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def test_certify_json_is_strict_json(tmp_path):
+    """`flexarm certify --out` wrote certify.json with NaN (the fixed-P method's dense check)
+    and Infinity (a quadratically stable block's rate) until it used the store's sanitiser."""
+    from flexarm_mj.analysis.certify import certify_design
+    from flexarm_mj.design import DesignSpec
+
+    certify_design(DesignSpec(), schemes=("naive",), grid_points=2, method="lyapunov", out=tmp_path)
+    data = _strict_json(tmp_path / "certify.json")
+    assert data["schemes"]["naive"]["dense_check"] is None and data["max_rate_rad_s"]["naive"] > 0
 
 
 def test_arm_lpv_loop_decays_at_the_move_rate_and_at_the_certified_rate():

@@ -169,9 +169,11 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
         from pathlib import Path
 
         from flexarm_mj.output.plots import fig_gain_rates
+        from flexarm_mj.storage import atomic_write_text
+        from flexarm_mj.storage.store import jsonable
 
-        out = Path(out)
-        (out / "certify.json").write_text(json.dumps(res, indent=1, default=float))
+        out = Path(out)  # JSON has no NaN or infinity: null (a quadratically stable block's rate is inf)
+        atomic_write_text(out / "certify.json", json.dumps(jsonable(res), indent=1, allow_nan=False))
         fig_gain_rates(prof, out / "gain_rates.png")
     return res
 
