@@ -18,6 +18,7 @@ from flexarm_mj.constants import CONTROL_DT, FEEDFORWARDS, GAIN_TABLE_POINTS
 from flexarm_mj.controllers.runtime import DiscreteSchedule, FeedbackController, FeedForward
 from flexarm_mj.design.spec import DesignSpec
 from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.trajectory import reference_motion
 from flexarm_mj.registry import ControllerSpec, parse_controller
 from flexarm_mj.scheduling import (
     DesignPoint,
@@ -46,13 +47,6 @@ def arm_design(spec: DesignSpec) -> ArmDesign:
     return ArmDesign(spec)
 
 
-@lru_cache(maxsize=16)
-def _rigid_reference(params, line):
-    from flexarm_mj.model.trajectory import ReferenceMotion
-
-    return ReferenceMotion(params, line)
-
-
 @lru_cache(maxsize=32)
 def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
                     table: int = GAIN_TABLE_POINTS) -> ControllerBank:
@@ -77,8 +71,8 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
 
     if feedforward not in FEEDFORWARDS:
         raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
-    if feedforward == "rigid":  # the design's own reference, without building the design
-        return _rigid_reference(design.params, design.line)
+    if feedforward == "rigid":  # the design's own reference object, without building the design
+        return reference_motion(design.params, design.line)
     from flexarm_mj.model.inversion import flexible_nominal
 
     params = design.params if modes is None else replace(design.params, n_modes=modes)

@@ -15,7 +15,7 @@ from flexarm_mj.design.spec import DesignSpec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.linearize import frozen_matrices, motion_matrices, plant_statespace
-from flexarm_mj.model.trajectory import ReferenceMotion
+from flexarm_mj.model.trajectory import reference_motion
 from flexarm_mj.progress import progress
 from flexarm_mj.robust import NCFSynthesis, gamma_min, ncf_synthesis, shape_plant
 from flexarm_mj.robust.design_points import DesignPointSelection, select_design_points
@@ -119,7 +119,7 @@ class ArmDesign:
     def __init__(self, spec: DesignSpec | None = None):
         self.spec = spec or DesignSpec()
         self.arm = AssumedModesArm(self.spec.params)
-        self.ref = ReferenceMotion(self.spec.params, self.spec.line)
+        self.ref = reference_motion(self.spec.params, self.spec.line)
         self.W1 = weight_ss(self.spec.weight)
         self.W2 = output_weight(self.spec.weight, self.spec.outputs, self.spec.tip_scale, self.spec.joint_scale)
         #: (A_w, B_w, C_w, D_w) of W1 as arrays, for the runtime controller and the certificates.

@@ -7,7 +7,7 @@ from flexarm_mj._lazy import lazy_exports
 _API = {
     "flexarm_mj.model.params": ("ArmParams", "LinkParams", "seed_params", "MAX_MODES"),
     "flexarm_mj.model.arm": ("AssumedModesArm",),
-    "flexarm_mj.model.trajectory": ("ReferenceMotion", "TipLine"),
+    "flexarm_mj.model.trajectory": ("ReferenceMotion", "TipLine", "reference_motion"),
     "flexarm_mj.model.linearize": ("OUTPUTS", "frozen_plant", "frozen_matrices", "crossover_frequency"),
 }
 

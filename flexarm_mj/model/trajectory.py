@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numba import njit
@@ -30,7 +30,8 @@ from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.rigid import RigidArm
 
-__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "DEFAULT_DURATION_S", "SPEED_PROFILES"]
+__all__ = ["TipLine", "inverse_kinematics", "ReferenceMotion", "reference_motion", "DEFAULT_DURATION_S",
+           "SPEED_PROFILES"]
 
 #: Default σ/T of the Gaussian speed profile: ±3σ spans the move.
 DEFAULT_WIDTH = 1.0 / 6.0
@@ -250,6 +251,14 @@ class ReferenceMotion:
         th = inverse_kinematics(p0 + s * d, l1, l2)
         return np.array([th[0], theta2])
 
+
+
+@lru_cache(maxsize=16)
+def reference_motion(params: ArmParams, line: TipLine) -> ReferenceMotion:
+    """The :class:`ReferenceMotion` of an arm and a tip line, built once per process and
+    shared: a design's reference and a run's rigid nominal are the same object, and a run
+    that needs no design gets it without building one."""
+    return ReferenceMotion(params, line)
 
 @njit(cache=True)
 def _profile_scalars(T, sig, c):
