@@ -6,7 +6,8 @@
 Default: `certify_design` for the paper's law and naive interpolation (what `flexarm
 certify` runs: the loop split into the shaped plant's and the estimation error's 12-state
 blocks), each scheme's wall time against the 60 s target and its bound against the one
-the 24-state SDP gave before the split (7.81 and 7.97 rad/s, the same default grid).
+the 24-state SDP gave before the split (7.81 and 7.97 rad/s, the same default grid), and
+one block's solve with Clarabel on every core against the package's one thread.
 --full adds the side-by-side at single rates: the phase-I value s*(ν) and the wall time of
 one 24-state solve against the two 12-state solves at the same rate, below the bound
 (7.5 rad/s) and above it (9 rad/s), for the paper's law; about five minutes, almost all in
@@ -31,21 +32,29 @@ def split_certificates() -> dict:
     return certify_design(DesignSpec(), schemes=tuple(RECORDED), grid_points=3, method="sdp", nu_max=10.0)["schemes"]
 
 
-def side_by_side(rates=(7.5, 9.0)) -> list[tuple]:
-    """(ν, problem, status, s*, wall s) for the whole 24-state loop and its two blocks."""
-    import numpy as np
-
+def _paper_law_loop():
+    """The default design's loop under the paper's law on the default grid: (A(θ) of the
+    whole loop, its separated form, the plant block's size k, grid, α of rate_certificate)."""
     from flexarm_mj.analysis.certify import certify_grid, loop_family, separated_family
     from flexarm_mj.controllers.builtin import controller_bank
     from flexarm_mj.design import DesignSpec
-    from flexarm_mj.robust.lpv import RateLMI, frozen_decay
+    from flexarm_mj.robust.lpv import frozen_decay
 
     bank = controller_bank(DesignSpec())
     grid = certify_grid(bank.design, 3)
     sch = bank.scheduler("scheduled")
     whole = loop_family(bank.design, sch)
     a_sep, k = separated_family(bank.design, sch, grid)
-    alpha = 0.2 * frozen_decay(whole, grid)  # rate_certificate's default decay margin
+    return whole, a_sep, k, grid, 0.2 * frozen_decay(whole, grid)  # rate_certificate's default decay margin
+
+
+def side_by_side(rates=(7.5, 9.0)) -> list[tuple]:
+    """(ν, problem, status, s*, wall s) for the whole 24-state loop and its two blocks."""
+    import numpy as np
+
+    from flexarm_mj.robust.lpv import RateLMI
+
+    whole, a_sep, k, grid, alpha = _paper_law_loop()
     n = whole(grid[0]).shape[0]
     problems = [(f"whole loop ({n} states)", RateLMI(whole, grid, alpha))]
     for label, sl in ((f"plant block ({k})", slice(0, k)), (f"error block ({n - k})", slice(k, n))):
@@ -57,6 +66,22 @@ def side_by_side(rates=(7.5, 9.0)) -> list[tuple]:
             status, s, _ = prob.margin(nu)
             rows.append((nu, label, status, s if s is not None else float(np.nan), time.perf_counter() - t0))
             print(f"  ν = {nu:g}: {label}: {status}, s* = {rows[-1][3]:.3g}, {rows[-1][4]:.1f} s", file=sys.stderr)
+    return rows
+
+
+def threads_side_by_side(nu: float = 7.5) -> list[tuple]:
+    """(threads, status, s*, wall s): the plant block's solve at ν with Clarabel's default
+    (max_threads 0: every core) and with the package's one thread, one after the other."""
+    from flexarm_mj.robust.lpv import RateLMI
+
+    _, a_sep, k, grid, alpha = _paper_law_loop()
+    prob = RateLMI(lambda th: a_sep(th)[:k, :k], grid, alpha)
+    rows = []
+    for threads in (0, 1):
+        prob.threads = threads
+        t0 = time.perf_counter()
+        status, s, _ = prob.margin(nu)
+        rows.append((threads, status, s, time.perf_counter() - t0))
     return rows
 
 
@@ -77,6 +102,11 @@ def main():
         for nu in sorted({r[0] for r in rows}):
             w = [r[4] for r in rows if r[0] == nu]
             lines.append(f"| {nu:g} rad/s | ratio: whole ÷ both blocks | | | {w[0] / sum(w[1:]):.3g} |")
+    threads = threads_side_by_side()
+    out["threads"] = [dict(zip(("threads", "status", "s", "wall_s"), r)) for r in threads]
+    (_, st0, s0, w0), (_, st1, s1, w1) = threads
+    lines += ["", f"One plant-block solve at 7.5 rad/s: Clarabel on every core {w0:.2f} s ({st0}, s* = {s0:.4g}), "
+                  f"on one thread (the package's) {w1:.2f} s ({st1}, s* = {s1:.4g}): ratio {w0 / w1:.2f}."]
     if "--json" in sys.argv:
         import json
 

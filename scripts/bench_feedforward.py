@@ -16,10 +16,10 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _bench import timeit, update_readme  # noqa: E402
+from _bench import update_readme  # noqa: E402
 
 from flexarm_mj.design import ArmDesign, DesignSpec  # noqa: E402
-from flexarm_mj.model.inversion import InversionSettings, stable_inversion  # noqa: E402
+from flexarm_mj.model.inversion import InversionSettings, clear_inverse_cache, stable_inversion  # noqa: E402
 from flexarm_mj.model.params import seed_params  # noqa: E402
 from flexarm_mj.model.trajectory import TipLine  # noqa: E402
 from flexarm_mj.robust import gamma_min  # noqa: E402
@@ -202,18 +202,27 @@ def rounding_sensitivity(eps: float = 1e-15) -> dict:
     return out
 
 
+def inverse_time(params, line, settings, repeat: int = 3):
+    """(best wall time s, the nominals): ``repeat`` inverses each computed afresh (the
+    package caches them per process: a second call would time the cache)."""
+    best, nominals = math.inf, []
+    for _ in range(repeat):
+        clear_inverse_cache()
+        t = time.perf_counter()
+        nominals.append(stable_inversion(params, line, settings))
+        best = min(best, time.perf_counter() - t)
+    return best, nominals
+
+
 def main():
     t0 = time.perf_counter()
     out = {"inverse_time_s": {}, "runs": {}}
     free = InversionSettings(torque_limits=None)
     for modes in (1, 2):
-        out["inverse_time_s"][modes] = timeit(lambda m=modes: stable_inversion(seed_params(m), TipLine(), free),
-                                              repeat=3)
-    out["inverse_time_s"]["linear"] = timeit(
-        lambda: stable_inversion(seed_params(), TipLine(), replace(free, method="linear")), repeat=3)
+        out["inverse_time_s"][modes] = inverse_time(seed_params(modes), TipLine(), free)[0]
+    out["inverse_time_s"]["linear"] = inverse_time(seed_params(), TipLine(), replace(free, method="linear"))[0]
     nonlin = replace(free, control_dt=5e-3, substeps=1, method="nonlinear")
-    out["inverse_time_s"]["nonlinear_12s"] = timeit(
-        lambda: stable_inversion(seed_params(), TipLine(duration=12.0), nonlin), repeat=2)
+    out["inverse_time_s"]["nonlinear_12s"] = inverse_time(seed_params(), TipLine(duration=12.0), nonlin, repeat=2)[0]
 
     runs = {}
     for T in (2.0, 4.0, 8.0):

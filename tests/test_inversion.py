@@ -335,3 +335,20 @@ def test_decoupling_matrix_tends_to_singular_as_modes_are_added():
         q[1] = math.radians(-65.0)
         sv.append(np.linalg.svd(arm.tip_jacobian(q) @ np.linalg.solve(arm.mass_matrix(q), arm.B))[1][-1])
     assert all(b < 0.2 * a for a, b in zip(sv, sv[1:])) and sv[-1] < 1e-5 < sv[0]  # 8.2e-3 ... 1.3e-6
+
+
+def test_the_feedforward_benchmark_times_computed_inverses_not_the_cache():
+    """Found regenerating the README: once inverses were cached per process, the benchmark's
+    best-of-3 timed the cache (0.00 s for the 4 s inverse). Its timing now computes afresh:
+    every repeat returns a new nominal, with its own compute time."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "bench_feedforward.py"
+    spec = importlib.util.spec_from_file_location("bench_feedforward", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    settings = InversionSettings(torque_limits=None, method="linear")
+    stable_inversion(seed_params(), TipLine(), settings)  # in the cache before the benchmark
+    best, nominals = bench.inverse_time(seed_params(), TipLine(), settings, repeat=2)
+    assert len({id(n) for n in nominals}) == 2 and best >= 0.5 * min(n.compute_s for n in nominals) > 0

@@ -171,6 +171,7 @@ class AssumedModesArm:
         sym = lambda a, b: np.outer(a, b) + np.outer(b, a)  # noqa: E731
         self._B = np.array([np.outer(e0, e0), sym(e0, ew), sym(e0, ry), sym(uy, ew), sym(uy, ry), np.outer(ew, ew)])
         self._Bflat = self._B.reshape(6, -1)
+        self._Bstack = self._B.reshape(6 * nq, nq)  # rows (k, i): B_k q = (Bstack q) reshaped (6, nq)
         doff = -(m2.rho * m2.int_phi + p.payload_mass * m2.tip)
         m12 = p.elbow_mass + m2.rho * m2.length + p.payload_mass
         vec = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
@@ -223,10 +224,16 @@ class AssumedModesArm:
         residual of the unactuated (flexible) equations in the others."""
         f, df = self._f_batch(q)
         nb, nq = q.shape
-        M = self._M0 + (f @ self._Bflat).reshape(nb, nq, nq)
-        Bq = np.einsum("kij,bj->bki", self._B, qd)  # (B, 6, nq)
-        C = (np.einsum("bj,bjk,bki->bi", qd, df, Bq) - 0.5 * np.einsum("bjk,bk->bj", df, np.einsum("bki,bi->bk", Bq, qd)))
-        return np.einsum("bij,bj->bi", M, qdd) + C + qd @ self.D.T + q @ self.K.T
+        # With M = M0 + Σ_k f_k B_k: M q̈ = M0 q̈ + Σ_k f_k B_k q̈ and C = Ṁ q̇ − ½ ∂(q̇ᵀMq̇)/∂q
+        # = Σ_k ḟ_k B_k q̇ − ½ Σ_k ∇f_k (q̇ᵀ B_k q̇), ḟ_k = q̇·∇f_k: stacked matrix products
+        # (half the time of the equivalent three-operand einsums, a third with complex q).
+        Bqd = (qd @ self._Bstack.T).reshape(nb, 6, nq)  # B_k q̇
+        Bqdd = (qdd @ self._Bstack.T).reshape(nb, 6, nq)  # B_k q̈
+        fdot = (qd[:, None, :] @ df)[:, 0]  # (B, 6)
+        quad = (Bqd @ qd[:, :, None])[:, :, 0]  # q̇ᵀ B_k q̇, (B, 6)
+        C = (fdot[:, None, :] @ Bqd)[:, 0] - 0.5 * (df @ quad[:, :, None])[:, :, 0]
+        Mqdd = qdd @ self._M0.T + (f[:, None, :] @ Bqdd)[:, 0]
+        return Mqdd + C + qd @ self.D.T + q @ self.K.T
 
     def tip_positions(self, q):
         """Tip of link 2 for a batch q (B, nq), real or complex: (B, 2), m (the formula of

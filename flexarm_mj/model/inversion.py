@@ -93,7 +93,8 @@ from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
 
-__all__ = ["InversionSettings", "FlexibleNominal", "stable_inversion", "flexible_nominal", "zero_dynamics_rates"]
+__all__ = ["InversionSettings", "FlexibleNominal", "stable_inversion", "flexible_nominal", "zero_dynamics_rates",
+           "clear_inverse_cache"]
 
 _CS = 1e-30  # complex step
 #: "iterative": Bayo's fixed-Jacobian iteration on the full model; "linear": one step of it,
@@ -457,6 +458,12 @@ def stable_inversion(params: ArmParams, line: TipLine | None = None,
         nominal = replace(nominal, settings=s)
         nominal.check_torque_limits(s.torque_limits)
     return nominal
+
+
+def clear_inverse_cache() -> None:
+    """Forget the inverses computed so far in this process: the next :func:`stable_inversion`
+    computes afresh (what a benchmark of its time needs)."""
+    _inverse.cache_clear()
 
 
 @lru_cache(maxsize=32)

@@ -207,7 +207,9 @@ def crossover_frequency(P, input_index: int | None = None, w=None) -> float:
             return float(np.linalg.norm(G[:, input_index]))
         return float(np.linalg.norm(G, 2))
 
-    g = np.array([gain(x) for x in w])
+    G = np.asarray(P(1j * w)).reshape(-1, P.ninputs, w.size)  # one frequency response for the grid
+    g = np.linalg.norm(G[:, input_index], axis=0) if input_index is not None else \
+        np.linalg.norm(G.transpose(2, 0, 1), 2, axis=(1, 2))
     idx = np.where((g[:-1] >= 1.0) & (g[1:] < 1.0))[0]
     if idx.size == 0:
         return float("nan")

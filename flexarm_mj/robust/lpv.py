@@ -218,6 +218,10 @@ class RateLMI:
     """
 
     solver = "CLARABEL"
+    #: Clarabel's threads (its max_threads; 0: every core). One: on the arm's 12-state blocks
+    #: every core factorises no faster (scripts/bench_certify.py times both), and a second
+    #: process (a sweep's worker, a test worker) keeps its core.
+    threads = 1
 
     def __init__(self, a_of_theta, grid, alpha: float, constant: bool = False, periodic: bool = False):
         import scipy.sparse as sp
@@ -292,6 +296,7 @@ class RateLMI:
 
         settings = clarabel.DefaultSettings()
         settings.verbose = False
+        settings.max_threads = self.threads
         cones = [clarabel.ZeroConeT(1)] + [clarabel.PSDTriangleConeT(self._n)] * self._cones
         A = self._A0 if self.constant else (self._A0 + float(nu) * self._A1).tocsc()
         # A failed solve comes back as a status (NumericalError, InsufficientProgress, ...),
