@@ -7,7 +7,8 @@ Default: `certify_design` for the paper's law and naive interpolation (what `fle
 certify` runs: the loop split into the shaped plant's and the estimation error's 12-state
 blocks), each scheme's wall time against the 60 s target and its bound against the one
 the 24-state SDP gave before the split (7.81 and 7.97 rad/s, the same default grid), and
-one block's solve with Clarabel on every core against the package's one thread.
+one block's solve with Clarabel on every core against one thread (--full: the whole loop's
+too).
 --full adds the side-by-side at single rates: the phase-I value s*(ν) and the wall time of
 one 24-state solve against the two 12-state solves at the same rate, below the bound
 (7.5 rad/s) and above it (9 rad/s), for the paper's law; about five minutes, almost all in
@@ -69,23 +70,30 @@ def side_by_side(rates=(7.5, 9.0)) -> list[tuple]:
     return rows
 
 
-def threads_side_by_side(nu: float = 7.5) -> list[tuple]:
-    """(threads, status, s*, wall s): the plant block's solve at ν with Clarabel's default
-    (max_threads 0: every core) and with the package's one thread, one after the other."""
+def threads_side_by_side(nu: float = 7.5, whole: bool = False) -> list[tuple]:
+    """(problem, states, threads, status, s*, wall s): the plant block's solve at ν (and, ``whole``,
+    the whole 24-state loop's) with Clarabel on every core (max_threads 0) and on one
+    thread, one after the other: what RateLMI.threads' default chooses from."""
     from flexarm_mj.robust.lpv import RateLMI
 
-    _, a_sep, k, grid, alpha = _paper_law_loop()
-    prob = RateLMI(lambda th: a_sep(th)[:k, :k], grid, alpha)
+    loop, a_sep, k, grid, alpha = _paper_law_loop()
+    problems = [("plant block", k, RateLMI(lambda th: a_sep(th)[:k, :k], grid, alpha))]
+    if whole:
+        problems.append(("whole loop", loop(grid[0]).shape[0], RateLMI(loop, grid, alpha)))
     rows = []
-    for threads in (0, 1):
-        prob.threads = threads
-        t0 = time.perf_counter()
-        status, s, _ = prob.margin(nu)
-        rows.append((threads, status, s, time.perf_counter() - t0))
+    for label, n, prob in problems:
+        for threads in (0, 1):
+            prob.threads = threads
+            t0 = time.perf_counter()
+            status, s, _ = prob.margin(nu)
+            rows.append((f"{label} ({n} states)", n, threads, status, s, time.perf_counter() - t0))
+            print(f"  {rows[-1][0]}, threads {threads}: {status}, {rows[-1][-1]:.1f} s", file=sys.stderr)
     return rows
 
 
 def main():
+    from flexarm_mj.robust.lpv import RateLMI
+
     certs = split_certificates()
     lines = ["| scheme | certified rate | 24-state SDP (before) | wall ÷ 60 s | SDP solves (blocks) | undecided |",
              "|---|---|---|---|---|---|"]
@@ -102,11 +110,14 @@ def main():
         for nu in sorted({r[0] for r in rows}):
             w = [r[4] for r in rows if r[0] == nu]
             lines.append(f"| {nu:g} rad/s | ratio: whole ÷ both blocks | | | {w[0] / sum(w[1:]):.3g} |")
-    threads = threads_side_by_side()
-    out["threads"] = [dict(zip(("threads", "status", "s", "wall_s"), r)) for r in threads]
-    (_, st0, s0, w0), (_, st1, s1, w1) = threads
-    lines += ["", f"One plant-block solve at 7.5 rad/s: Clarabel on every core {w0:.2f} s ({st0}, s* = {s0:.4g}), "
-                  f"on one thread (the package's) {w1:.2f} s ({st1}, s* = {s1:.4g}): ratio {w0 / w1:.2f}."]
+    threads = threads_side_by_side(whole="--full" in sys.argv)
+    out["threads"] = [dict(zip(("problem", "states", "threads", "status", "s", "wall_s"), r)) for r in threads]
+    lines += ["", "| one solve at 7.5 rad/s | Clarabel on every core | on one thread | ratio | the package's default |",
+              "|---|---|---|---|---|"]
+    for (label, n, _, st0, s0, w0), (*_, st1, s1, w1) in zip(threads[::2], threads[1::2]):
+        default = "one thread" if n <= RateLMI.SERIAL_STATES else "every core"
+        lines.append(f"| {label} | {w0:.2f} s ({st0}, s* = {s0:.4g}) | {w1:.2f} s ({st1}, s* = {s1:.4g}) | "
+                     f"{w0 / w1:.2f} | {default} |")
     if "--json" in sys.argv:
         import json
 

@@ -10,3 +10,10 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def pytest_collection_modifyitems(items):
+    """Tests marked ``long`` (a couple of seconds or more each) go first: the two workers
+    then finish within a short test of each other instead of one waiting out the other's
+    last long test (about a second of the suite, measured)."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)

@@ -43,6 +43,7 @@ def rotating_certificate():
 
 
 @pytest.mark.xdist_group("rotating")  # with the split test: one worker computes the certificate once
+@pytest.mark.long
 def test_certificate_below_the_destabilizing_rate_and_checked_in_simulation():
     cert = rotating_certificate()
     assert not cert.quadratic
@@ -197,6 +198,7 @@ def test_arm_loops_separate_into_plant_and_estimation_error_for_the_scheduled_la
     assert separated_family(bank.design, sch, grid) is None
 
 
+@pytest.mark.long
 def test_arm_certificate_brackets_the_recorded_bound():
     """The default design's scheduled loop: certified at 2 % under the bound recorded by the
     24-state SDP before the split (7.8125 rad/s, `flexarm certify --grid 3`, README), not at
@@ -238,6 +240,7 @@ def _strict_json(path):
     return json.loads(path.read_text(), parse_constant=refuse)
 
 
+@pytest.mark.long
 def test_certify_json_is_strict_json(tmp_path):
     """`flexarm certify --out` wrote certify.json with NaN (the fixed-P method's dense check)
     and Infinity (a quadratically stable block's rate) until it used the store's sanitiser."""
@@ -249,6 +252,7 @@ def test_certify_json_is_strict_json(tmp_path):
     assert data["schemes"]["naive"]["dense_check"] is None and data["max_rate_rad_s"]["naive"] > 0
 
 
+@pytest.mark.long
 def test_arm_lpv_loop_decays_at_the_move_rate_and_at_the_certified_rate():
     """The default design's scheduled loop as an LPV system, θ2 swept back and forth: at the
     4 s move's peak rate (0.68 rad/s) and at 7.8 rad/s, just under the SDP certificate

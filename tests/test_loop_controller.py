@@ -1,13 +1,14 @@
 """Fixed-rate loop, runtime controller and the closed-loop runs on the design model."""
 
+import functools
 import math
 
 import numpy as np
 import pytest
 
-from flexarm_mj.controllers import ControllerBank
+from flexarm_mj.controllers.builtin import controller_bank
 from flexarm_mj.controllers.runtime import DiscreteSchedule, controller_state_space, discrete_frozen_radius, zoh
-from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
+from flexarm_mj.design import DesignSpec, paper_spec
 from flexarm_mj.model.trajectory import TipLine
 from flexarm_mj.plants.analytic import AnalyticPlant
 from flexarm_mj.plants.base import substeps
@@ -18,14 +19,15 @@ from flexarm_mj.simulation.runs import RunSpec, simulate
 
 @pytest.fixture(scope="module")
 def bank():
-    """The paper's design (W_s, γ = 4.6)."""
-    return ControllerBank(ArmDesign(paper_spec()))
+    """The paper's design (W_s, γ = 4.6): the process's shared bank, as runs use it."""
+    return controller_bank(paper_spec())
 
 
-@pytest.fixture(scope="module")
-def robust_bank():
-    """This project's default design (robust loop shape)."""
-    return ControllerBank(ArmDesign(DesignSpec()))
+@functools.cache
+def _metrics(spec: RunSpec) -> dict:
+    """A run's metrics, once per worker for equal specs (two tests read MuJoCo's scheduled run,
+    kept on one worker by their xdist group)."""
+    return simulate(spec).metrics()
 
 
 def test_substeps_refuse_non_integer_ratio():
@@ -143,9 +145,10 @@ def test_loop_with_trivial_controller_runs_on_analytic_plant():
     assert r.t.size == 201 and r.stable
 
 
-@pytest.mark.parametrize("plant", ["model8", "model12", "mujoco"])
-def test_robust_scheduled_stable_and_beats_feedforward(robust_bank, plant):
-    fb = simulate(RunSpec(plant=plant, controller="scheduled")).metrics()
+@pytest.mark.parametrize("plant", ["model8", "model12",
+                                   pytest.param("mujoco", marks=pytest.mark.xdist_group("mujoco-scheduled"))])
+def test_robust_scheduled_stable_and_beats_feedforward(plant):
+    fb = _metrics(RunSpec(plant=plant, controller="scheduled"))
     ff = simulate(RunSpec(plant=plant, controller="ff")).metrics()
     assert fb["stable"] and fb["saturated_fraction"] == 0.0
     # Measured (README): 3.98 / 4.49 / 4.78 cm against 5.19 / 5.44 / 5.91 cm.
@@ -153,7 +156,8 @@ def test_robust_scheduled_stable_and_beats_feedforward(robust_bank, plant):
 
 
 # ------------------------------------------------------------ speed-ups leave results alone
-@pytest.mark.parametrize("key", ["robust/mujoco/scheduled", "robust/model12/naive+flexible", "paper/model8/scheduled"])
+@pytest.mark.parametrize("key", [pytest.param("robust/mujoco/scheduled", marks=pytest.mark.xdist_group("mujoco-scheduled")),
+                                 "robust/model12/naive+flexible", "paper/model8/scheduled"])
 def test_runs_agree_with_the_recorded_reproduce_numbers(key):
     """The tick's speed-ups (packed gain table, preallocated logs, cheaper checks) keep the
     arithmetic: tip errors equal those of scripts/readme/reproduce.json to 1e-9 relative.
@@ -167,15 +171,12 @@ def test_runs_agree_with_the_recorded_reproduce_numbers(key):
     import json
     from pathlib import Path
 
-    from flexarm_mj.design import DesignSpec, paper_spec
-    from flexarm_mj.simulation.runs import RunSpec, simulate
-
     rec = json.loads((Path(__file__).resolve().parents[1] / "scripts" / "readme" / "reproduce.json").read_text())
     design, plant, label = key.split("/")
     ctrl, _, ff = label.partition("+")
     spec = RunSpec(plant=plant, controller=ctrl, design=DesignSpec() if design == "robust" else paper_spec(),
                    feedforward=ff or "rigid")
-    got = simulate(spec).metrics()["rms_tip_error_m"]
+    got = _metrics(spec)["rms_tip_error_m"]
     want = rec["runs"][key]["rms_tip_error_m"]
     assert abs(got / want - 1) < 1e-9
 

@@ -101,6 +101,7 @@ def test_a_diverged_panel_is_labelled():
     assert ((top[..., 0] > 150) & (top[..., 1] < 80) & (top[..., 2] < 80)).sum() > 10  # red text
 
 
+@pytest.mark.long
 def test_mediapy_reads_what_the_package_writes(tmp_path, run):
     from flexarm_mj.output.render import write_video
 

@@ -137,10 +137,10 @@ def test_gain_table_error_is_small_and_reported():
 # ------------------------------------------------------------------ on the arm
 @pytest.fixture(scope="module")
 def bank():
-    from flexarm_mj.controllers import ControllerBank
-    from flexarm_mj.design import ArmDesign, paper_spec
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.design import paper_spec
 
-    return ControllerBank(ArmDesign(paper_spec()))
+    return controller_bank(paper_spec())
 
 
 def test_paper_law_frozen_stable_on_arm(bank):
@@ -173,26 +173,27 @@ def test_intermediate_margins_measured_for_every_scheme(bank):
 
 
 def test_robust_design_keeps_margin_between_design_points():
-    from flexarm_mj.controllers import ControllerBank
-    from flexarm_mj.design import ArmDesign, DesignSpec
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.design import DesignSpec
 
-    bank = ControllerBank(ArmDesign(DesignSpec()))
+    bank = controller_bank(DesignSpec())
     grid = np.radians(np.linspace(-90, -65, 11))
     rep = frozen_stability_report(bank.scheduler("scheduled"), grid)
     # Measured: min 0.15 between −90° and −65° against 1/γ ≈ 0.17 at the design points.
     assert rep.stable and rep.margin.min() > 0.5 * rep.margin[0]
 
 
+@pytest.mark.long
 def test_default_law_gains_continuous_with_bounded_rate():
     """The default (robust) design's scheduled gains along θ2: continuous, with a bounded
     rate. Measured by differences on grids of 271, 1081 and 4321 points: ‖dF/dθ2‖ ≤ 2.33 /rad
     and ‖dL/dθ2‖ → 895, 1050, 1108 /rad, converging to the one-sided derivative at −90°
     (≈ 1130 /rad, under 10 % of ‖L‖ per radian); the test states 1400 /rad."""
     from flexarm_mj.analysis.certify import schedule_profile
-    from flexarm_mj.controllers import ControllerBank
-    from flexarm_mj.design import ArmDesign, DesignSpec
+    from flexarm_mj.controllers.builtin import controller_bank
+    from flexarm_mj.design import DesignSpec
 
-    bank = ControllerBank(ArmDesign(DesignSpec()))
+    bank = controller_bank(DesignSpec())
     lo, hi = bank.design.ref.theta2_range
     prof = schedule_profile(bank, np.linspace(lo, hi, 1081))["scheduled"]
     fine = schedule_profile(bank, np.linspace(lo, hi, 4321))["scheduled"]

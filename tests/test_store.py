@@ -131,6 +131,7 @@ def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp
     assert len(rows) == 2
 
 
+@pytest.mark.long
 def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
     """Two real `flexarm sweep` processes on one folder. The first has committed a run and
     is held inside its second (a plugin controller waits for a file) while the second

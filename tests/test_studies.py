@@ -51,6 +51,7 @@ def _stable_part(rows):
     return [{k: v for k, v in r.items() if k not in ("wall_s",)} for r in rows]
 
 
+@pytest.mark.long
 def test_local_cluster_equals_serial(tmp_path, monkeypatch):
     """The package's own LocalCluster (worker processes, their preload and BLAS pinning)
     against serial runs. The runs need no design (a plugin's zero-torque controller), so the

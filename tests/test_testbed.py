@@ -95,6 +95,7 @@ def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
     assert f"model8,{pd}," in csv and "model8,ff," in csv
 
 
+@pytest.mark.long
 def test_user_controller_through_the_cli_render_with_a_plugin(tmp_path):
     """A plugin's controller rendered through the real command line; a run that needs no
     design (the rigid reference only) does not load python-control (half of the process's
@@ -197,6 +198,7 @@ def test_protocol_violations_are_refused_before_work():
         run_loop(plant, lambda t, s: np.zeros(2), 0.1)
 
 
+@pytest.mark.long
 def test_exact_gains_track_the_default_move_to_its_end():
     exact = simulate(RunSpec(plant="model8", controller="scheduled", table=0))
     tab = simulate(RunSpec(plant="model8", controller="scheduled"))
@@ -375,6 +377,7 @@ def test_public_api_is_documented():
     assert not missing, missing
 
 
+@pytest.mark.long
 def test_readme_python_snippets_run(tmp_path, monkeypatch):
     """The README's "Use it from Python" section, executed as written."""
     text = (ROOT / "README.md").read_text()
@@ -397,6 +400,7 @@ def test_package_models_equal_the_repository_models():
         assert (ROOT / "flexarm_mj" / "models" / name).read_text() == (ROOT / "models" / name).read_text()
 
 
+@pytest.mark.long
 def test_wheel_ships_the_models(tmp_path):
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
                         str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=300)

@@ -218,10 +218,13 @@ class RateLMI:
     """
 
     solver = "CLARABEL"
-    #: Clarabel's threads (its max_threads; 0: every core). One: on the arm's 12-state blocks
-    #: every core factorises no faster (scripts/bench_certify.py times both), and a second
-    #: process (a sweep's worker, a test worker) keeps its core.
-    threads = 1
+    #: Clarabel's threads (its max_threads; 0: every core). None: one thread for families of
+    #: up to SERIAL_STATES states, every core above. Measured side by side by
+    #: scripts/bench_certify.py: on the arm's 12-state blocks every core factorises no faster
+    #: (and a second process, a sweep's or a test's worker, keeps its core); on the whole
+    #: 24-state loop every core is faster.
+    threads: int | None = None
+    SERIAL_STATES = 12
 
     def __init__(self, a_of_theta, grid, alpha: float, constant: bool = False, periodic: bool = False):
         import scipy.sparse as sp
@@ -296,7 +299,7 @@ class RateLMI:
 
         settings = clarabel.DefaultSettings()
         settings.verbose = False
-        settings.max_threads = self.threads
+        settings.max_threads = self.threads if self.threads is not None else (1 if self._n <= self.SERIAL_STATES else 0)
         cones = [clarabel.ZeroConeT(1)] + [clarabel.PSDTriangleConeT(self._n)] * self._cones
         A = self._A0 if self.constant else (self._A0 + float(nu) * self._A1).tocsc()
         # A failed solve comes back as a status (NumericalError, InsufficientProgress, ...),
