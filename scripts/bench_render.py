@@ -36,14 +36,19 @@ def raw_fps(size=(640, 480), n: int = 20) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def project_and_raw(size=(640, 480)):
+def project_and_raw(size=(640, 480), repeats: int = 3):
     """(run, frames, render time s, raw fps): the project's frames of the feed-forward run on
-    MuJoCo at 30 fps, and MuJoCo's raw Renderer on the same scene, measured side by side."""
+    MuJoCo at 30 fps, and MuJoCo's raw Renderer on the same scene for as many frames,
+    measured side by side, alternately, ``repeats`` times; the best of each (a single short
+    burst of the raw renderer varied by ±5 % from run to run)."""
     r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
-    raw = raw_fps(size)
-    t0 = time.perf_counter()
-    frames = render_frames(r, fps=30, size=size)
-    return r, frames, time.perf_counter() - t0, raw
+    best_t, best_raw, frames = float("inf"), 0.0, []
+    for _ in range(repeats):
+        best_raw = max(best_raw, raw_fps(size, n=max(len(frames), 20)))
+        t0 = time.perf_counter()
+        frames = render_frames(r, fps=30, size=size)
+        best_t = min(best_t, time.perf_counter() - t0)
+    return r, frames, best_t, best_raw
 
 
 def main():

@@ -125,13 +125,14 @@ def _caption(frame: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
     """A caption bar on top (text height ≈ 1/26 of the frame height, at least 8 px), one
     (text, rgb) per line, and a legend of the overlays at the bottom left. The bar with its
     first line and the legend are drawn once per video (:func:`_static_overlay`); each frame
-    copies them and draws only its other lines, on the bar alone."""
+    copies them and draws only its other lines, on the bar alone. Draws on ``frame`` itself
+    (the renderer's new array) and returns it."""
     from PIL import Image, ImageDraw
 
     h, w = frame.shape[:2]
     px, pad = _caption_layout(h)
     (bar, bar_px), (legend, legend_px) = _static_overlay(w, h, tuple(lines[0]), len(lines))
-    out = frame.copy()
+    out = frame
     out[legend] = legend_px
     strip = Image.fromarray(bar_px)
     d = ImageDraw.Draw(strip)
@@ -227,7 +228,7 @@ class _Scene:
             tip = e + self.l2 * np.array([np.cos(t1 + t2), np.sin(t1 + t2)])
             _add_polyline(sc, np.array([[0.0, 0.0, -0.01], [*e, -0.01], [*tip, -0.01]]), self.trace_px,
                           GHOST_RGBA, line=True)
-        return self.renderer.render().copy()
+        return self.renderer.render()  # a new array each call (MuJoCo's Renderer): no copy needed
 
 
 @functools.lru_cache(maxsize=4)
