@@ -82,3 +82,17 @@ def test_crossover_calibration_near_one():
     arm = AssumedModesArm(seed_params())
     wc = crossover_frequency(frozen_plant(arm, math.radians(-65)), input_index=0)
     assert 0.7 < wc < 1.4
+
+
+def test_crossover_of_first_order_lags_is_analytic():
+    """|k/(jω + 1)| = 1 at ω = √(k² − 1): one column of a diagonal pair of lags, and the
+    largest singular value over both inputs (the larger gain's crossover)."""
+    import control
+
+    from flexarm_mj.model.linearize import crossover_frequency
+
+    P = control.ss(-np.eye(2), np.eye(2), np.diag([3.0, 5.0]), np.zeros((2, 2)))
+    assert crossover_frequency(P, input_index=0) == pytest.approx(math.sqrt(8.0), rel=1e-9)
+    assert crossover_frequency(P) == pytest.approx(math.sqrt(24.0), rel=1e-9)
+    siso = control.ss([[-1.0]], [[1.0]], [[2.0]], [[0.0]])
+    assert crossover_frequency(siso) == pytest.approx(math.sqrt(3.0), rel=1e-9)
