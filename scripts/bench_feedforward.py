@@ -83,9 +83,35 @@ def decoupling_along(nom) -> dict:
         q[1] = math.radians(-65.0)
         sv.append(float(np.linalg.svd(a.tip_jacobian(q) @ np.linalg.solve(a.mass_matrix(q), a.B))[1][-1]))
     return {"at_rest": float(det[0]), "min": float(det.min()), "max": float(det.max()), "smallest_sv_by_modes": sv,
+            "smallest_sv_mujoco_by_segments": chain_decoupling_sv(nom.params),
             "first_sign_change_s": float(nom.t[i]) if i is not None else float("nan"),
             "deflection_at_change_m": float(abs(nom.q[i, arm.i_eta1] @ arm.modes[0].tip)) if i is not None
             else float("nan")}
+
+
+def chain_decoupling_sv(params, segments=(2, 5, 10, 20), theta2_deg: float = -65.0) -> dict:
+    """Smallest singular value of MuJoCo's J M⁻¹ B (tip acceleration per joint torque) at rest
+    at θ2, for hinge chains of ``segments`` bodies per link: the evaluation plant's own
+    decoupling matrix, beside the assumed-modes one."""
+    import mujoco
+    import numpy as np
+
+    from flexarm_mj.plants.mjcf import build_model
+
+    out = {}
+    for n in segments:
+        m = build_model(params, segments=n)
+        d = mujoco.MjData(m)
+        d.qpos[m.joint("theta2").qposadr[0]] = math.radians(theta2_deg)
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        J = np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, J, None, m.site("tip").id)
+        B = np.zeros((m.nv, 2))
+        B[m.joint("theta1").dofadr[0], 0] = B[m.joint("theta2").dofadr[0], 1] = 1.0
+        out[n] = float(np.linalg.svd(J[:2] @ np.linalg.solve(M, B))[1][-1])
+    return out
 
 
 def elbow_split(modes=None, settle: float = 1.0) -> tuple[float, float, float]:
@@ -315,7 +341,11 @@ def main():
               f"{100 * sing['deflection_at_change_m']:.1f} cm, so the exact nonlinear inverse does not exist there. "
               "Its smallest singular value at rest with 1, 2, 3, 4 modes per link: "
               + ", ".join(f"{v:.1e}" for v in sing["smallest_sv_by_modes"])
-              + ": it vanishes as the model approaches the continuous beams."]
+              + ": it vanishes as the model approaches the continuous beams. MuJoCo's hinge chain, the evaluation "
+              "plant, at " + ", ".join(map(str, sing["smallest_sv_mujoco_by_segments"])) + " segments per link: "
+              + ", ".join(f"{v:.1e}" for v in sing["smallest_sv_mujoco_by_segments"].values())
+              + " (at N = 10, the default, rounding level): its tip too has no instantaneous response to the torques "
+              "in one direction, so an exact tip inverse of the evaluation plant itself would be singular as well."]
     lines += ["", f"Inverse of the 4 s move: `{nom4.settings.method}` method, {nom4.iterations} steps ({nom4.stopped}: "
               f"largest residual {nom4.residual:.1e}), windows {nom4.pre_s:.3f} / {nom4.post_s:.3f} s, peak torque "
               f"{max(nom4.summary()['peak_torque_Nm']):.2f} N m (rigid: 0.60 N m); one step (`linear`): "

@@ -337,10 +337,8 @@ def test_decoupling_matrix_tends_to_singular_as_modes_are_added():
     assert all(b < 0.2 * a for a, b in zip(sv, sv[1:])) and sv[-1] < 1e-5 < sv[0]  # 8.2e-3 ... 1.3e-6
 
 
-def test_the_feedforward_benchmark_times_computed_inverses_not_the_cache():
-    """Found regenerating the README: once inverses were cached per process, the benchmark's
-    best-of-3 timed the cache (0.00 s for the 4 s inverse). Its timing now computes afresh:
-    every repeat returns a new nominal, with its own compute time."""
+def _feedforward_benchmark():
+    """scripts/bench_feedforward.py as a module (what the README's flexible-ff blocks come from)."""
     import importlib.util
     from pathlib import Path
 
@@ -348,7 +346,24 @@ def test_the_feedforward_benchmark_times_computed_inverses_not_the_cache():
     spec = importlib.util.spec_from_file_location("bench_feedforward", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
+    return bench
+
+
+def test_the_feedforward_benchmark_times_computed_inverses_not_the_cache():
+    """Found regenerating the README: once inverses were cached per process, the benchmark's
+    best-of-3 timed the cache (0.00 s for the 4 s inverse). Its timing now computes afresh:
+    every repeat returns a new nominal, with its own compute time."""
+    bench = _feedforward_benchmark()
     settings = InversionSettings(torque_limits=None, method="linear")
     stable_inversion(seed_params(), TipLine(), settings)  # in the cache before the benchmark
     best, nominals = bench.inverse_time(seed_params(), TipLine(), settings, repeat=2)
     assert len({id(n) for n in nominals}) == 2 and best >= 0.5 * min(n.compute_s for n in nominals) > 0
+
+
+def test_the_mujoco_chains_decoupling_matrix_is_singular_like_the_continuous_beams():
+    """README ("What stops it"): MuJoCo's hinge chain, like the assumed-modes model as modes
+    are added, has a tip that does not respond at once to the torques in one direction:
+    σ_min(J M⁻¹ B) at rest is 3.3e-5 with 2 segments per link and rounding-level (4e-16)
+    with the default 10."""
+    sv = _feedforward_benchmark().chain_decoupling_sv(seed_params(), segments=(2, 10))
+    assert sv[2] > 1e-6 and sv[10] < 1e-12
