@@ -15,6 +15,7 @@ one 24-state solve against the two 12-state solves at the same rate, below the b
 the two 24-state solves.
 """
 
+import functools
 import sys
 import time
 from pathlib import Path
@@ -33,9 +34,11 @@ def split_certificates() -> dict:
     return certify_design(DesignSpec(), schemes=tuple(RECORDED), grid_points=3, method="sdp", nu_max=10.0)["schemes"]
 
 
+@functools.cache
 def _paper_law_loop():
     """The default design's loop under the paper's law on the default grid: (A(θ) of the
-    whole loop, its separated form, the plant block's size k, grid, α of rate_certificate)."""
+    whole loop, its separated form, the plant block's size k, grid, α of rate_certificate),
+    built once for both side-by-side measurements."""
     from flexarm_mj.analysis.certify import certify_grid, loop_family, separated_family
     from flexarm_mj.controllers.builtin import controller_bank
     from flexarm_mj.design import DesignSpec

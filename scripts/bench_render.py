@@ -42,12 +42,12 @@ def project_and_raw(size=(640, 480), repeats: int = 3):
     measured side by side, alternately, ``repeats`` times; the best of each (a single short
     burst of the raw renderer varied by ±5 % from run to run)."""
     r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
-    best_t, best_raw, frames = float("inf"), 0.0, []
+    best_t, best_raw = float("inf"), 0.0
     for _ in range(repeats):
-        best_raw = max(best_raw, raw_fps(size, n=max(len(frames), 20)))
         t0 = time.perf_counter()
         frames = render_frames(r, fps=30, size=size)
         best_t = min(best_t, time.perf_counter() - t0)
+        best_raw = max(best_raw, raw_fps(size, n=len(frames)))
     return r, frames, best_t, best_raw
 
 

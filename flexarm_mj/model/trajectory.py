@@ -108,8 +108,7 @@ class TipLine:
     @cached_property
     def _line_constants(self) -> tuple[float, ...]:
         """(T, σ, c, x0, y0, dx, dy) of the compiled kernels: the profile's and the line's."""
-        (x0, y0), (dx, dy) = self.start, (self.end[0] - self.start[0], self.end[1] - self.start[1])
-        return (*self._profile_constants, x0, y0, dx, dy)
+        return (*self._profile_constants, *map(float, self.p0), *map(float, self.delta))
 
 
 def inverse_kinematics(p, l1: float, l2: float) -> np.ndarray:
@@ -252,13 +251,13 @@ class ReferenceMotion:
         return np.array([th[0], theta2])
 
 
-
 @lru_cache(maxsize=16)
 def reference_motion(params: ArmParams, line: TipLine) -> ReferenceMotion:
     """The :class:`ReferenceMotion` of an arm and a tip line, built once per process and
     shared: a design's reference and a run's rigid nominal are the same object, and a run
     that needs no design gets it without building one."""
     return ReferenceMotion(params, line)
+
 
 @njit(cache=True)
 def _profile_scalars(T, sig, c):
