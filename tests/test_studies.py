@@ -5,6 +5,7 @@ import textwrap
 
 import pytest
 
+from flexarm_mj.registry import unregister
 from flexarm_mj.studies import StudySpec, expand_jobs, load_spec, sweep
 from flexarm_mj.studies.runner import perturbed_params
 
@@ -79,8 +80,11 @@ def test_local_cluster_equals_serial(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
     spec = StudySpec.from_dict({**SMALL, "controllers": ["probe"], "plugins": ["preload_probe"]})
-    serial = sweep(spec, tmp_path / "serial", workers=1, progress=False, figures=False)
-    dask = sweep(spec, tmp_path / "dask", workers=2, progress=False, figures=False)
+    try:
+        serial = sweep(spec, tmp_path / "serial", workers=1, progress=False, figures=False)
+        dask = sweep(spec, tmp_path / "dask", workers=2, progress=False, figures=False)
+    finally:  # the serial sweep registered it in this process; leave the registry as it was
+        unregister("probe")
     assert _stable_part(serial) == _stable_part(dask)
     assert (tmp_path / "dask" / "summary.csv").exists() and (tmp_path / "dask" / "runs.csv").exists()
     workers = [p for p in tmp_path.glob("loaded-*") if p.name != f"loaded-{os.getpid()}"]

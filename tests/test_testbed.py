@@ -81,6 +81,18 @@ def test_user_controller_runs_on_every_plant(pd, plant):
     assert np.max(np.abs(res.torque - u_ff)) > 1e-3
 
 
+def test_reproduce_warms_its_designs_beside_a_registered_controller(pd):
+    """Found by a test-order failure: with a user's controller registered in the process
+    (``flexarm --plugin MOD reproduce``, or a test that registered one), reproduce's warm-up
+    asked the design's bank for that controller's gain table and stopped ("not a built-in
+    scheduling scheme") before any run."""
+    from flexarm_mj.apps.reproduce import _warm
+
+    _warm({"robust": DesignSpec()}, ("rigid",), None)
+    bank = controller_bank(DesignSpec())
+    assert pd not in bank._sched and {"scheduled", "naive", "lti-65"} <= set(bank._sched)
+
+
 def test_user_controller_in_a_study_lands_in_the_same_tables(pd, tmp_path):
     from flexarm_mj.studies import StudySpec, sweep
 

@@ -181,9 +181,8 @@ def _warm(specs: dict, feedforwards, feedforward_modes) -> None:
     process: forked workers inherit them instead of rebuilding them."""
     for sp in specs.values():
         bank = controller_bank(sp)
-        for c in controller_names(sp.points_deg):
-            if c != "ff":
-                bank.schedule(c)
+        for c in feedback_names(sp.points_deg):  # the bank's schemes; a user's controller has no table
+            bank.schedule(c)
         for ff in feedforwards:
             nominal_motion(sp, ff, feedforward_modes if ff == "flexible" else None)
 
