@@ -1,5 +1,7 @@
 """Benchmark: study runs per second on 1 and 2 Dask workers for a MuJoCo study,
-and the per-run overhead of scheduling and result writing against in-process serial runs."""
+and the per-run overhead of scheduling and result writing against in-process serial runs;
+the package's LocalCluster start, first in a process (it starts the forkserver the workers
+are forked from) and later (forked from that server)."""
 
 import sys
 import tempfile
@@ -37,6 +39,22 @@ def _dask(tmp, workers):
         cluster.close()
 
 
+def cluster_starts(workers: int = 2) -> tuple[float, float]:
+    """(first, later) wall s to start the package's LocalCluster in this process: the first
+    also starts the forkserver its workers are forked from (which imports the run layer
+    once: what every `flexarm sweep` process pays), a later one only forks from it. Call it
+    before any other cluster of the process."""
+    from flexarm_mj.studies.runner import _local_cluster
+
+    out = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        cluster = _local_cluster(workers)
+        out.append(time.perf_counter() - t0)
+        cluster.close()
+    return out[0], out[1]
+
+
 def reused(workers) -> tuple[float, float, float]:
     """(cluster start s, first sweep s, second sweep s) on one started cluster, as
     `flexarm sweep --scheduler ADDRESS` uses it: the first sweep's workers build the design
@@ -60,6 +78,7 @@ def reused(workers) -> tuple[float, float, float]:
 
 
 def main():
+    first, later = cluster_starts(2)  # also starts the forkserver before the timed sweeps
     t_serial, n = timed(1, serial=True)
     t1, _ = timed(1)
     t2, _ = timed(2)
@@ -71,13 +90,15 @@ def main():
         ("Dask, 2 workers: runs/s", n / t2, "runs/s"),
         ("overhead per run, Dask 1 worker vs serial (cluster start, design per worker, writing)",
          (t1 - t_serial) / n, "s"),
+        ("cluster start, 2 workers, the process's first (starts the forkserver)", first, "s"),
+        ("cluster start, 2 workers, a later one of the process", later, "s"),
         ("cluster start, 1 worker", s1, "s"),
         ("cluster start, 2 workers", s2, "s"),
         ("on a started cluster, first sweep, 1 worker: runs/s", n / f1, "runs/s"),
         ("on a started cluster, first sweep, 2 workers: runs/s", n / f2, "runs/s"),
         ("on a reused cluster, a later sweep, 1 worker: runs/s", n / r1, "runs/s"),
         ("on a reused cluster, a later sweep, 2 workers: runs/s", n / r2, "runs/s"),
-    ], [("speed-up, 2 workers / 1 worker, cluster started by the sweep", t1 / t2),
+    ], [("speed-up, 2 workers / 1 worker, cluster started by the sweep (forkserver up)", t1 / t2),
         ("speed-up, 2 workers / 1 worker, first sweep on a started cluster", f1 / f2),
         ("speed-up, 2 workers / 1 worker, a later sweep on the reused cluster", r1 / r2)])
 

@@ -163,7 +163,7 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
                     '[dimensions.payload_mass]\ngrid = [0.1, 0.2]\n[dimensions.duration]\ngrid = [0.5]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
-            "--resume", "--json"]
+            "--resume", "--json", "--no-figures"]
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
     a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
@@ -334,7 +334,7 @@ def test_diverged_and_errors_are_counted_apart(tmp_path):
 def test_sweep_json_is_valid_json_with_null_not_nan(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('name = "nan"\nplants = ["model8"]\ncontrollers = ["ff"]\n[dimensions.duration]\ngrid = [0.5]\n')
-    r = cli("sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "1", "--json")
+    r = cli("sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "1", "--json", "--no-figures")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
     s = data["summary"][0]

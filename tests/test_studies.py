@@ -53,6 +53,7 @@ def _stable_part(rows):
 
 
 @pytest.mark.long
+@pytest.mark.xdist_group("local-cluster")  # with the next test: one worker starts the forkserver once
 def test_local_cluster_equals_serial(tmp_path, monkeypatch):
     """The package's own LocalCluster (worker processes, their preload and BLAS pinning)
     against serial runs. The runs need no design (a plugin's zero-torque controller), so the
@@ -90,6 +91,39 @@ def test_local_cluster_equals_serial(tmp_path, monkeypatch):
     workers = [p for p in tmp_path.glob("loaded-*") if p.name != f"loaded-{os.getpid()}"]
     assert workers and all(p.read_text() == "control slycot mujoco" for p in workers), \
         {p.name: p.read_text() for p in workers}
+
+
+@pytest.mark.xdist_group("local-cluster")
+def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_process_environment(monkeypatch):
+    """The package's LocalCluster forks its workers from one server process started with the
+    first cluster. A forked worker starts with the server's environment as it was then: a
+    variable set since, and the BLAS threads asked for now, must still reach it."""
+    from dask.distributed import Client
+
+    from flexarm_mj.studies.runner import _local_cluster
+
+    def facts():
+        import os
+
+        import numpy as np
+        from threadpoolctl import threadpool_info
+
+        numpy_blas = [d["num_threads"] for d in threadpool_info()
+                      if d["user_api"] == "blas" and os.path.dirname(np.__file__) + ".libs" in d["filepath"]]
+        return os.getppid(), os.environ.get("FLEXARM_PROBE"), numpy_blas
+
+    monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
+    _local_cluster(1).close()  # the server starts here (or started with an earlier cluster)
+    monkeypatch.delenv("FLEXARM_BLAS_THREADS")
+    monkeypatch.setenv("FLEXARM_PROBE", "set after the server started")
+    cluster = _local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            ((parent, probe, blas),) = client.run(facts).values()
+    finally:
+        cluster.close()
+    assert parent != os.getpid()  # forked by the server, not spawned by this process's nanny
+    assert probe == "set after the server started" and blas == [1]
 
 
 def test_failing_run_recorded_not_fatal(tmp_path):

@@ -209,20 +209,48 @@ WORKER_PRELOAD = "flexarm_mj.studies.preload"
 
 
 def _local_cluster(workers: int):
-    """A LocalCluster of single-threaded worker processes. BLAS threads are pinned to one
-    per worker (set in the environment the worker processes inherit): the runs are many
-    small matrix products, and two workers each spawning BLAS threads on two cores only
+    """A LocalCluster of single-threaded worker processes, forked from one forkserver process
+    that has imported the run layer (:mod:`flexarm_mj.studies.preload`): the workers start in
+    a tenth of a second instead of each importing numpy, scipy, python-control, MuJoCo and
+    numba for 2-3 s, and a later cluster of the same process reuses that server. BLAS
+    threads are pinned to one per worker (in the environment the server and the workers
+    inherit, and by the preload's ``dask_setup`` in each worker): the runs are many small
+    matrix products, and two workers each spawning BLAS threads on two cores only
     oversubscribe them."""
+    import os
+
+    import dask
     from dask.distributed import LocalCluster
 
     from flexarm_mj.environ import temporary_environ
 
-    keys = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    with temporary_environ({k: str(worker_blas_threads()) for k in keys}):
-        # Each worker imports the package as it starts (2 s of numpy, scipy, control,
-        # MuJoCo and numba), not on its first run: a reused cluster's sweeps do not pay it.
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                            preload=[WORKER_PRELOAD])
+    blas = str(worker_blas_threads())
+    with temporary_environ({k: blas for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}):
+        method = _start_method()
+        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+            # env: a forked worker starts with its server's environment as it was when the
+            # server started; Dask then sets these in it: this process's variables now
+            # (one removed since stays set there) and the BLAS threads dask_setup pins.
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                preload=[WORKER_PRELOAD], env={**os.environ, "FLEXARM_BLAS_THREADS": blas})
+
+
+def _start_method() -> str:
+    """"forkserver" with the worker preload imported by the server (where the platform has
+    it), else Dask's default "spawn". A server already started by this process keeps the
+    modules it was given; the workers' Dask preload then imports the rest."""
+    import multiprocessing
+
+    import dask
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask sets its own server preload (its dependencies) once: ours replaces it
+    multiprocessing.get_context("forkserver").set_forkserver_preload(["distributed", WORKER_PRELOAD])
+    return "forkserver"
 
 
 def _probe(scheduler: str) -> None:
