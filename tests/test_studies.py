@@ -105,12 +105,10 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
     def facts():
         import os
 
-        import numpy as np
         from threadpoolctl import threadpool_info
 
-        numpy_blas = [d["num_threads"] for d in threadpool_info()
-                      if d["user_api"] == "blas" and os.path.dirname(np.__file__) + ".libs" in d["filepath"]]
-        return os.getppid(), os.environ.get("FLEXARM_PROBE"), numpy_blas
+        blas = [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
+        return os.getppid(), os.environ.get("FLEXARM_PROBE"), blas
 
     monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
     _local_cluster(1).close()  # the server starts here (or started with an earlier cluster)
@@ -123,7 +121,7 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
     finally:
         cluster.close()
     assert parent != os.getpid()  # forked by the server, not spawned by this process's nanny
-    assert probe == "set after the server started" and blas == [1]
+    assert probe == "set after the server started" and blas and set(blas) == {1}  # numpy's, scipy's, ...
 
 
 def test_failing_run_recorded_not_fatal(tmp_path):
