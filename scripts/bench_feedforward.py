@@ -145,6 +145,63 @@ def elbow_split(modes=None, settle: float = 1.0) -> tuple[float, float, float]:
     return rms(d_th2), rms(d_psi), rms(d_psi - d_th2)
 
 
+def elbow_moment_correction() -> dict:
+    """The elbow angle's error on MuJoCo against the one slope the modes can be shown to
+    miss: per inverse (None: model8's, 2: the 2-mode one) the modes' and the beam's tip
+    compliance of link 1 under a tip moment (rad/(N m)), the RMS deviation (mrad, t >= 0) of
+    MuJoCo's θ2 under the feed-forward alone from the nominal's θ2 and from θ2 + (beam −
+    modes)·u2, and the default loop's tip RMS (mm) around that corrected elbow reference on
+    MuJoCo and on the inverse's own model (a user controller through the registry), and
+    around the plain nominal on that model."""
+    import numpy as np
+
+    from flexarm_mj.controllers.builtin import nominal_motion
+    from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.registry import register_controller, unregister
+
+    class ElbowCorrected:
+        """A flexible nominal whose elbow angle carries the missed slope, (beam − modes)·u2."""
+
+        feedforward_kind = "flexible"
+
+        def __init__(self, nominal, c):
+            self.nominal, self.c = nominal, c
+
+        def sample(self, t):
+            S = dict(self.nominal.sample(t))
+            S["theta"] = S["theta"] + np.outer(self.c * S["u"][:, 1], [0.0, 1.0])
+            return S
+
+    def missed(params):
+        modal, beam = AssumedModesArm(params).link1_tip_moment_compliance()
+        return modal, beam, beam - modal
+
+    def factory(modes):
+        def make(ctx):
+            nom = nominal_motion(ctx.design, "flexible", modes, ctx.control_dt)
+            return ctx.bank().feedback("scheduled", ctx.schedule_on, ElbowCorrected(nom, missed(nom.params)[2]))
+        return make
+
+    rms = lambda a: 1e3 * float(np.sqrt(np.mean(a ** 2)))  # noqa: E731
+    out = {}
+    for modes, own in ((None, "model8"), (2, "model12")):
+        modal, beam, c = missed(seed_params(modes or 1))
+        r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=modes))
+        k = r.t >= 0
+        dev = r.sensors[k, 3] - r.theta_ref[k, 1]
+        name = f"scheduled_elbow_corrected_{modes or 1}"
+        register_controller(name, factory(modes), description="bench_feedforward: the elbow reference corrected")
+        try:
+            loop = {plant: rms_mm(RunSpec(plant=plant, controller=name, feedforward="flexible",
+                                          feedforward_modes=modes))[0] for plant in ("mujoco", own)}
+        finally:
+            unregister(name)
+        plain = rms_mm(RunSpec(plant=own, controller="scheduled", feedforward="flexible", feedforward_modes=modes))[0]
+        out[modes] = {"modal": modal, "beam": beam, "theta2_mrad": (rms(dev), rms(dev - c * r.torque[k, 1])),
+                      "loop_mm": loop, "own": own, "own_plain_mm": plain}
+    return out
+
+
 def why_the_loop_does_not_help() -> str:
     """Where the flexible feed-forward's error on MuJoCo has its energy, and the output
     sensitivity of the default design's frozen loop (tip rows) there, at θ2 = −65°."""
@@ -190,9 +247,9 @@ def why_the_loop_does_not_help() -> str:
 
     return (f"On MuJoCo the flexible feed-forward alone (model8 inverse, 4 s move) leaves {dv('ff', None)} RMS off "
             f"the flexible nominal; with the 2-mode inverse {dv('ff', 2)}. The tip is close, the elbow angle is "
-            "not: the nominal's θ2 carries the truncated model's error in link 1's tip slope (one assumed mode "
-            "fixes the slope per unit of tip deflection; the beam's real shape under the inertial load is not "
-            "that mode), which MuJoCo's hinge chain does not share. Measured in MuJoCo's own frames: link 2's "
+            "not: the nominal's θ2 carries the truncated model's error in link 1's tip slope (its modes fix the "
+            "slope per unit of tip deflection, and the beam's real shape under its loads is not theirs: see the "
+            "next paragraph), which MuJoCo's hinge chain does not share. Measured in MuJoCo's own frames: link 2's "
             f"absolute orientation is {split[1]:.1f} mrad RMS off the nominal's while θ2 is {split[0]:.1f} mrad off; "
             f"the difference, link 1's tip slope (with θ1), {split[2]:.1f} mrad. The loop regulates tip and joints together "
             f"(W2 weights both) and pulls the elbow towards the nominal, moving the tip: {dv('scheduled', None)} "
@@ -203,7 +260,29 @@ def why_the_loop_does_not_help() -> str:
             + f" rad/s: with four outputs and two torques it attenuates the tip only to {max(sig[:2]):.2f} at low "
             f"frequency and amplifies it by up to {max(sig):.1f}× around the first flexible mode (4.7 rad/s). "
             "Weighting the joints less (`--joint-scale`) or the `trim` shape (σ̄(S) " + ", ".join(f"{v:.2f}" for v in sig_t)
-            + ") lets the tip win that trade.")
+            + ") lets the tip win that trade.\n\n" + _elbow_text(elbow_moment_correction(), dev))
+
+
+def _elbow_text(ec: dict, dev: dict) -> str:
+    """The paragraph on the slope the modes miss at link 1's tip (from elbow_moment_correction)."""
+    one, two = ec[None], ec[2]
+    loop = lambda c, m: dev[(c, m)][0]  # noqa: E731
+    return ("Most of the elbow angle's error has a cause that can be named: clamped-free modes have no curvature at "
+            "the free end, so they carry the moment that the elbow motor's reaction (−u2) puts on link 1's tip "
+            "only through their series, which converges slowly: link 1's tip slope per N m there is "
+            f"{one['modal']:.3f} rad/(N m) with one mode and {two['modal']:.3f} with two, against l/EI = "
+            f"{one['beam']:.3f} for the beam (tested: it approaches l/EI from below as modes are added). Adding the "
+            "slope they miss, (l/EI − theirs)·u2, to the nominal's θ2 takes its RMS deviation from MuJoCo's under "
+            f"the feed-forward alone from {one['theta2_mrad'][0]:.1f} to {one['theta2_mrad'][1]:.1f} mrad (model8 "
+            f"inverse) and from {two['theta2_mrad'][0]:.1f} to {two['theta2_mrad'][1]:.1f} mrad (2-mode). Around that "
+            f"elbow reference the default loop gives {one['loop_mm']['mujoco']:.2f} mm (model8 inverse) and "
+            f"{two['loop_mm']['mujoco']:.2f} mm (2-mode) on MuJoCo, against {loop('scheduled', None):.2f} and "
+            f"{loop('scheduled', 2):.2f} mm around the nominal's: not yet the 3 mm, and not a default, since on the "
+            f"truncated models themselves, whose modes miss that slope by construction, it costs "
+            f"{one['loop_mm']['model8']:.2f} mm on model8 and {two['loop_mm']['model12']:.2f} mm on model12 (around "
+            f"the nominal's: {one['own_plain_mm']:.2f} and {two['own_plain_mm']:.2f} mm). The "
+            "correction is measured here (`scripts/bench_feedforward.py`, a user controller through the registry), "
+            "not offered as an option.")
 
 
 def rounding_sensitivity(eps: float = 1e-15) -> dict:

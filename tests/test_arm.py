@@ -188,3 +188,17 @@ def test_analytic_plant_stops_at_its_limits_with_when_and_why():
     plant.reset(np.array([0, -1.2, 0, 0]))
     plant.step([0.0, 0.0])  # at rest: no divergence
     np.testing.assert_allclose(plant.sensors()[:2], plant.arm.tip_positions(plant.q[None])[0], atol=1e-15)
+
+
+def test_the_modes_carry_a_tip_moment_on_link_1_only_through_a_slowly_converging_series():
+    """Clamped-free modes have no curvature at the free end: the static tip slope of link 1
+    under a moment at its tip (the elbow motor's reaction), from the retained modes,
+    approaches the beam's l/EI from below and monotonically (a Ritz solution on nested
+    bases), and slowly: after four modes the part still missing is over a fifth of what one
+    mode misses."""
+    vals = [AssumedModesArm(seed_params(n)).link1_tip_moment_compliance() for n in (1, 2, 3, 4)]
+    modal, exact = np.array([v[0] for v in vals]), vals[0][1]
+    assert exact == pytest.approx(1.0 / 1.4)  # l/EI of the seed's link: 1 m, EI = 1.4 N m²
+    assert np.all(np.diff(modal) > 0) and modal[-1] < exact
+    missing = exact - modal
+    assert missing[-1] > 0.2 * missing[0]

@@ -367,3 +367,17 @@ def test_the_mujoco_chains_decoupling_matrix_is_singular_like_the_continuous_bea
     with the default 10."""
     sv = _feedforward_benchmark().chain_decoupling_sv(seed_params(), segments=(2, 10))
     assert sv[2] > 1e-6 and sv[10] < 1e-12
+
+
+def test_the_slope_the_modes_miss_at_link_1s_tip_is_most_of_the_elbow_angles_error_on_mujoco():
+    """README ("What stops it"): on MuJoCo under the flexible feed-forward alone (model8
+    inverse, 4 s move) the elbow angle departs from the nominal's by about 20 mrad RMS, and
+    mostly by the tip slope the clamped-free modes miss under the elbow motor's reaction:
+    adding (l/EI − the modes' static tip compliance)·u2 to the nominal θ2 halves it."""
+    r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"))
+    k = r.t >= 0
+    modal, beam = AssumedModesArm(seed_params()).link1_tip_moment_compliance()
+    dev = r.sensors[k, 3] - r.theta_ref[k, 1]
+    corrected = dev - (beam - modal) * r.torque[k, 1]
+    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
+    assert rms(dev) > 0.015 and rms(corrected) < 0.5 * rms(dev)

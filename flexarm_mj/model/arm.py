@@ -303,6 +303,19 @@ class AssumedModesArm:
         kernels.tip_position; the batch form is :meth:`tip_positions`)."""
         return np.array(kernels.tip_position(np.asarray(q, dtype=float), *self.tip_constants))
 
+    def link1_tip_moment_compliance(self) -> tuple[float, float]:
+        """Link 1's tip slope per unit moment applied at its tip, rad/(N m), as
+        (this model's, the Euler–Bernoulli beam's): φ'(l)ᵀ K₁₁⁻¹ φ'(l) from the retained
+        clamped-free modes (the static modal response to a tip moment M, whose generalised
+        force is M φ'(l)), and l/EI. Clamped-free modes have no curvature at the free end, so
+        they carry such a moment (the elbow motor's reaction on link 1, −u2) only through
+        their series, which approaches l/EI from below and slowly as modes are added (the
+        difference is the tip slope the truncated model misses; README, "What stops it")."""
+        b = self.modes[0].tip_slope
+        K11 = self.K[self.i_eta1, self.i_eta1]
+        link = self.params.link1
+        return float(b @ np.linalg.solve(K11, b)), link.length / link.EI
+
     def tip_jacobian(self, q) -> np.ndarray:
         """∂y/∂q of the tip position, shape (2, nq) (scalar Python: nq ≤ 10)."""
         m1, m2 = self.modes
