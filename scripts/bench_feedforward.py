@@ -146,8 +146,8 @@ def elbow_split(modes=None, settle: float = 1.0) -> tuple[float, float, float]:
 
 
 def elbow_moment_correction() -> dict:
-    """The elbow angle's error on MuJoCo against the one slope the modes can be shown to
-    miss: per inverse (None: model8's, 2: the 2-mode one) the modes' and the beam's tip
+    """The elbow angle's error on MuJoCo against the tip slope the modes miss under the
+    elbow motor's moment on link 1: per inverse (None: model8's, 2: the 2-mode one) the modes' and the beam's tip
     compliance of link 1 under a tip moment (rad/(N m)), the RMS deviation (mrad, t >= 0) of
     MuJoCo's θ2 under the feed-forward alone from the nominal's θ2 and from θ2 + (beam −
     modes)·u2, and the default loop's tip RMS (mm) around that corrected elbow reference on
