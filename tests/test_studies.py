@@ -1,6 +1,7 @@
 """Studies: spec validation, Dask vs serial equality (kill and resume: test_store.py)."""
 
 import os
+import sys
 import textwrap
 
 import pytest
@@ -94,6 +95,7 @@ def test_local_cluster_equals_serial(tmp_path, monkeypatch):
 
 
 @pytest.mark.xdist_group("local-cluster")
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the package forks its Dask workers on Linux only")
 def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_process_environment(monkeypatch):
     """The package's LocalCluster forks its workers from one server process started with the
     first cluster. A forked worker starts with the server's environment as it was then: a

@@ -236,14 +236,16 @@ def _local_cluster(workers: int):
 
 
 def _start_method() -> str:
-    """"forkserver" with the worker preload imported by the server (where the platform has
-    it), else Dask's default "spawn". A server already started by this process keeps the
-    modules it was given; the workers' Dask preload then imports the rest."""
+    """"forkserver" with the worker preload imported by the server on Linux, else Dask's
+    default "spawn" (macOS forks unsafely once system frameworks are loaded, which is why
+    Python spawns there; Windows cannot fork). A server already started by this process
+    keeps the modules it was given; the workers' Dask preload then imports the rest."""
     import multiprocessing
+    import sys
 
     import dask
 
-    if "forkserver" not in multiprocessing.get_all_start_methods():
+    if not sys.platform.startswith("linux") or "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     from distributed.utils import get_mp_context
 
