@@ -8,6 +8,7 @@ With --readme it rewrites the README blocks ``flexible-ff`` (targets), ``flexibl
 (why the loop does not help) and ``flexible-ff-design`` (linearisation at rest vs along the motion).
 """
 
+import functools
 import json
 import math
 import sys
@@ -30,10 +31,15 @@ PLANTS = ("model8", "model12", "mujoco")
 TIP_WEIGHTED = 0.3
 
 
+#: One simulation per run description for the whole benchmark: the tables, the loop's
+#: explanation and the design comparison read several of the same runs (all deterministic).
+simulate_once = functools.cache(simulate)
+
+
 def rms_mm(spec: RunSpec):
     """(tip RMS over the move and settle, mm, or None if diverged; the result)."""
     try:
-        res = simulate(spec)
+        res = simulate_once(spec)
     except Exception as exc:  # a refused move (torque limits) is a result here
         return None, str(exc).split(":")[0]
     m = res.metrics()
@@ -186,7 +192,7 @@ def elbow_moment_correction() -> dict:
     out = {}
     for modes, own in ((None, "model8"), (2, "model12")):
         modal, beam, c = missed(seed_params(modes or 1))
-        r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=modes))
+        r = simulate_once(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=modes))
         k = r.t >= 0
         dev = r.sensors[k, 3] - r.theta_ref[k, 1]
         name = f"scheduled_elbow_corrected_{modes or 1}"
@@ -211,7 +217,7 @@ def why_the_loop_does_not_help() -> str:
     from flexarm_mj.controllers.builtin import controller_bank
     from flexarm_mj.controllers.runtime import controller_state_space
 
-    res = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"))
+    res = simulate_once(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"))
     keep = res.t >= 0
     e = res.sensors[keep, :2] - res.tip_ref[keep]
     P = np.sum(np.abs(np.fft.rfft(e - e.mean(axis=0), axis=0)) ** 2, axis=1)
@@ -233,7 +239,7 @@ def why_the_loop_does_not_help() -> str:
     def deviations(ctrl, modes):
         """RMS over t >= 0 of the tip error (mm) and of each joint's deviation from the
         flexible nominal (mrad) on MuJoCo."""
-        r = simulate(RunSpec(plant="mujoco", controller=ctrl, feedforward="flexible", feedforward_modes=modes))
+        r = simulate_once(RunSpec(plant="mujoco", controller=ctrl, feedforward="flexible", feedforward_modes=modes))
         k = r.t >= 0
         tip = 1e3 * float(np.sqrt(np.mean(np.sum((r.sensors[k, :2] - r.tip_ref[k]) ** 2, axis=1))))
         return tip, 1e3 * np.sqrt(np.mean((r.sensors[k, 2:4] - r.theta_ref[k]) ** 2, axis=0))

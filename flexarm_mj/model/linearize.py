@@ -200,21 +200,19 @@ def crossover_frequency(P, input_index: int | None = None, w=None) -> float:
     σ̄(P(jω)) for all inputs. Found on a log grid, then refined by bisection."""
     w = np.logspace(-3, 4, 2000) if w is None else np.asarray(w, dtype=float)
 
-    def gain(x):
-        G = P(1j * x)
-        G = np.atleast_2d(G)
+    def gains(x):
+        """The gain at each frequency of x (rad/s): one frequency response for all of them."""
+        G = np.asarray(P(1j * x)).reshape(-1, P.ninputs, x.size)
         if input_index is not None:
-            return float(np.linalg.norm(G[:, input_index]))
-        return float(np.linalg.norm(G, 2))
+            return np.linalg.norm(G[:, input_index], axis=0)
+        return np.linalg.norm(G.transpose(2, 0, 1), 2, axis=(1, 2))
 
-    G = np.asarray(P(1j * w)).reshape(-1, P.ninputs, w.size)  # one frequency response for the grid
-    g = np.linalg.norm(G[:, input_index], axis=0) if input_index is not None else \
-        np.linalg.norm(G.transpose(2, 0, 1), 2, axis=(1, 2))
+    g = gains(w)
     idx = np.where((g[:-1] >= 1.0) & (g[1:] < 1.0))[0]
     if idx.size == 0:
         return float("nan")
     lo, hi = w[idx[0]], w[idx[0] + 1]
     for _ in range(50):
         mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if gain(mid) >= 1.0 else (lo, mid)
+        lo, hi = (mid, hi) if gains(np.array([mid]))[0] >= 1.0 else (lo, mid)
     return float(math.sqrt(lo * hi))

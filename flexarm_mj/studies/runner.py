@@ -209,10 +209,11 @@ WORKER_PRELOAD = "flexarm_mj.studies.preload"
 
 
 def _local_cluster(workers: int):
-    """A LocalCluster of single-threaded worker processes, forked from one forkserver process
-    that has imported the run layer (:mod:`flexarm_mj.studies.preload`): the workers start in
-    a tenth of a second instead of each importing numpy, scipy, python-control, MuJoCo and
-    numba for 2-3 s, and a later cluster of the same process reuses that server. BLAS
+    """A LocalCluster of single-threaded worker processes, on Linux forked from one forkserver
+    process that has imported the run layer (:mod:`flexarm_mj.studies.preload`; elsewhere
+    spawned, see :func:`_start_method`): the workers start in a tenth of a second instead of
+    each importing numpy, scipy, python-control, MuJoCo and numba for 2-3 s, and a later
+    cluster of the same process reuses that server. BLAS
     threads are pinned to one per worker (in the environment the server and the workers
     inherit, and by the preload's ``dask_setup`` in each worker): the runs are many small
     matrix products, and two workers each spawning BLAS threads on two cores only
