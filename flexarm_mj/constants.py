@@ -49,13 +49,15 @@ FEEDFORWARDS = ("rigid", "flexible")
 LINEARIZATIONS = ("rest", "motion")
 #: Damping models of the analytic arm (ArmParams.damping_model).
 DAMPING_MODELS = ("modal", "stiffness")
+#: Shape bases of the analytic arm's links (ArmParams.mode_basis).
+MODE_BASES = ("clamped-free", "static-correction")
 #: Largest tip error, m, before a run is stopped as diverged.
 MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
            "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES",
-           "DAMPING_MODELS"]
+           "DAMPING_MODELS", "MODE_BASES"]
 
 
 def worker_blas_threads() -> int:

@@ -27,6 +27,10 @@ from flexarm_mj.robust import gamma_min  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate, with_duration  # noqa: E402
 
 PLANTS = ("model8", "model12", "mujoco")
+#: The flexible inverses compared, by key: None the design model's (model8), 2 the 2-mode
+#: model's, "2sc" the 2-mode model with its last mode replaced by the static correction.
+INVERSES = {None: {}, 2: {"feedforward_modes": 2},
+            "2sc": {"feedforward_modes": 2, "feedforward_basis": "static-correction"}}
 #: W2 on the joint outputs (per rad) of the tip-weighted loop shape beside the default 1.
 TIP_WEIGHTED = 0.3
 
@@ -239,12 +243,12 @@ def why_the_loop_does_not_help() -> str:
     def deviations(ctrl, modes):
         """RMS over t >= 0 of the tip error (mm) and of each joint's deviation from the
         flexible nominal (mrad) on MuJoCo."""
-        r = simulate_once(RunSpec(plant="mujoco", controller=ctrl, feedforward="flexible", feedforward_modes=modes))
+        r = simulate_once(RunSpec(plant="mujoco", controller=ctrl, feedforward="flexible", **INVERSES[modes]))
         k = r.t >= 0
         tip = 1e3 * float(np.sqrt(np.mean(np.sum((r.sensors[k, :2] - r.tip_ref[k]) ** 2, axis=1))))
         return tip, 1e3 * np.sqrt(np.mean((r.sensors[k, 2:4] - r.theta_ref[k]) ** 2, axis=0))
 
-    dev = {(c, m): deviations(c, m) for m in (None, 2) for c in ("ff", "scheduled")}
+    dev = {(c, m): deviations(c, m) for m in INVERSES for c in ("ff", "scheduled")}
     split = elbow_split()
 
     def dv(c, m):
@@ -269,10 +273,45 @@ def why_the_loop_does_not_help() -> str:
             + ") lets the tip win that trade.\n\n" + _elbow_text(elbow_moment_correction(), dev))
 
 
+def static_correction_cost(theta2_deg: float = -65.0) -> dict:
+    """What the static-correction basis (2 shapes per link) costs: the single link's
+    frequency of the correction and of the clamped-free mode it replaces (rad/s), the arm's
+    coupled frequencies at rest at θ2 (rad/s) with either basis and MuJoCo's chain's, and
+    the 3-shape inverses of the 4 s move (iterations, why they stopped, residual)."""
+    from flexarm_mj.analysis.paper_audit import coupled_modes
+    from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.model.beam import modal_data
+    from flexarm_mj.model.trajectory import ReferenceMotion
+
+    sc = seed_params(2, mode_basis="static-correction")
+    th1, th2 = ReferenceMotion(sc).configuration_at_theta2(math.radians(theta2_deg))
+    three = {}
+    for basis in ("clamped-free", "static-correction"):
+        nom = stable_inversion(seed_params(3, mode_basis=basis), TipLine(), InversionSettings(torque_limits=None))
+        three[basis] = (nom.iterations, nom.stopped, nom.residual)
+    mj = coupled_modes(seed_params(), math.radians(theta2_deg), analytic=False)[0]["omega_rad_s"]
+    return {"omega_link": (float(modal_data(sc.link1, 2, sc.mode_basis).omega[-1]),
+                           float(modal_data(sc.link1, 2).omega[-1])),
+            "coupled": {"static-correction": AssumedModesArm(sc).natural_frequencies(th2, th1).tolist(),
+                        "clamped-free": AssumedModesArm(seed_params(2)).natural_frequencies(th2, th1).tolist(),
+                        "mujoco": mj},
+            "three_shapes": three, "theta2_deg": theta2_deg}
+
+
 def _elbow_text(ec: dict, dev: dict) -> str:
     """The paragraph on the slope the modes miss at link 1's tip (from elbow_moment_correction)."""
     one, two = ec[None], ec[2]
     loop = lambda c, m: dev[(c, m)][0]  # noqa: E731
+
+    def dv(c, m):
+        tip, j = dev[(c, m)]
+        return f"tip {tip:.2f} mm, θ2 {j[1]:.1f} mrad RMS off its nominal"
+
+    sc = static_correction_cost()
+    up = lambda k: " / ".join(f"{w:.1f}" for w in sc["coupled"][k][2:4])  # noqa: E731
+    low = lambda k: " / ".join(f"{w:.2f}" for w in sc["coupled"][k][:2])  # noqa: E731
+    t3, c3 = sc["three_shapes"]["static-correction"], sc["three_shapes"]["clamped-free"]
+
     return ("Most of the elbow angle's error has a cause that can be named: clamped-free modes have no curvature at "
             "the free end, so they carry the moment that the elbow motor's reaction (−u2) puts on link 1's tip "
             "only through their series, which converges slowly: link 1's tip slope per N m there is "
@@ -286,9 +325,23 @@ def _elbow_text(ec: dict, dev: dict) -> str:
             f"{loop('scheduled', 2):.2f} mm around the nominal's: not yet the 3 mm, and not a default, since on the "
             f"truncated models themselves, whose modes miss that slope by construction, it costs "
             f"{one['loop_mm']['model8']:.2f} mm on model8 and {two['loop_mm']['model12']:.2f} mm on model12 (around "
-            f"the nominal's: {one['own_plain_mm']:.2f} and {two['own_plain_mm']:.2f} mm). The "
-            "correction is measured here (`scripts/bench_feedforward.py`, a user controller through the registry), "
-            "not offered as an option.")
+            f"the nominal's: {one['own_plain_mm']:.2f} and {two['own_plain_mm']:.2f} mm). That correction is only "
+            "measured here (`scripts/bench_feedforward.py`, a user controller through the registry). The option is "
+            "the model's: the `static-correction` basis (`ArmParams.mode_basis`; `--ff-modes 2 --ff-basis "
+            "static-correction` for the inverse) keeps the first clamped-free mode and replaces the second by the "
+            "beam's static shape under a tip moment, made mass-orthogonal to it (modal truncation augmentation, "
+            "Dickens, Nakagawa and Wittbrodt 1997), so that link 1's tip compliance is l/EI exactly (tested), with "
+            "the dynamics that go with it. Its inverse, on MuJoCo under the feed-forward alone: "
+            f"{dv('ff', '2sc')} (2 clamped-free modes: {dv('ff', 2)}); with the default loop: "
+            f"{dv('scheduled', '2sc')} ({dev[('scheduled', '2sc')][0]:.3f}: the 3 mm target met only with the "
+            "tip-weighted shapes, table above). What it costs: one shape does the work of two, so the "
+            f"correction's frequency on the single link, {sc['omega_link'][0]:.1f} rad/s where the clamped-free "
+            f"mode it replaces has {sc['omega_link'][1]:.1f}, lifts the arm's upper pair at θ2 = "
+            f"{sc['theta2_deg']:g}° to {up('static-correction')} rad/s, where model12 has {up('clamped-free')} and "
+            f"MuJoCo's chain {up('mujoco')} (its lower pair: {low('static-correction')}, {low('clamped-free')} and "
+            f"{low('mujoco')}). Keeping both (three shapes per link) is no remedy here: the inverse's iteration "
+            f"then stops after {t3[0]} step(s) ({t3[1]}, residual {t3[2]:.1e}), as with three clamped-free "
+            f"modes ({c3[0]} step(s), {c3[2]:.1e}).")
 
 
 def rounding_sensitivity(eps: float = 1e-15) -> dict:
@@ -337,21 +390,21 @@ def main():
 
     runs = {}
     for T in (2.0, 4.0, 8.0):
-        for ff, modes in (("rigid", None), ("flexible", None), ("flexible", 2)):
+        for ff, modes in (("rigid", None), ("flexible", None), ("flexible", 2), ("flexible", "2sc")):
             for plant in PLANTS:
                 for ctrl in ("ff", "scheduled"):
-                    spec = with_duration(RunSpec(plant=plant, controller=ctrl, feedforward=ff,
-                                                 feedforward_modes=modes), T)
+                    spec = with_duration(RunSpec(plant=plant, controller=ctrl, feedforward=ff, **INVERSES[modes]), T)
                     runs[(T, ff, modes, plant, ctrl)] = rms_mm(spec)
                     v, why = runs[(T, ff, modes, plant, ctrl)]
                     print(f"  {T:4.1f} s {ff:8s} modes {modes or 1} {plant:8s} {ctrl:10s} {cell(v, why)}", flush=True)
     linear_ff = open_loop_rms_mm(stable_inversion(seed_params(), TipLine(), replace(free, method="linear")))
+    own_sc = open_loop_rms_mm(stable_inversion(seed_params(2, mode_basis="static-correction"), TipLine(), free))
     shapes = {"trim": DesignSpec(weight="trim"), "tip": DesignSpec(joint_scale=TIP_WEIGHTED)}
     trim = {}
     for shape, design in shapes.items():
-        for modes in (None, 2):
+        for modes in INVERSES:
             trim[(shape, modes)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
-                                                  feedforward_modes=modes, design=design))[0]
+                                                  design=design, **INVERSES[modes]))[0]
     out["runs"] = {f"{T}/{ff}/{m or 1}/{p}/{c}": v for (T, ff, m, p, c), (v, _) in runs.items()}
     out["shapes"] = {f"{w}/{m or 1}": v for (w, m), v in trim.items()}
     payload = {}
@@ -378,12 +431,21 @@ def main():
         ("flexible ff alone on MuJoCo, 2-mode (model12) inverse", "≤ 5 mm", r(4.0, "flexible", 2, "mujoco", "ff")),
         ("scheduled loop + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", r(4.0, "flexible", None, "mujoco", "scheduled")),
         ("scheduled loop + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", r(4.0, "flexible", 2, "mujoco", "scheduled")),
+        ("flexible ff alone on its own model, 2-mode static-correction inverse (`--ff-basis static-correction`)", "",
+         own_sc),
+        ("flexible ff alone on MuJoCo, 2-mode static-correction inverse", "≤ 5 mm", r(4.0, "flexible", "2sc", "mujoco", "ff")),
+        ("scheduled loop + flexible ff on MuJoCo (2-mode static-correction inverse)", "≤ 3 mm",
+         r(4.0, "flexible", "2sc", "mujoco", "scheduled")),
         (f"scheduled loop, joints weighted {TIP_WEIGHTED:g} (`--joint-scale`), + flexible ff on MuJoCo (model8 "
          "inverse)", "≤ 3 mm", trim[("tip", None)]),
         (f"scheduled loop, joints weighted {TIP_WEIGHTED:g}, + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm",
          trim[("tip", 2)]),
         ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (model8 inverse)", "≤ 3 mm", trim[("trim", None)]),
         ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (2-mode inverse)", "≤ 3 mm", trim[("trim", 2)]),
+        (f"scheduled loop, joints weighted {TIP_WEIGHTED:g}, + flexible ff on MuJoCo (2-mode static-correction "
+         "inverse)", "≤ 3 mm", trim[("tip", "2sc")]),
+        ("scheduled loop, `trim` shape, + flexible ff on MuJoCo (2-mode static-correction inverse)", "≤ 3 mm",
+         trim[("trim", "2sc")]),
         ("rigid ff alone on MuJoCo (for scale)", "", r(4.0, "rigid", None, "mujoco", "ff")),
         ("scheduled loop + rigid ff on MuJoCo (for scale)", "", r(4.0, "rigid", None, "mujoco", "scheduled")),
     ]
@@ -392,27 +454,27 @@ def main():
         if not target:
             return ""
         lim = float(target.split()[1])
-        return "met" if v is not None and v <= lim else "**not met**"
+        if v is not None and v <= lim:
+            return "met"
+        return f"**not met** ({v:.3f} mm)" if v is not None and round(v, 2) <= lim else "**not met**"
 
     lines = ["| figure (tip RMS over the move and the 1 s settle; default `robust` design unless named) | target | "
              "measured | |", "|---|---|---|---|"]
     lines += [f"| {n} | {t} | {cell(v)} | {verdict(v, t)} |" for n, t, v in rows]
-    two = [p for p in PLANTS if any(r(2.0, ff, m, p, c) is not None
-                                    for ff, m in (("flexible", None), ("flexible", 2)) for c in ("ff", "scheduled"))]
+    two = [p for p in PLANTS if any(r(2.0, "flexible", m, p, c) is not None for m in INVERSES for c in ("ff", "scheduled"))]
     lines.append(f"| 2 s move tracked on every plant (flexible ff, with or without the loop) | all three | "
                  f"{', '.join(two) or 'none'} | {'met' if len(two) == 3 else '**not met**'} |")
     t1, t2 = out["inverse_time_s"][1], out["inverse_time_s"][2]
     lines.append(f"| inverse of the 4 s move (1 / 2 modes per link) | ≤ 2 s | {t1:.2f} s / {t2:.2f} s | "
                  f"{'met' if max(t1, t2) <= 2 else '**not met**'} |")
     lines += ["", "| move | link-1 / link-2 tip deflection the inverse asks for | rigid ff alone, MuJoCo | "
-              "flexible ff alone, MuJoCo (model8 / 2-mode inverse) | with the scheduled loop (model8 / 2-mode) |",
-              "|---|---|---|---|---|"]
+              "flexible ff alone, MuJoCo (model8 / 2-mode / 2-mode static-correction inverse) | with the scheduled "
+              "loop (the same three) |", "|---|---|---|---|---|"]
     for T in (2.0, 4.0, 8.0):
         d1, d2 = defl[T]
         lines.append(f"| {T:g} s | {100 * d1:.1f} / {100 * d2:.1f} cm | {cell(r(T, 'rigid', None, 'mujoco', 'ff'))} | "
-                     f"{cell(r(T, 'flexible', None, 'mujoco', 'ff'))} / {cell(r(T, 'flexible', 2, 'mujoco', 'ff'))} | "
-                     f"{cell(r(T, 'flexible', None, 'mujoco', 'scheduled'))} / "
-                     f"{cell(r(T, 'flexible', 2, 'mujoco', 'scheduled'))} |")
+                     + " / ".join(cell(r(T, "flexible", m, "mujoco", "ff")) for m in INVERSES) + " | "
+                     + " / ".join(cell(r(T, "flexible", m, "mujoco", "scheduled")) for m in INVERSES) + " |")
     lines += ["", "| MuJoCo payload (the model's: 0.1 kg), flexible ff (model8 / 2-mode inverse) | alone (model8) | "
               f"robust loop | joints weighted {TIP_WEIGHTED:g} | trim loop |", "|---|---|---|---|---|"]
     lines += [f"| {pm:g} kg | {cell(payload[(pm, 'ff')])} | "

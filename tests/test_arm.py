@@ -42,8 +42,9 @@ def test_velocity_terms_match_christoffel_from_finite_differences(n):
     np.testing.assert_allclose(arm.velocity_terms(q, qd), C_fd, rtol=1e-7, atol=1e-7 * np.abs(C_fd).max())
 
 
-def test_energy_conserved_without_damping():
-    arm = AssumedModesArm(seed_params(2, damping_ratio=0.0))
+@pytest.mark.parametrize("basis", ["clamped-free", "static-correction"])
+def test_energy_conserved_without_damping(basis):
+    arm = AssumedModesArm(seed_params(2, damping_ratio=0.0, mode_basis=basis))
     q0 = np.zeros(arm.nq)
     q0[1] = -1.2
     q0[2:] = [0.04, -0.01, 0.03, 0.005]
@@ -202,3 +203,16 @@ def test_the_modes_carry_a_tip_moment_on_link_1_only_through_a_slowly_converging
     assert np.all(np.diff(modal) > 0) and modal[-1] < exact
     missing = exact - modal
     assert missing[-1] > 0.2 * missing[0]
+
+
+def test_the_static_correction_basis_carries_link_1s_tip_moment_as_the_beam_does():
+    """With the last mode replaced by the static correction (ArmParams.mode_basis), link 1's
+    tip slope per unit tip moment is the beam's l/EI for every n, where the clamped-free
+    modes miss 39 % of it with one mode and 20 % with two; the arm's lowest coupled
+    frequency moves by under 0.2 % (4.671 -> 4.676 rad/s at θ2 = −63°, 2 modes)."""
+    for n in (2, 3, 4):
+        modal, beam = AssumedModesArm(seed_params(n, mode_basis="static-correction")).link1_tip_moment_compliance()
+        assert modal == pytest.approx(beam, rel=1e-12)
+    w_cf = ARMS[2].natural_frequencies(math.radians(-63))
+    w_sc = AssumedModesArm(seed_params(2, mode_basis="static-correction")).natural_frequencies(math.radians(-63))
+    assert w_sc[0] == pytest.approx(w_cf[0], rel=2e-3) and w_sc[1] == pytest.approx(w_cf[1], rel=3e-3)

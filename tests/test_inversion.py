@@ -277,6 +277,10 @@ def test_run_spec_refuses_bad_feedforward_values():
         RunSpec(feedforward="exact")
     with pytest.raises(ParameterError, match="feedforward_modes"):
         RunSpec(feedforward="flexible", feedforward_modes=7)
+    with pytest.raises(ParameterError, match="RunSpec.feedforward_basis must be one of"):
+        RunSpec(feedforward="flexible", feedforward_modes=2, feedforward_basis="pinned")
+    with pytest.raises(ParameterError, match=r"'static-correction' needs feedforward_modes in 2\.\.4.*got 1 mode"):
+        RunSpec(feedforward="flexible", feedforward_basis="static-correction")  # the design model's 1 mode
     with pytest.raises(ParameterError, match="method"):
         InversionSettings(method="fast")
 
@@ -305,7 +309,17 @@ def test_a_study_runs_both_feedforwards_side_by_side(tmp_path):
     assert set(by) == {"rigid", "flexible"} and all(r["status"] == "stable" for r in rows)
     assert by["flexible"]["rms_tip_error_m"] < 0.1 * by["rigid"]["rms_tip_error_m"]
     assert "model8,ff+flexible," in (tmp_path / "summary.csv").read_text()
+    from flexarm_mj.studies.runner import expand_jobs, job_key, run_spec
+
+    # the inverse's basis reaches every flexible run of a study, and its key
+    sc = StudySpec.from_dict({"name": "ff_sc", "plants": ["model8"], "controllers": ["ff"], "feedforwards": ["flexible"],
+                              "feedforward_modes": 2, "feedforward_basis": "static-correction"})
+    (job,) = expand_jobs(sc)
+    assert run_spec(job).feedforward_basis == "static-correction"
+    assert job_key(job) != job_key(replace(job, feedforward_basis="clamped-free"))
+    assert sc.to_dict()["feedforward_basis"] == "static-correction" and "feedforward_basis" not in spec.to_dict()
     for bad, msg in (({"feedforwards": ["exact"]}, "feedforwards"), ({"feedforward_modes": 9}, "feedforward_modes"),
+                     ({"feedforward_basis": "static-correction"}, "feedforward_basis 'static-correction' needs"),
                      ({"design": {"linearization": "x"}}, "design.linearization")):
         with pytest.raises(ParameterError, match=msg):
             StudySpec.from_dict({"name": "bad", **bad})
@@ -381,3 +395,32 @@ def test_the_slope_the_modes_miss_at_link_1s_tip_is_most_of_the_elbow_angles_err
     corrected = dev - (beam - modal) * r.torque[k, 1]
     rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
     assert rms(dev) > 0.015 and rms(corrected) < 0.5 * rms(dev)
+
+
+def test_the_static_correction_inverse_tracks_its_own_model_and_starts_at_rest():
+    """The inverse is the same method on any basis: on the 2-mode model whose last mode is
+    the static correction, its torque, open loop on that model, keeps the tip within
+    0.5 mm RMS of the line (0.44 measured; 0.43 with two clamped-free modes) and the
+    pre-actuation leaves the tip still."""
+    p = seed_params(2, mode_basis="static-correction")
+    nom = stable_inversion(p, TipLine(), FREE)
+    assert nom.params.mode_basis == "static-correction" and nom.start_rate < 1e-5
+    t, e = open_loop_error(nom, p, 1e-3)
+    assert rms_after(t, e) < 5e-4 and e[t < 0].max() < 1e-6
+
+
+def test_the_static_correction_removes_most_of_the_elbow_angles_error_on_mujoco():
+    """README ("What stops it"): the same 2-mode inverse with the last clamped-free mode
+    replaced by the static correction (link 1's tip slope under the elbow torque as the
+    beam's) more than halves the elbow angle's RMS deviation from the nominal on MuJoCo
+    under the feed-forward alone (11.9 -> 5.5 mrad measured), and the tip's error falls
+    with it (2.41 -> 2.09 mm)."""
+    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
+    out = {}
+    for basis in ("clamped-free", "static-correction"):
+        r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=2,
+                             feedforward_basis=basis))
+        k = r.t >= 0
+        out[basis] = rms(r.sensors[k, 3] - r.theta_ref[k, 1]), rms(np.hypot(*(r.sensors[k, :2] - r.tip_ref[k]).T))
+    (elbow_cf, tip_cf), (elbow_sc, tip_sc) = out["clamped-free"], out["static-correction"]
+    assert elbow_sc < 0.5 * elbow_cf and tip_sc < tip_cf

@@ -208,7 +208,7 @@ def _run_spec(args, controller, params, plant_params):
     design = replace(_design_spec(args, params), line=TipLine(duration=args.duration, speed_profile=args.speed_profile))
     return RunSpec(plant=args.plant, controller=controller, design=design, plant_params=plant_params,
                    schedule_on=args.schedule_on, segments=args.segments, table=args.table, settle=args.settle,
-                   feedforward=args.ff, feedforward_modes=args.ff_modes)
+                   feedforward=args.ff, feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis)
 
 
 # ------------------------------------------------------------------------ subcommands
@@ -339,7 +339,7 @@ def cmd_reproduce(args):
     ffs = constants.FEEDFORWARDS if args.ff == "both" else (args.ff,)
     res = reproduce(out, quick=args.quick, intent=_intent(args), video=not args.no_video,
                     log=_log(args), params=params, plant_params=plant_params, feedforwards=ffs,
-                    feedforward_modes=args.ff_modes, workers=args.workers)
+                    feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis, workers=args.workers)
     if args.json:
         print(json.dumps(_clean(res["runs"]), indent=1, allow_nan=False))
 
@@ -591,6 +591,10 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--ff-modes", type=int, choices=range(1, 5), default=None, metavar="{1..4}",
                         help="modes per link of the model the flexible inverse is computed on (default: the "
                              "design model's, 1)")
+        sp.add_argument("--ff-basis", choices=c.MODE_BASES, default="clamped-free",
+                        help="that model's shapes: clamped-free modes, or static-correction (the last mode replaced "
+                             "by the static shape under a tip moment, so that link 1 bends under the elbow torque as "
+                             "the beam does; needs --ff-modes 2 or more)")
 
     sp = sub.add_parser("modes", help="natural frequencies and damping ratios of every plant",
                         description="Clamped-free beam frequencies, and the coupled arm's modes at rest "

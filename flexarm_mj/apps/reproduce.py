@@ -26,7 +26,7 @@ from flexarm_mj.controllers.builtin import ControllerBank, controller_bank, nomi
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.linearize import frozen_plant
-from flexarm_mj.model.params import ArmParams
+from flexarm_mj.model.params import ArmParams, check_feedforward_basis, seed_params
 from flexarm_mj.output import plots
 from flexarm_mj.progress import counter
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
@@ -176,7 +176,7 @@ def _default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def _warm(specs: dict, feedforwards, feedforward_modes) -> None:
+def _warm(specs: dict, feedforwards, feedforward_modes, feedforward_basis="clamped-free") -> None:
     """Build every design, controller table and nominal motion the runs use, once, in this
     process: forked workers inherit them instead of rebuilding them."""
     for sp in specs.values():
@@ -184,7 +184,10 @@ def _warm(specs: dict, feedforwards, feedforward_modes) -> None:
         for c in feedback_names(sp.points_deg):  # the bank's schemes; a user's controller has no table
             bank.schedule(c)
         for ff in feedforwards:
-            nominal_motion(sp, ff, feedforward_modes if ff == "flexible" else None)
+            if ff == "flexible":
+                nominal_motion(sp, ff, feedforward_modes, basis=feedforward_basis)
+            else:
+                nominal_motion(sp, ff)
 
 
 def _worker_init() -> None:
@@ -196,7 +199,7 @@ def _worker_init() -> None:
 
 
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
-                  feedforward_modes, pool=None) -> list[dict]:
+                  feedforward_modes, feedforward_basis, pool=None) -> list[dict]:
     """Every (design, plant, controller, feed-forward) run, committed to the store as it
     finishes; a run the store already holds is read, not redone. With a ``pool``
     (:func:`_pool`) the runs go to its worker processes; the store is written by this
@@ -211,7 +214,8 @@ def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, pla
     keys, todo = [], []
     for tag, plant, ctrl, ff in combos:
         spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params, feedforward=ff,
-                       feedforward_modes=feedforward_modes if ff == "flexible" else None)
+                       **({"feedforward_modes": feedforward_modes, "feedforward_basis": feedforward_basis}
+                          if ff == "flexible" else {}))
         key = run_key({"design_tag": tag, "run": spec.to_dict()})
         keys.append(key)
         if key not in done:
@@ -247,15 +251,16 @@ def _mm(x) -> str:
     return "       –" if x is None or not math.isfinite(x) else f"{1e3 * x:8.2f}"
 
 
-def _inverse_section(specs: dict, feedforward_modes, log) -> dict:
+def _inverse_section(specs: dict, feedforward_modes, feedforward_basis, log) -> dict:
     """The flexible feed-forward of each design: how it was computed and how long it took
     (designs on the same arm and line share one inverse)."""
 
     out = {}
     for tag, sp in specs.items():
-        nom = nominal_motion(sp, "flexible", feedforward_modes)
+        nom = nominal_motion(sp, "flexible", feedforward_modes, basis=feedforward_basis)
         out[tag] = nom.summary()
-        log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link, "
+        log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link "
+            f"({nom.params.mode_basis}), "
             f"{nom.iterations} step(s) ({nom.stopped}), windows {nom.pre_s:.3f} / {nom.post_s:.3f} s, "
             f"residual {nom.residual:.2g}, {nom.compute_s:.2f} s")
     return out
@@ -472,7 +477,7 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
 def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
               log=print, params: ArmParams | None = None, plant_params: ArmParams | None = None,
               resume: bool = False, feedforwards=constants.FEEDFORWARDS, feedforward_modes: int | None = None,
-              workers: int | None = None) -> dict:
+              workers: int | None = None, feedforward_basis: str = "clamped-free") -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
 
@@ -481,7 +486,8 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     before any computation; ``resume=True`` means "resume". params: the design model's arm
     (default seed_params()); plant_params: the evaluation plants' arm (default: params).
     feedforwards: which feed-forwards every controller runs with ("rigid", "flexible"),
-    side by side; feedforward_modes: modes per link of the flexible inverse's model.
+    side by side; feedforward_modes, feedforward_basis: modes per link of the flexible
+    inverse's model and their shapes (ArmParams.n_modes, mode_basis).
     workers: processes the closed-loop runs are spread over (default: the machine's cores;
     1: all in this process); the results do not depend on it."""
     feedforwards = tuple(feedforwards)
@@ -490,6 +496,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         raise ParameterError(f"workers must be an integer in [1, 256], got {workers!r}")
     if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
         raise ParameterError(f"feedforwards must be a non-empty subset of {constants.FEEDFORWARDS}, got {feedforwards!r}")
+    check_feedforward_basis("", feedforward_basis, feedforward_modes, (params or seed_params()).n_modes)
     t0 = time.perf_counter()
     out = Path(out)
     intent = "resume" if resume else intent
@@ -499,25 +506,26 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     owner = {"kind": "reproduce", "name": "reproduce",
              "spec": {"quick": quick, "designs": plain,
                       "plant_params": None if plant_params is None else plant_params.to_dict(),
-                      "feedforwards": list(feedforwards), "feedforward_modes": feedforward_modes}}
+                      "feedforwards": list(feedforwards), "feedforward_modes": feedforward_modes,
+                      **({} if feedforward_basis == "clamped-free" else {"feedforward_basis": feedforward_basis})}}
     with ResultStore(out, owner, intent) as store:  # refuses a folder it may not write, before any work
         designs = {k: controller_bank(v).design for k, v in specs.items()}
         log(f"arm: flexible frequencies at θ2 = −65°: "
             f"{np.round(designs['paper'].arm.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
         design_info = _design_section(designs["paper"], designs["robust"], 60 if quick else 200, log)
         if workers > 1:
-            _warm(specs, feedforwards, feedforward_modes)  # before the fork: the workers inherit it
+            _warm(specs, feedforwards, feedforward_modes, feedforward_basis)  # before the fork: the workers inherit it
         pool = _pool(workers)
         try:
             return _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params,
-                                 feedforwards, feedforward_modes, video, t0)
+                                 feedforwards, feedforward_modes, feedforward_basis, video, t0)
         finally:
             if pool is not None:
                 pool.shutdown(cancel_futures=True)
 
 
 def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params, feedforwards,
-                  feedforward_modes, video, t0) -> dict:
+                  feedforward_modes, feedforward_basis, video, t0) -> dict:
     """reproduce's stages after the design: frozen certificates and closed-loop runs (in the
     pool when there is one), then the derived files."""
     n_frozen = 60 if quick else 500
@@ -535,9 +543,9 @@ def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant
     store.put_meta("version", __version__)
     store.put_meta("provenance", provenance())
     if "flexible" in feedforwards:
-        store.put_meta("inverse", _inverse_section(specs, feedforward_modes, log))
+        store.put_meta("inverse", _inverse_section(specs, feedforward_modes, feedforward_basis, log))
     rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes,
-                         pool)
+                         feedforward_basis, pool)
     if pool is not None:
         pool.shutdown()  # the figures and the video get a pool of their own (_draw)
     store.put_meta("run_keys", [r["key"] for r in rows])

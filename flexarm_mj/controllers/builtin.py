@@ -56,7 +56,7 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
 
 
 def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
-                   control_dt: float = CONTROL_DT):
+                   control_dt: float = CONTROL_DT, basis: str = "clamped-free"):
     """The nominal motion a feed-forward follows (each built once per process and shared).
 
     Args:
@@ -66,6 +66,9 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
             inverse of the assumed-modes arm, :func:`~flexarm_mj.model.inversion.stable_inversion`).
         modes: modes per link of the model the flexible inverse is computed on (None: the
             design model's).  control_dt: s, the period its torque is averaged over.
+        basis: that model's shapes (ArmParams.mode_basis): "clamped-free", or
+            "static-correction" (the last mode replaced by the static correction for a tip
+            moment: link 1's tip slope under the elbow torque as the beam's, l/EI).
     """
     from dataclasses import replace
 
@@ -76,6 +79,8 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
     from flexarm_mj.model.inversion import flexible_nominal
 
     params = design.params if modes is None else replace(design.params, n_modes=modes)
+    if basis != params.mode_basis:
+        params = replace(params, mode_basis=basis)
     return flexible_nominal(params, design.line, float(control_dt))
 
 
@@ -135,7 +140,8 @@ class ControllerContext:
             shape, points, γ, the reference line).  control_dt: s.  table: gain-table
             points (0: exact).  schedule_on: "measured" or "nominal".  feedforward:
             "rigid" or "flexible".  feedforward_modes: modes per link of the flexible
-            inverse's model (None: the design model's).
+            inverse's model (None: the design model's).  feedforward_basis: that model's
+            shapes ("clamped-free" or "static-correction", ArmParams.mode_basis).
     """
 
     controller: ControllerSpec
@@ -145,6 +151,7 @@ class ControllerContext:
     schedule_on: str = "measured"
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
+    feedforward_basis: str = "clamped-free"
 
     def arm_design(self) -> ArmDesign:
         """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""
@@ -161,7 +168,8 @@ class ControllerContext:
         accelerations theta_dd (T, 2) rad, rad/s, rad/s² and the feed-forward torque u
         (T, 2) N m at times t (T,) s: the rigid arm's, or the flexible inverse's (whose
         joint angles are those of the bent arm)."""
-        return nominal_motion(self.design, self.feedforward, self.feedforward_modes, self.control_dt)
+        return nominal_motion(self.design, self.feedforward, self.feedforward_modes, self.control_dt,
+                              self.feedforward_basis)
 
 
 def make_feedforward(ctx: ControllerContext) -> FeedForward:

@@ -54,8 +54,8 @@ class AssumedModesArm:
         self.n = n
         self.nq = 2 + 2 * n
         self.modes: tuple[ModalData, ModalData] = (
-            modal_data(params.link1, n),
-            modal_data(params.link2, n),
+            modal_data(params.link1, n, params.mode_basis),
+            modal_data(params.link2, n, params.mode_basis),
         )
         m1, m2 = self.modes
         nq = self.nq
@@ -305,12 +305,13 @@ class AssumedModesArm:
 
     def link1_tip_moment_compliance(self) -> tuple[float, float]:
         """Link 1's tip slope per unit moment applied at its tip, rad/(N m), as
-        (this model's, the Euler–Bernoulli beam's): φ'(l)ᵀ K₁₁⁻¹ φ'(l) from the retained
-        clamped-free modes (the static modal response to a tip moment M, whose generalised
-        force is M φ'(l)), and l/EI. Clamped-free modes have no curvature at the free end, so
-        they carry such a moment (the elbow motor's reaction on link 1, −u2) only through
-        their series, which approaches l/EI from below and slowly as modes are added (the
-        difference is the tip slope the truncated model misses; README, "What stops it")."""
+        (this model's, the Euler–Bernoulli beam's): φ'(l)ᵀ K₁₁⁻¹ φ'(l) from the link's
+        shapes (the static response to a tip moment M, whose generalised force is M φ'(l)),
+        and l/EI. Clamped-free modes have no curvature at the free end, so they carry such a
+        moment (the elbow motor's reaction on link 1, −u2) only through their series, which
+        approaches l/EI from below and slowly as modes are added (the difference is the tip
+        slope a truncated model misses); the "static-correction" basis has it exactly
+        (:mod:`~flexarm_mj.model.beam`)."""
         b = self.modes[0].tip_slope
         K11 = self.K[self.i_eta1, self.i_eta1]
         link = self.params.link1
@@ -344,14 +345,12 @@ class AssumedModesArm:
 
     def link_shape(self, q, link: int, x) -> np.ndarray:
         """Base-frame positions of points x (m, shape (k,)) along link 1 or 2, shape (k, 2)."""
-        from flexarm_mj.model.beam import mode_shape
-
         q = np.asarray(q, dtype=float)
         x = np.asarray(x, dtype=float)
         m1, m2 = self.modes
         md = self.modes[link - 1]
         eta = q[self.i_eta1] if link == 1 else q[self.i_eta2]
-        w = sum(eta[j] * mode_shape(j + 1, x, md.length) for j in range(self.n))
+        w = eta @ md.shapes(x)
         local = np.stack([x, w * np.ones_like(x)], axis=1)
         if link == 1:
             return local @ _rot(q[0]).T

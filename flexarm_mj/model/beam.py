@@ -8,6 +8,23 @@ Mode j (1-based) of a beam of length l:
 with β_j l the j-th root of cos β cosh β = −1. This normalisation gives ∫₀ˡ φ_j² dx = l
 and |φ_j(l)| = 2 (Blevins, *Formulas for Natural Frequency and Mode Shape*, Table 8-1).
 Natural frequency ω_j = (β_j l)² √(EI / (ρ l⁴)).
+
+Static correction. Clamped-free modes have no curvature at the free end, so a moment M
+applied there (link 1 carries the elbow motor's reaction) reaches the retained modes only
+through a slowly converging series: the tip slope per unit moment, Σ φ_j'(l)²/k_j, is
+0.61 / 0.80 / 0.87 of the beam's l/EI with 1 / 2 / 3 modes. The basis "static-correction"
+keeps the first n − 1 modes and replaces the n-th by the beam's static shape under a tip
+moment, ψ(x) = x², made mass-orthogonal to them (modal truncation augmentation: Dickens,
+Nakagawa and Wittbrodt, *Computers & Structures* 62 (1997) 985–998):
+
+    χ = s (ψ − Σ_j c_j φ_j),   c_j = ∫ψ φ_j dx / l = 2 φ_j'(l) / (β_j⁴ l),
+
+with s such that ∫χ² dx = l. (∫x² φ_j dx = 2 φ_j'(l)/β_j⁴: integrate φ_j'''' = β_j⁴ φ_j
+against x² by parts, with φ_j(0) = φ_j'(0) = φ_j''(l) = φ_j'''(l) = 0.) This is the
+Rayleigh–Ritz basis of span{φ_1..φ_{n−1}, ψ}: the φ_j, exact modes, are Ritz vectors of it
+and keep their frequencies, and χ, stiffness-orthogonal to them as well, gets its Rayleigh
+quotient ω_χ² = EI ∫χ''² dx / (ρ l). As ψ is the exact static deflection under a tip moment,
+such a link's tip-moment compliance is the beam's l/EI for every n ≥ 2.
 """
 
 from __future__ import annotations
@@ -19,6 +36,7 @@ from functools import cache
 import numpy as np
 from scipy.optimize import brentq
 
+from flexarm_mj.constants import MODE_BASES
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import LinkParams
 
@@ -74,18 +92,24 @@ def mode_shape(j: int, x, length: float = 1.0, derivative: int = 0):
 
 @dataclass(frozen=True)
 class ModalData:
-    """Modal integrals of the first n clamped-free modes of one link (shapes (n,) or (n, n)).
+    """Modal integrals of the n assumed shapes of one link (shapes (n,) or (n, n)): the first
+    n clamped-free modes, or with ``basis`` "static-correction" the first n − 1 and the
+    static correction χ (module docstring). Either way ∫φ_jφ_k dx = l δ_jk and the stiffness
+    is diagonal, which the arm model relies on.
 
     Attributes:
         length: l, m. rho: ρ, kg/m. EI: N m².
-        beta_l: β_j l, dimensionless.
-        omega: clamped-free natural frequencies, rad/s.
-        tip: φ_j(l), dimensionless (= ±2).
+        beta_l: β_j l of the clamped-free modes among the shapes, dimensionless (n or n − 1).
+        omega: the shapes' frequencies as modes of the single clamped-free link, rad/s
+            (χ's: its Rayleigh quotient).
+        tip: φ_j(l), dimensionless (= ±2 for the clamped-free modes).
         tip_slope: φ_j'(l), 1/m.
         int_phi: ∫ φ_j dx, m.
         int_x_phi: ∫ x φ_j dx, m².
         int_phi_phi: ∫ φ_j φ_k dx, m (= l I).
         stiffness: EI ∫ φ_j'' φ_k'' dx, N m (= EI (β l)⁴ / l³ on the diagonal).
+        basis: "clamped-free" or "static-correction" (constants.MODE_BASES).
+        correction: (s, c_1..c_{n−1}) of χ (1/m², 1/m ...); () for the clamped-free basis.
     """
 
     length: float
@@ -99,47 +123,91 @@ class ModalData:
     int_x_phi: np.ndarray
     int_phi_phi: np.ndarray
     stiffness: np.ndarray
+    basis: str = "clamped-free"
+    correction: tuple = ()
+
+    def shapes(self, x, derivative: int = 0) -> np.ndarray:
+        """The n shapes at positions x (m, array-like of k values), or their first (1/m) or
+        second (1/m²) derivative: shape (n, k)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float)).ravel()
+        kept = self.beta_l.size
+        out = np.array([mode_shape(j, x, self.length, derivative) for j in range(1, kept + 1)]).reshape(kept, x.size)
+        if not self.correction:
+            return out
+        s, c = self.correction[0], np.asarray(self.correction[1:])
+        psi = (x * x, 2.0 * x, np.full_like(x, 2.0))[derivative]
+        return np.vstack([out, s * (psi - c @ out)])
 
 
-def modal_data(link: LinkParams, n: int) -> ModalData:
-    """Modal integrals of the link's first n modes, in closed form.
+def modal_data(link: LinkParams, n: int, basis: str = "clamped-free") -> ModalData:
+    """Modal integrals of the link's n assumed shapes (see :class:`ModalData`), in closed form.
 
     With β = β_j l / l and σ_j as in the module docstring (integrate φ and xφ termwise and
     use cos βl cosh βl = −1): ∫φ dx = 2σ/β, ∫xφ dx = 2/β², ∫φ_jφ_k dx = l δ_jk,
-    EI∫φ_j''φ_k'' dx = EI (β_j l)⁴/l³ δ_jk. :func:`modal_integrals_quadrature` checks them.
+    EI∫φ_j''φ_k'' dx = EI (β_j l)⁴/l³ δ_jk; χ's from ψ = x² and the c_j of the module
+    docstring (∫ψ''φ_j'' dx = β_j⁴ l c_j by the same integration by parts, so
+    EI∫χ''² dx = s² EI (4 l − l Σ_j β_j⁴ c_j²)). :func:`modal_integrals_quadrature` checks them.
+
+    Raises:
+        ParameterError: an unknown basis, or "static-correction" with n < 2.
     """
-    l = link.length
-    bl = np.array([clamped_free_root(j) for j in range(1, n + 1)])
+    if basis not in MODE_BASES:
+        raise ParameterError(f"mode basis must be one of {MODE_BASES}, got {basis!r}")
+    if basis == "static-correction" and n < 2:
+        raise ParameterError(f"the static-correction basis needs n_modes >= 2 (n − 1 clamped-free modes and "
+                             f"the correction; allowed 2..4), got {n}")
+    l, EI, rho = link.length, link.EI, link.rho
+    kept = n if basis == "clamped-free" else n - 1
+    bl = np.array([clamped_free_root(j) for j in range(1, kept + 1)])
     b = bl / l
     sigma = np.array([_sigma(v) for v in bl])
+    tip = np.array([mode_shape(j, l, l) for j in range(1, kept + 1)], dtype=float)
+    slope = np.array([mode_shape(j, l, l, 1) for j in range(1, kept + 1)], dtype=float)
+    int_phi, int_x_phi, k = 2.0 * sigma / b, 2.0 / b**2, EI * bl**4 / l**3
+    correction = ()
+    if basis == "static-correction":
+        c = 2.0 * slope / (b**4 * l)
+        s = math.sqrt(l / (l**5 / 5 - l * float(c @ c)))  # ∫χ² = s² (∫ψ² − l Σ c_j²) = l
+        tip = np.append(tip, s * (l * l - c @ tip))
+        slope = np.append(slope, s * (2 * l - c @ slope))
+        int_phi = np.append(int_phi, s * (l**3 / 3 - c @ int_phi))
+        int_x_phi = np.append(int_x_phi, s * (l**4 / 4 - c @ int_x_phi))
+        k = np.append(k, s * s * EI * (4 * l - l * float(b**4 @ c**2)))
+        correction = (s, *c.tolist())
     return ModalData(
         length=l,
-        rho=link.rho,
-        EI=link.EI,
+        rho=rho,
+        EI=EI,
         beta_l=bl,
-        omega=bl**2 * math.sqrt(link.EI / (link.rho * l**4)),
-        tip=np.array([mode_shape(j, l, l) for j in range(1, n + 1)], dtype=float),
-        tip_slope=np.array([mode_shape(j, l, l, 1) for j in range(1, n + 1)], dtype=float),
-        int_phi=2.0 * sigma / b,
-        int_x_phi=2.0 / b**2,
+        omega=np.sqrt(k / (rho * l)),
+        tip=tip,
+        tip_slope=slope,
+        int_phi=int_phi,
+        int_x_phi=int_x_phi,
         int_phi_phi=l * np.eye(n),
-        stiffness=np.diag(link.EI * bl**4 / l**3),
+        stiffness=np.diag(k),
+        basis=basis,
+        correction=correction,
     )
 
 
-def modal_integrals_quadrature(link: LinkParams, n: int, quad_points: int = 64) -> dict:
-    """The same integrals by Gauss–Legendre quadrature (64 points: ~1e-13 for 4 modes)."""
+def modal_integrals_quadrature(link: LinkParams, n: int, quad_points: int = 64,
+                               basis: str = "clamped-free") -> dict:
+    """The same integrals by Gauss–Legendre quadrature of the shapes (64 points: ~1e-13 for
+    4 modes), with the tip values and slopes read off the shapes."""
     l = link.length
     xg, wg = np.polynomial.legendre.leggauss(quad_points)
     x = 0.5 * l * (xg + 1.0)
     w = 0.5 * l * wg
-    phi = np.array([mode_shape(j, x, l) for j in range(1, n + 1)])
-    ddphi = np.array([mode_shape(j, x, l, 2) for j in range(1, n + 1)])
+    md = modal_data(link, n, basis)
+    phi, ddphi = md.shapes(x), md.shapes(x, 2)
     return {
         "int_phi": phi @ w,
         "int_x_phi": phi @ (w * x),
         "int_phi_phi": (phi * w) @ phi.T,
         "stiffness": link.EI * (ddphi * w) @ ddphi.T,
+        "tip": md.shapes(l)[:, 0],
+        "tip_slope": md.shapes(l, 1)[:, 0],
     }
 
 

@@ -10,11 +10,11 @@ import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from flexarm_mj.constants import DAMPING_MODELS
+from flexarm_mj.constants import DAMPING_MODELS, MODE_BASES
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
-           "load_params_file"]
+           "load_params_file", "check_feedforward_basis"]
 
 #: Largest number of assumed modes per link the model supports.
 MAX_MODES = 4
@@ -91,7 +91,11 @@ class ArmParams:
             hinge damping β k is the discretised Kelvin-Voigt law whatever this says (a
             diagonal hinge damping cannot make every mode's ζ equal), so "stiffness" is the
             model that gives the analytic and the MuJoCo plants the same modal damping.
-        n_modes: assumed clamped-free modes per link, 1..MAX_MODES.
+        n_modes: assumed shapes per link, 1..MAX_MODES.
+        mode_basis: what they are (constants.MODE_BASES): "clamped-free" (default; the
+            first n_modes clamped-free modes) or "static-correction" (the first
+            n_modes − 1 and the static correction for a tip moment, which gives each link
+            the beam's tip-moment compliance l/EI; n_modes >= 2; :mod:`~flexarm_mj.model.beam`).
     """
 
     link1: LinkParams = field(default_factory=LinkParams)
@@ -105,6 +109,7 @@ class ArmParams:
     damping_ratio: float = 0.02
     n_modes: int = 1
     damping_model: str = "modal"
+    mode_basis: str = "clamped-free"
 
     def __post_init__(self) -> None:
         for name in ("link1", "link2"):
@@ -120,6 +125,11 @@ class ArmParams:
         n = self.n_modes
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_MODES:
             raise ParameterError(f"ArmParams.n_modes must be an integer in 1..{MAX_MODES}, got {n!r}")
+        if self.mode_basis not in MODE_BASES:
+            raise ParameterError(f"ArmParams.mode_basis must be one of {MODE_BASES}, got {self.mode_basis!r}")
+        if self.mode_basis == "static-correction" and n < 2:
+            raise ParameterError(f"ArmParams.mode_basis 'static-correction' needs n_modes in 2..{MAX_MODES} "
+                                 f"(n_modes − 1 clamped-free modes and the correction), got n_modes = {n}")
 
     @property
     def links(self) -> tuple[LinkParams, LinkParams]:
@@ -134,8 +144,8 @@ class ArmParams:
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "damping_model" and v == "modal":
-                continue  # the default is left out: records made before the option keep their keys
+            if (f.name, v) in (("damping_model", "modal"), ("mode_basis", "clamped-free")):
+                continue  # defaults are left out: records made before the option keep their keys
             out[f.name] = {g.name: getattr(v, g.name) for g in fields(v)} if isinstance(v, LinkParams) else v
         return out
 
@@ -182,7 +192,7 @@ class ArmParams:
 
 #: Scalar fields of ArmParams settable by name (the links are set as link1.NAME, link2.NAME).
 ARM_FIELDS = ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia", "payload_mass", "payload_inertia",
-              "damping_ratio", "n_modes", "damping_model")
+              "damping_ratio", "n_modes", "damping_model", "mode_basis")
 #: Fields of each LinkParams.
 LINK_FIELDS = ("length", "EI", "rho", "area")
 
@@ -190,6 +200,17 @@ LINK_FIELDS = ("length", "EI", "rho", "area")
 def param_names() -> tuple[str, ...]:
     """Every name :meth:`ArmParams.with_overrides` accepts."""
     return ARM_FIELDS + tuple(f"link{i}.{f}" for i in (1, 2) for f in LINK_FIELDS)
+
+
+def check_feedforward_basis(prefix: str, basis, modes: int | None, design_modes: int = 1) -> None:
+    """Refuse a flexible inverse's shape basis that is unknown, or "static-correction" on a
+    model of fewer than 2 modes per link (``modes``, or the design model's when None)."""
+    if basis not in MODE_BASES:
+        raise ParameterError(f"{prefix}feedforward_basis must be one of {MODE_BASES}, got {basis!r}")
+    n = design_modes if modes is None else modes
+    if basis == "static-correction" and n < 2:
+        raise ParameterError(f"{prefix}feedforward_basis 'static-correction' needs feedforward_modes in 2..{MAX_MODES} "
+                             f"(n − 1 clamped-free modes and the correction), got {n} mode(s) per link")
 
 
 def load_params_file(path, base: ArmParams | None = None) -> ArmParams:

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 from mujoco import mj_step, mj_step1, mj_step2, mju_dot
 
-from flexarm_mj.model.beam import mode_shape
+from flexarm_mj.model.beam import modal_data
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.plants.base import Plant, SimulationDiverged, substeps
 from flexarm_mj.plants.mjcf import DEFAULT_SEGMENTS, SIM_DT, build_model, joint_space_matrices
@@ -27,14 +27,17 @@ MAX_HINGE_RATE = 1e3
 def hinge_angles_from_modes(params: ArmParams, segments: int, eta1, eta2) -> tuple[np.ndarray, np.ndarray]:
     """Bending-hinge angles (rad, (N,) per link) that put each chain on the assumed-modes
     deflection w = Σ φ_j η_j: segment k's absolute angle is the slope w' at its midpoint
-    (the last half segment takes w'(l), so θ2 keeps meaning "from link 1's tip tangent")."""
+    (the last half segment takes w'(l), so θ2 keeps meaning "from link 1's tip tangent").
+    The η are amplitudes of params' shapes (its mode_basis; a single shape per link can only
+    be the clamped-free mode)."""
     out = []
     for link, eta in ((params.link1, eta1), (params.link2, eta2)):
         eta = np.asarray(eta, dtype=float)
+        basis = params.mode_basis if eta.size >= 2 else "clamped-free"
         l = link.length
         dl = l / segments
         mids = np.append((np.arange(1, segments)) * dl, l)
-        slope = sum(e * mode_shape(j + 1, mids, l, 1) for j, e in enumerate(eta)) if eta.size else np.zeros(segments)
+        slope = eta @ modal_data(link, eta.size, basis).shapes(mids, 1) if eta.size else np.zeros(segments)
         out.append(np.diff(np.concatenate([[0.0], slope])))
     return out[0], out[1]
 

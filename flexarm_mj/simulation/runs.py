@@ -27,13 +27,13 @@ from flexarm_mj.constants import (
 )
 from flexarm_mj.design import DesignSpec
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.model.params import MAX_MODES, ArmParams
+from flexarm_mj.model.params import MAX_MODES, ArmParams, check_feedforward_basis
 from flexarm_mj.protocols import Controller, Plant
 from flexarm_mj.registry import ControllerSpec, PlantSpec, parse_controller, parse_plant, resolve_factory
 from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
 
-__all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "start_time", "initial_q", "simulate", "with_duration",
-           "design_dict"]
+__all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "start_time",
+           "initial_q", "simulate", "with_duration", "design_dict"]
 
 def _number(name: str, value, lo: float, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -65,6 +65,8 @@ class RunSpec:
             pre-actuation, and the feedback acts on deviations from the flexible nominal).
         feedforward_modes: modes per link of the model the flexible inverse is computed on,
             1..MAX_MODES (None: the design model's).
+        feedforward_basis: that model's shapes (constants.MODE_BASES, ArmParams.mode_basis):
+            "clamped-free" or "static-correction" (which needs 2 or more modes).
     """
 
     plant: PlantSpec | str = "model8"
@@ -79,6 +81,7 @@ class RunSpec:
     options: LoopOptions = field(default_factory=lambda: LoopOptions(torque_limit=TORQUE_LIMITS))
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
+    feedforward_basis: str = "clamped-free"
 
     def __post_init__(self):
         if self.feedforward not in FEEDFORWARDS:
@@ -90,6 +93,7 @@ class RunSpec:
         object.__setattr__(self, "controller", parse_controller(self.controller))
         if not isinstance(self.design, DesignSpec):
             raise ParameterError(f"RunSpec.design must be a DesignSpec, got {type(self.design).__name__}")
+        check_feedforward_basis("RunSpec.", self.feedforward_basis, m, self.design.params.n_modes)
         if self.plant_params is not None and not isinstance(self.plant_params, ArmParams):
             raise ParameterError(f"RunSpec.plant_params must be an ArmParams or None, "
                                  f"got {type(self.plant_params).__name__}")
@@ -135,6 +139,7 @@ class RunSpec:
                 "settle_s": self.settle, "schedule_on": self.schedule_on, "table": self.table,
                 "segments": self.segments, "feedforward": self.feedforward,
                 "feedforward_modes": self.feedforward_modes,
+                **({} if self.feedforward_basis == "clamped-free" else {"feedforward_basis": self.feedforward_basis}),
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
                             "delay": self.options.delay,
                             "torque_limit_Nm": (None if self.options.torque_limits is None
@@ -175,7 +180,7 @@ def make_controller(spec: RunSpec) -> Controller:
     from flexarm_mj.controllers.builtin import ControllerContext
 
     ctx = ControllerContext(spec.controller, spec.design, spec.control_dt, spec.table, spec.schedule_on,
-                            spec.feedforward, spec.feedforward_modes)
+                            spec.feedforward, spec.feedforward_modes, spec.feedforward_basis)
     return resolve_factory(spec.controller.entry)(ctx)
 
 
@@ -185,7 +190,8 @@ def nominal(spec: RunSpec):
     any tick (ParameterError naming the time and the joint)."""
     from flexarm_mj.controllers.builtin import nominal_motion
 
-    nom = nominal_motion(spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt)
+    nom = nominal_motion(spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt,
+                         spec.feedforward_basis)
     lim = spec.options.torque_limits
     if spec.feedforward == "flexible" and lim is not None:
         nom.check_torque_limits(lim)

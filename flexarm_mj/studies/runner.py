@@ -52,6 +52,7 @@ class Job:
     plugins: tuple = ()
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
+    feedforward_basis: str = "clamped-free"
 
 
 def count_runs(spec: StudySpec) -> int:
@@ -119,7 +120,8 @@ def expand_jobs(spec: StudySpec) -> list[Job]:
                 for ff in spec.feedforwards:
                     jobs.append(Job(id=f"{plant}/{run_label(ctrl, ff)}/{i:05d}", plant=plant, controller=ctrl, inputs=pt,
                                     seed=spec.seed + i, design=dict(spec.design), plugins=spec.plugins,
-                                    feedforward=ff, feedforward_modes=spec.feedforward_modes))
+                                    feedforward=ff, feedforward_modes=spec.feedforward_modes,
+                                    feedforward_basis=spec.feedforward_basis))
     return jobs
 
 
@@ -180,7 +182,8 @@ def run_spec(job: Job):
                    design=design_spec(job.design, float(x.get("duration", DEFAULT_DURATION_S))),
                    plant_params=perturbed_params(x), control_dt=dt,
                    segments=int(x.get("segments", DEFAULT_SEGMENTS)), options=opts,
-                   feedforward=job.feedforward, feedforward_modes=job.feedforward_modes)
+                   feedforward=job.feedforward, feedforward_modes=job.feedforward_modes,
+                   feedforward_basis=job.feedforward_basis)
 
 
 def run_job(job: Job) -> dict:

@@ -8,6 +8,7 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     feedforwards = ["rigid", "flexible"] # feed-forwards each controller runs with (default rigid)
     feedforward_modes = 2               # modes per link of the flexible inverse's model (default:
                                         # the design model's)
+    feedforward_basis = "static-correction"  # that model's shapes (default "clamped-free")
     plugins = ["my_controllers"]        # modules that register your controllers/plants
                                         # (imported here and in every Dask worker)
     samples = 0                         # 0: full grid over the grid dimensions;
@@ -171,10 +172,11 @@ class StudySpec:
     plugins: tuple = ()
     feedforwards: tuple = ("rigid",)
     feedforward_modes: int | None = None
+    feedforward_basis: str = "clamped-free"
 
     def __post_init__(self):
         from flexarm_mj.constants import FEEDFORWARDS
-        from flexarm_mj.model.params import MAX_MODES
+        from flexarm_mj.model.params import MAX_MODES, check_feedforward_basis
 
         ff = self.feedforwards
         if isinstance(ff, str) or not isinstance(ff, (list, tuple)) or not ff or any(f not in FEEDFORWARDS for f in ff) \
@@ -184,6 +186,7 @@ class StudySpec:
         m = self.feedforward_modes
         if m is not None and (isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_MODES):
             raise ParameterError(f"feedforward_modes must be an integer in 1..{MAX_MODES}, got {m!r}")
+        check_feedforward_basis("", self.feedforward_basis, m)
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("name: required, a non-empty string")
         if isinstance(self.plugins, str) or not all(isinstance(m, str) for m in self.plugins):
@@ -225,7 +228,7 @@ class StudySpec:
     def from_dict(cls, data: dict) -> "StudySpec":
         """A StudySpec from the TOML schema's data (see the module docstring)."""
         known = {"name", "plants", "controllers", "dimensions", "samples", "seed", "design", "plugins", "feedforwards",
-                 "feedforward_modes"}
+                 "feedforward_modes", "feedforward_basis"}
         unknown = set(data) - known
         if unknown:
             raise ParameterError(f"unknown field(s) {sorted(unknown)}; allowed: {sorted(known)}")
@@ -254,7 +257,8 @@ class StudySpec:
                    samples=data.get("samples", 0), seed=data.get("seed", 0),
                    design=data.get("design", {}), plugins=tuple(data.get("plugins", ())),
                    feedforwards=tuple(data.get("feedforwards", cls.feedforwards)),
-                   feedforward_modes=data.get("feedforward_modes"))
+                   feedforward_modes=data.get("feedforward_modes"),
+                   feedforward_basis=data.get("feedforward_basis", cls.feedforward_basis))
 
     def to_dict(self) -> dict:
         """The spec as plain data (what spec.json records; :meth:`from_dict` reads it)."""
@@ -267,6 +271,8 @@ class StudySpec:
                "plugins": list(self.plugins)}
         if self.feedforwards != ("rigid",) or self.feedforward_modes is not None:  # older specs keep their hash
             out.update({"feedforwards": list(self.feedforwards), "feedforward_modes": self.feedforward_modes})
+        if self.feedforward_basis != "clamped-free":
+            out["feedforward_basis"] = self.feedforward_basis
         return out
 
 
