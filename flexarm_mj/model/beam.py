@@ -109,7 +109,8 @@ class ModalData:
         int_phi_phi: ∫ φ_j φ_k dx, m (= l I).
         stiffness: EI ∫ φ_j'' φ_k'' dx, N m (= EI (β l)⁴ / l³ on the diagonal).
         basis: "clamped-free" or "static-correction" (constants.MODE_BASES).
-        correction: (s, c_1..c_{n−1}) of χ (1/m², 1/m ...); () for the clamped-free basis.
+        correction: (s, c_1..c_{n−1}) of χ (s in 1/m², the c_j in m²); () for the
+            clamped-free basis.
     """
 
     length: float

@@ -35,6 +35,7 @@ from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
 __all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "start_time",
            "initial_q", "simulate", "with_duration", "design_dict"]
 
+
 def _number(name: str, value, lo: float, hi: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ParameterError(f"RunSpec.{name} must be a finite number, got {value!r}")
