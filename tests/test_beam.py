@@ -74,9 +74,16 @@ def test_static_correction_basis_has_the_beams_tip_moment_compliance_and_keeps_t
         assert cf.tip_slope @ np.linalg.solve(cf.stiffness, cf.tip_slope) < 0.91 * link.length / link.EI
 
 
-def test_mode_bases_are_refused_before_any_work_when_unknown_or_too_small():
+def test_mode_bases_are_refused_before_any_work_when_unknown_or_too_small(capsys):
+    from flexarm_mj.apps.cli import main
     from flexarm_mj.errors import ParameterError
     from flexarm_mj.model.params import seed_params
+
+    for arg, msg in (("mode_basis=x", "mode_basis must be one of ('clamped-free', 'static-correction')"),
+                     ("mode_basis=static-correction", "needs n_modes in 2..4")):
+        assert main(["simulate", "--plant-param", arg]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0]
 
     with pytest.raises(ParameterError, match=r"mode_basis 'static-correction' needs n_modes in 2\.\.4"):
         seed_params(1, mode_basis="static-correction")

@@ -77,10 +77,12 @@ def _assignment(s):
     name, eq, value = s.partition("=")
     if not eq or not name.strip():
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {s!r}")
-    if name.strip() == "damping_model":  # the one named (not numeric) arm parameter
-        if value not in constants.DAMPING_MODELS:
-            raise argparse.ArgumentTypeError(f"damping_model must be one of {constants.DAMPING_MODELS}, got {value!r}")
-        return "damping_model", value
+    named = {"damping_model": constants.DAMPING_MODELS, "mode_basis": constants.MODE_BASES}  # not numeric
+    if name.strip() in named:
+        allowed = named[name.strip()]
+        if value not in allowed:
+            raise argparse.ArgumentTypeError(f"{name.strip()} must be one of {allowed}, got {value!r}")
+        return name.strip(), value
     try:
         v = float(value)
     except ValueError:
