@@ -411,9 +411,9 @@ def main():
     for pm in (0.05, 0.2):
         pp = seed_params().with_overrides({"payload_mass": pm})
         for w, design in (("robust", DesignSpec()), *shapes.items()):
-            for modes in (None, 2):
+            for modes in INVERSES:
                 payload[(pm, w, modes)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
-                                                         feedforward_modes=modes, design=design, plant_params=pp))[0]
+                                                         design=design, plant_params=pp, **INVERSES[modes]))[0]
         payload[(pm, "ff")] = rms_mm(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", plant_params=pp))[0]
     out["payload"] = {"/".join(str(x) for x in k): v for k, v in payload.items()}
     nom4 = stable_inversion(seed_params(), TipLine(), free)
@@ -475,10 +475,11 @@ def main():
         lines.append(f"| {T:g} s | {100 * d1:.1f} / {100 * d2:.1f} cm | {cell(r(T, 'rigid', None, 'mujoco', 'ff'))} | "
                      + " / ".join(cell(r(T, "flexible", m, "mujoco", "ff")) for m in INVERSES) + " | "
                      + " / ".join(cell(r(T, "flexible", m, "mujoco", "scheduled")) for m in INVERSES) + " |")
-    lines += ["", "| MuJoCo payload (the model's: 0.1 kg), flexible ff (model8 / 2-mode inverse) | alone (model8) | "
+    lines += ["", "| MuJoCo payload (the model's: 0.1 kg), flexible ff (model8 / 2-mode / 2-mode static-correction "
+              "inverse) | alone (model8) | "
               f"robust loop | joints weighted {TIP_WEIGHTED:g} | trim loop |", "|---|---|---|---|---|"]
     lines += [f"| {pm:g} kg | {cell(payload[(pm, 'ff')])} | "
-              + " | ".join(f"{cell(payload[(pm, w, None)])} / {cell(payload[(pm, w, 2)])}" for w in ("robust", "tip", "trim"))
+              + " | ".join(" / ".join(cell(payload[(pm, w, m)]) for m in INVERSES) for w in ("robust", "tip", "trim"))
               + " |" for pm in (0.05, 0.2)]
     sing = decoupling_along(nom4)
     out["decoupling"] = sing
