@@ -311,6 +311,7 @@ def _elbow_text(ec: dict, dev: dict) -> str:
     up = lambda k: " / ".join(f"{w:.1f}" for w in sc["coupled"][k][2:4])  # noqa: E731
     low = lambda k: " / ".join(f"{w:.2f}" for w in sc["coupled"][k][:2])  # noqa: E731
     t3, c3 = sc["three_shapes"]["static-correction"], sc["three_shapes"]["clamped-free"]
+    th = f"{sc['theta2_deg']:g}".replace("-", "−")
 
     return ("Most of the elbow angle's error has a cause that can be named: clamped-free modes have no curvature at "
             "the free end, so they carry the moment that the elbow motor's reaction (−u2) puts on link 1's tip "
@@ -326,18 +327,18 @@ def _elbow_text(ec: dict, dev: dict) -> str:
             f"truncated models themselves, whose modes miss that slope by construction, it costs "
             f"{one['loop_mm']['model8']:.2f} mm on model8 and {two['loop_mm']['model12']:.2f} mm on model12 (around "
             f"the nominal's: {one['own_plain_mm']:.2f} and {two['own_plain_mm']:.2f} mm). That correction is only "
-            "measured here (`scripts/bench_feedforward.py`, a user controller through the registry). The option is "
-            "the model's: the `static-correction` basis (`ArmParams.mode_basis`; `--ff-modes 2 --ff-basis "
+            "measured here (`scripts/bench_feedforward.py`, a user controller through the registry). The fix in "
+            "the model is an option: the `static-correction` basis (`ArmParams.mode_basis`; `--ff-modes 2 --ff-basis "
             "static-correction` for the inverse) keeps the first clamped-free mode and replaces the second by the "
             "beam's static shape under a tip moment, made mass-orthogonal to it (modal truncation augmentation, "
-            "Dickens, Nakagawa and Wittbrodt 1997), so that link 1's tip compliance is l/EI exactly (tested), with "
+            "Dickens, Nakagawa and Wittbrodt 1997), so that link 1's tip-moment compliance is l/EI exactly (tested), with "
             "the dynamics that go with it. Its inverse, on MuJoCo under the feed-forward alone: "
             f"{dv('ff', '2sc')} (2 clamped-free modes: {dv('ff', 2)}); with the default loop: "
             f"{dv('scheduled', '2sc')} ({dev[('scheduled', '2sc')][0]:.3f}: the 3 mm target met only with the "
             "tip-weighted shapes, table above). What it costs: one shape does the work of two, so the "
             f"correction's frequency on the single link, {sc['omega_link'][0]:.1f} rad/s where the clamped-free "
             f"mode it replaces has {sc['omega_link'][1]:.1f}, lifts the arm's upper pair at θ2 = "
-            f"{sc['theta2_deg']:g}° to {up('static-correction')} rad/s, where model12 has {up('clamped-free')} and "
+            f"{th}° to {up('static-correction')} rad/s, where model12 has {up('clamped-free')} and "
             f"MuJoCo's chain {up('mujoco')} (its lower pair: {low('static-correction')}, {low('clamped-free')} and "
             f"{low('mujoco')}). Keeping both (three shapes per link) is no remedy here: the inverse's iteration "
             f"then stops after {t3[0]} step(s) ({t3[1]}, residual {t3[2]:.1e}), as with three clamped-free "
