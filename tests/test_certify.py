@@ -62,8 +62,18 @@ def test_fixed_p_certificate_is_sound_and_fast():
     # P(0) = P(2π) by construction (same A), so it holds for all time: below the critical rate.
     assert 0.0 <= cert.max_rate_rad_s <= NU_CRIT and cert.wall_s < 5
     A1 = np.array([[-1.0, 3.0], [0.0, -1.0]])
+    seen: list = []
+
+    def counted(t):
+        seen.append(float(t))
+        return rot(t) @ A1 @ rot(t).T
+
     c3 = lyapunov_rate_certificate(lambda t: rot(t) @ A1 @ rot(t).T, np.linspace(0, 2 * math.pi, 25))
     assert 0.01 < c3.max_rate_rad_s <= (3 - math.sqrt(5)) / 2
+    # from 3 nodes the grid is refined in rounds that revisit the segments they keep: each
+    # θ's A is still evaluated once (the balancing's midpoint, a node here, aside)
+    coarse = lyapunov_rate_certificate(counted, np.linspace(0, 2 * math.pi, 3))
+    assert len(coarse.grid_deg) > 3 and len(seen) - len(set(seen)) <= 1
 
 
 def test_quadratically_stable_family_certifies_any_rate():

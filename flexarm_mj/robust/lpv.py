@@ -398,18 +398,29 @@ def lyapunov_rate_certificate(a_of_theta, grid, name: str = "", checks: int = 8,
     grid = np.asarray(grid, dtype=float)
     S, Si, n = _balancing(a_of_theta, grid)
     delta = 1e-9 * max(1.0, float(np.ptp(grid)))
+    # A refinement splits some segments and keeps the others: their nodes and check points
+    # recur in every round (about 5 evaluations per distinct θ), so A(θ) and the nodes' P are
+    # kept per θ (the same arithmetic, evaluated once).
+    balanced, node_P = {}, {}
+
+    def a_bal(th):
+        if th not in balanced:
+            balanced[th] = Si @ a_of_theta(th) @ S
+        return balanced[th]
+
     while True:
         P = []
-        for th in grid:
-            A = Si @ a_of_theta(th) @ S
-            X = sla.solve_continuous_lyapunov(A.T, -np.eye(n))
-            P.append(0.5 * (X + X.T))
+        for th in grid.tolist():
+            if th not in node_P:
+                X = sla.solve_continuous_lyapunov(a_bal(th).T, -np.eye(n))
+                node_P[th] = 0.5 * (X + X.T)
+            P.append(node_P[th])
         nu, refine = math.inf, []
         for i in range(grid.size - 1):
             D = (P[i + 1] - P[i]) / (grid[i + 1] - grid[i])
             for w in np.linspace(0.0, 1.0, checks):
                 th = min(max(grid[i] + w * (grid[i + 1] - grid[i]), grid[i] + delta), grid[i + 1] - delta)
-                A = Si @ a_of_theta(th) @ S
+                A = a_bal(float(th))
                 Pt = (1 - w) * P[i] + w * P[i + 1]
                 Mneg = -(A.T @ Pt + Pt @ A)
                 try:
