@@ -334,8 +334,10 @@ def _elbow_text(ec: dict, dev: dict) -> str:
             "Dickens, Nakagawa and Wittbrodt 1997), so that link 1's tip-moment compliance is l/EI exactly (tested), with "
             "the dynamics that go with it. Its inverse, on MuJoCo under the feed-forward alone: "
             f"{dv('ff', '2sc')} (2 clamped-free modes: {dv('ff', 2)}); with the default loop: "
-            f"{dv('scheduled', '2sc')} ({dev[('scheduled', '2sc')][0]:.3f}: the 3 mm target met only with the "
-            "tip-weighted shapes, table above). What it costs: one shape does the work of two, so the "
+            f"{dv('scheduled', '2sc')} ({loop('scheduled', '2sc'):.3f} mm: "
+            + ("within the 3 mm target" if loop("scheduled", "2sc") <= 3.0 else
+               "over the 3 mm target, which only the tip-weighted shapes meet, table above")
+            + "). What it costs: one shape does the work of two, so the "
             f"correction's frequency on the single link, {sc['omega_link'][0]:.1f} rad/s where the clamped-free "
             f"mode it replaces has {sc['omega_link'][1]:.1f}, lifts the arm's upper pair at θ2 = "
             f"{th}° to {up('static-correction')} rad/s, where model12 has {up('clamped-free')} and "
