@@ -216,3 +216,19 @@ def test_the_static_correction_basis_carries_link_1s_tip_moment_as_the_beam_does
     w_cf = ARMS[2].natural_frequencies(math.radians(-63))
     w_sc = AssumedModesArm(seed_params(2, mode_basis="static-correction")).natural_frequencies(math.radians(-63))
     assert w_sc[0] == pytest.approx(w_cf[0], rel=2e-3) and w_sc[1] == pytest.approx(w_cf[1], rel=3e-3)
+    # `flexarm modes` on such an arm: its 1-mode model can only be the clamped-free one
+    from flexarm_mj.analysis.paper_audit import coupled_modes
+
+    one, two = coupled_modes(seed_params(2, mode_basis="static-correction"), math.radians(-63), 2, mujoco=False)
+    assert one["plant"] == "model8" and one["omega_rad_s"] == pytest.approx(list(ARMS[1].damped_modes(
+        *_at_theta2(-63))[0]), rel=1e-12)
+    assert two["omega_rad_s"][2] > 1.1 * ARMS[2].damped_modes(*_at_theta2(-63))[0][2]
+
+
+def _at_theta2(deg):
+    """(θ2, θ1) rad of the reference path's configuration at θ2 = deg (the argument order of
+    damped_modes)."""
+    from flexarm_mj.model.trajectory import ReferenceMotion
+
+    th1, th2 = ReferenceMotion(seed_params()).configuration_at_theta2(math.radians(deg))
+    return th2, th1

@@ -125,7 +125,8 @@ def coupled_modes(params, theta2: float, n_modes: int = 2, segments: int = 10, a
                   mujoco: bool = True) -> list[dict]:
     """Coupled-arm modes at rest on the path at θ2 (rad): one row (plant, damping model,
     ω_n rad/s, ζ) per analytic model (1 and ``n_modes`` modes per link, with
-    ``params.damping_model``) and for the MuJoCo chain (its first 2·max(n_modes, 2) modes)."""
+    ``params.damping_model``, and ``params.mode_basis`` where it has 2 or more) and for the
+    MuJoCo chain (its first 2·max(n_modes, 2) modes)."""
     from flexarm_mj.model.arm import AssumedModesArm
     from flexarm_mj.model.trajectory import ReferenceMotion
     from flexarm_mj.plants.mjcf import build_model, rest_damped_modes
@@ -134,7 +135,8 @@ def coupled_modes(params, theta2: float, n_modes: int = 2, segments: int = 10, a
     rows = []
     if analytic:
         for n in sorted({1, n_modes}):
-            w, z = AssumedModesArm(replace(params, n_modes=n)).damped_modes(th2, th1)
+            basis = params.mode_basis if n >= 2 else "clamped-free"  # one shape: the first mode
+            w, z = AssumedModesArm(replace(params, n_modes=n, mode_basis=basis)).damped_modes(th2, th1)
             rows.append({"plant": f"model{4 + 4 * n}", "damping_model": params.damping_model,
                          "omega_rad_s": w.tolist(), "damping_ratio": z.tolist()})
     if mujoco:
