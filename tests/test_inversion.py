@@ -281,6 +281,22 @@ def test_run_spec_refuses_bad_feedforward_values():
         RunSpec(feedforward="flexible", feedforward_modes=2, feedforward_basis="pinned")
     with pytest.raises(ParameterError, match=r"'static-correction' needs feedforward_modes in 2\.\.4.*got 1 mode"):
         RunSpec(feedforward="flexible", feedforward_basis="static-correction")  # the design model's 1 mode
+    sc2 = seed_params(2, mode_basis="static-correction")
+    with pytest.raises(ParameterError, match="'static-correction' .the design model's. needs feedforward_modes"):
+        RunSpec(feedforward="flexible", feedforward_modes=1, design=DesignSpec(params=sc2))
+    with pytest.raises(ParameterError, match="RunSpec.plant model8 has 1 mode per link; .*'static-correction' needs 2"):
+        RunSpec(plant="model8", plant_params=sc2)
+
+
+def test_the_flexible_inverse_is_computed_on_the_design_models_basis_unless_told(monkeypatch):
+    from flexarm_mj.controllers.builtin import nominal_motion
+
+    monkeypatch.setattr("flexarm_mj.model.inversion.flexible_nominal", lambda params, line, dt: params)
+    sc2 = DesignSpec(params=seed_params(2, mode_basis="static-correction"))
+    assert nominal_motion(sc2, "flexible") == sc2.params
+    assert nominal_motion(sc2, "flexible", basis="clamped-free") == seed_params(2)
+    assert nominal_motion(DesignSpec(), "flexible", 2, basis="static-correction") == sc2.params
+    assert nominal_motion(DesignSpec(), "flexible") == seed_params()
     with pytest.raises(ParameterError, match="method"):
         InversionSettings(method="fast")
 

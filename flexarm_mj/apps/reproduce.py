@@ -26,7 +26,7 @@ from flexarm_mj.controllers.builtin import ControllerBank, controller_bank, nomi
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.linearize import frozen_plant
-from flexarm_mj.model.params import ArmParams, check_feedforward_basis, seed_params
+from flexarm_mj.model.params import ArmParams, check_feedforward_basis
 from flexarm_mj.output import plots
 from flexarm_mj.progress import counter
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
@@ -176,7 +176,7 @@ def _default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def _warm(specs: dict, feedforwards, feedforward_modes, feedforward_basis="clamped-free") -> None:
+def _warm(specs: dict, feedforwards, feedforward_modes, feedforward_basis=None) -> None:
     """Build every design, controller table and nominal motion the runs use, once, in this
     process: forked workers inherit them instead of rebuilding them."""
     for sp in specs.values():
@@ -477,7 +477,7 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
 def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
               log=print, params: ArmParams | None = None, plant_params: ArmParams | None = None,
               resume: bool = False, feedforwards=constants.FEEDFORWARDS, feedforward_modes: int | None = None,
-              workers: int | None = None, feedforward_basis: str = "clamped-free") -> dict:
+              workers: int | None = None, feedforward_basis: str | None = None) -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
 
@@ -487,7 +487,8 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     (default seed_params()); plant_params: the evaluation plants' arm (default: params).
     feedforwards: which feed-forwards every controller runs with ("rigid", "flexible"),
     side by side; feedforward_modes, feedforward_basis: modes per link of the flexible
-    inverse's model and their shapes (ArmParams.n_modes, mode_basis).
+    inverse's model and their shapes (ArmParams.n_modes, mode_basis; None: the design
+    model's).
     workers: processes the closed-loop runs are spread over (default: the machine's cores;
     1: all in this process); the results do not depend on it."""
     feedforwards = tuple(feedforwards)
@@ -496,7 +497,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         raise ParameterError(f"workers must be an integer in [1, 256], got {workers!r}")
     if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
         raise ParameterError(f"feedforwards must be a non-empty subset of {constants.FEEDFORWARDS}, got {feedforwards!r}")
-    check_feedforward_basis("", feedforward_basis, feedforward_modes, (params or seed_params()).n_modes)
+    check_feedforward_basis("", feedforward_basis, feedforward_modes, params)
     t0 = time.perf_counter()
     out = Path(out)
     intent = "resume" if resume else intent
@@ -507,7 +508,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
              "spec": {"quick": quick, "designs": plain,
                       "plant_params": None if plant_params is None else plant_params.to_dict(),
                       "feedforwards": list(feedforwards), "feedforward_modes": feedforward_modes,
-                      **({} if feedforward_basis == "clamped-free" else {"feedforward_basis": feedforward_basis})}}
+                      **({} if feedforward_basis is None else {"feedforward_basis": feedforward_basis})}}
     with ResultStore(out, owner, intent) as store:  # refuses a folder it may not write, before any work
         designs = {k: controller_bank(v).design for k, v in specs.items()}
         log(f"arm: flexible frequencies at θ2 = −65°: "

@@ -56,7 +56,7 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
 
 
 def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
-                   control_dt: float = CONTROL_DT, basis: str = "clamped-free"):
+                   control_dt: float = CONTROL_DT, basis: str | None = None):
     """The nominal motion a feed-forward follows (each built once per process and shared).
 
     Args:
@@ -66,9 +66,10 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
             inverse of the assumed-modes arm, :func:`~flexarm_mj.model.inversion.stable_inversion`).
         modes: modes per link of the model the flexible inverse is computed on (None: the
             design model's).  control_dt: s, the period its torque is averaged over.
-        basis: that model's shapes (ArmParams.mode_basis): "clamped-free", or
-            "static-correction" (the last mode replaced by the static correction for a tip
-            moment: link 1's tip slope under the elbow torque as the beam's, l/EI).
+        basis: that model's shapes (ArmParams.mode_basis; None: the design model's):
+            "clamped-free", or "static-correction" (the last mode replaced by the static
+            correction for a tip moment: link 1's tip slope under the elbow torque as the
+            beam's, l/EI).
     """
     from dataclasses import replace
 
@@ -78,9 +79,8 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
         return reference_motion(design.params, design.line)
     from flexarm_mj.model.inversion import flexible_nominal
 
-    params = design.params if modes is None else replace(design.params, n_modes=modes)
-    if basis != params.mode_basis:
-        params = replace(params, mode_basis=basis)
+    changes = {k: v for k, v in (("n_modes", modes), ("mode_basis", basis)) if v is not None}
+    params = replace(design.params, **changes) if changes else design.params
     return flexible_nominal(params, design.line, float(control_dt))
 
 
@@ -141,7 +141,8 @@ class ControllerContext:
             points (0: exact).  schedule_on: "measured" or "nominal".  feedforward:
             "rigid" or "flexible".  feedforward_modes: modes per link of the flexible
             inverse's model (None: the design model's).  feedforward_basis: that model's
-            shapes ("clamped-free" or "static-correction", ArmParams.mode_basis).
+            shapes ("clamped-free" or "static-correction", ArmParams.mode_basis; None: the
+            design model's).
     """
 
     controller: ControllerSpec
@@ -151,7 +152,7 @@ class ControllerContext:
     schedule_on: str = "measured"
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
-    feedforward_basis: str = "clamped-free"
+    feedforward_basis: str | None = None
 
     def arm_design(self) -> ArmDesign:
         """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""

@@ -202,15 +202,18 @@ def param_names() -> tuple[str, ...]:
     return ARM_FIELDS + tuple(f"link{i}.{f}" for i in (1, 2) for f in LINK_FIELDS)
 
 
-def check_feedforward_basis(prefix: str, basis, modes: int | None, design_modes: int = 1) -> None:
-    """Refuse a flexible inverse's shape basis that is unknown, or "static-correction" on a
-    model of fewer than 2 modes per link (``modes``, or the design model's when None)."""
-    if basis not in MODE_BASES:
-        raise ParameterError(f"{prefix}feedforward_basis must be one of {MODE_BASES}, got {basis!r}")
-    n = design_modes if modes is None else modes
-    if basis == "static-correction" and n < 2:
-        raise ParameterError(f"{prefix}feedforward_basis 'static-correction' needs feedforward_modes in 2..{MAX_MODES} "
-                             f"(n − 1 clamped-free modes and the correction), got {n} mode(s) per link")
+def check_feedforward_basis(prefix: str, basis, modes: int | None, design: ArmParams | None = None) -> None:
+    """Refuse a flexible inverse's shape basis that is unknown, or a model of fewer than 2
+    modes per link with the "static-correction" basis: ``basis`` and ``modes``, each the
+    design model's (``design``, default seed_params()) when None."""
+    if basis is not None and basis not in MODE_BASES:
+        raise ParameterError(f"{prefix}feedforward_basis must be one of {MODE_BASES} or None, got {basis!r}")
+    design = design or seed_params()
+    n = design.n_modes if modes is None else modes
+    if (design.mode_basis if basis is None else basis) == "static-correction" and n < 2:
+        whose = " (the design model's)" if basis is None else ""
+        raise ParameterError(f"{prefix}feedforward_basis 'static-correction'{whose} needs feedforward_modes in "
+                             f"2..{MAX_MODES} (n − 1 clamped-free modes and the correction), got {n} mode(s) per link")
 
 
 def load_params_file(path, base: ArmParams | None = None) -> ArmParams:

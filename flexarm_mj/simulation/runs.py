@@ -67,7 +67,8 @@ class RunSpec:
         feedforward_modes: modes per link of the model the flexible inverse is computed on,
             1..MAX_MODES (None: the design model's).
         feedforward_basis: that model's shapes (constants.MODE_BASES, ArmParams.mode_basis):
-            "clamped-free" or "static-correction" (which needs 2 or more modes).
+            "clamped-free" or "static-correction" (which needs 2 or more modes); None: the
+            design model's.
     """
 
     plant: PlantSpec | str = "model8"
@@ -82,7 +83,7 @@ class RunSpec:
     options: LoopOptions = field(default_factory=lambda: LoopOptions(torque_limit=TORQUE_LIMITS))
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
-    feedforward_basis: str = "clamped-free"
+    feedforward_basis: str | None = None
 
     def __post_init__(self):
         if self.feedforward not in FEEDFORWARDS:
@@ -94,10 +95,13 @@ class RunSpec:
         object.__setattr__(self, "controller", parse_controller(self.controller))
         if not isinstance(self.design, DesignSpec):
             raise ParameterError(f"RunSpec.design must be a DesignSpec, got {type(self.design).__name__}")
-        check_feedforward_basis("RunSpec.", self.feedforward_basis, m, self.design.params.n_modes)
+        check_feedforward_basis("RunSpec.", self.feedforward_basis, m, self.design.params)
         if self.plant_params is not None and not isinstance(self.plant_params, ArmParams):
             raise ParameterError(f"RunSpec.plant_params must be an ArmParams or None, "
                                  f"got {type(self.plant_params).__name__}")
+        if self.plant.kind == "model" and self.plant.n_modes < 2 and self.evaluation_params.mode_basis != "clamped-free":
+            raise ParameterError(f"RunSpec.plant {self.plant} has 1 mode per link; the evaluation arm's mode_basis "
+                                 f"{self.evaluation_params.mode_basis!r} needs 2 or more (model12, model16, model20)")
         _number("control_dt", self.control_dt, 1e-5, 0.05)
         _number("settle", self.settle, 0.0, 3600.0)
         if self.schedule_on not in SCHEDULE_ON:
@@ -140,7 +144,7 @@ class RunSpec:
                 "settle_s": self.settle, "schedule_on": self.schedule_on, "table": self.table,
                 "segments": self.segments, "feedforward": self.feedforward,
                 "feedforward_modes": self.feedforward_modes,
-                **({} if self.feedforward_basis == "clamped-free" else {"feedforward_basis": self.feedforward_basis}),
+                **({} if self.feedforward_basis is None else {"feedforward_basis": self.feedforward_basis}),
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
                             "delay": self.options.delay,
                             "torque_limit_Nm": (None if self.options.torque_limits is None

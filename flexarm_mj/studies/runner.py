@@ -52,7 +52,7 @@ class Job:
     plugins: tuple = ()
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
-    feedforward_basis: str = "clamped-free"
+    feedforward_basis: str | None = None
 
 
 def count_runs(spec: StudySpec) -> int:

@@ -8,7 +8,7 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     feedforwards = ["rigid", "flexible"] # feed-forwards each controller runs with (default rigid)
     feedforward_modes = 2               # modes per link of the flexible inverse's model (default:
                                         # the design model's)
-    feedforward_basis = "static-correction"  # that model's shapes (default "clamped-free")
+    feedforward_basis = "static-correction"  # that model's shapes (default: the design model's)
     plugins = ["my_controllers"]        # modules that register your controllers/plants
                                         # (imported here and in every Dask worker)
     samples = 0                         # 0: full grid over the grid dimensions;
@@ -172,7 +172,7 @@ class StudySpec:
     plugins: tuple = ()
     feedforwards: tuple = ("rigid",)
     feedforward_modes: int | None = None
-    feedforward_basis: str = "clamped-free"
+    feedforward_basis: str | None = None
 
     def __post_init__(self):
         from flexarm_mj.constants import FEEDFORWARDS
@@ -258,7 +258,7 @@ class StudySpec:
                    design=data.get("design", {}), plugins=tuple(data.get("plugins", ())),
                    feedforwards=tuple(data.get("feedforwards", cls.feedforwards)),
                    feedforward_modes=data.get("feedforward_modes"),
-                   feedforward_basis=data.get("feedforward_basis", cls.feedforward_basis))
+                   feedforward_basis=data.get("feedforward_basis"))
 
     def to_dict(self) -> dict:
         """The spec as plain data (what spec.json records; :meth:`from_dict` reads it)."""
@@ -271,7 +271,7 @@ class StudySpec:
                "plugins": list(self.plugins)}
         if self.feedforwards != ("rigid",) or self.feedforward_modes is not None:  # older specs keep their hash
             out.update({"feedforwards": list(self.feedforwards), "feedforward_modes": self.feedforward_modes})
-        if self.feedforward_basis != "clamped-free":
+        if self.feedforward_basis is not None:
             out["feedforward_basis"] = self.feedforward_basis
         return out
 
