@@ -151,6 +151,7 @@ def test_a_sweep_without_figures_writes_the_tables_and_report_draws_the_figures_
     r = cli("sweep", str(spec), "--out", str(out), "--workers", "1", "--no-figures", "--quiet")
     assert r.returncode == 0, r.stderr
     assert (out / "summary.csv").exists() and (out / "runs.csv").exists() and not list(out.glob("*.png"))
+    assert "plots" not in r.stdout and f"flexarm report {out}" in r.stdout  # what it wrote, and how to draw them
     r = cli("report", str(out))
     assert r.returncode == 0, r.stderr
     assert (out / "error_vs_payload_mass_model8.png").stat().st_size > 0

@@ -418,7 +418,8 @@ def cmd_sweep(args):
             print(f"{r['plant']:8s} {r['controller']:10s} runs {r['runs']:4d}  stable {r['stable']:4d}  "
                   f"diverged {r['diverged']:4d}  errors {r['errors']:3d}  median {_mm(r['median_rms_tip_error_m'])}  "
                   f"p95 {_mm(r['p95_rms_tip_error_m'])}")
-        print(f"wrote {out}/results.sqlite (the store), runs.csv, summary.csv, summary.json and plots")
+        print(f"wrote {out}/results.sqlite (the store), runs.csv, summary.csv, summary.json"
+              + (" and plots" if args.figures else f"; figures: flexarm report {out}"))
 
 
 def cmd_claims(args):
