@@ -593,12 +593,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="feed-forward: rigid (rigid-arm inverse dynamics) or flexible (stable inverse of the "
                              "flexible arm, with pre-actuation before t = 0)" + ("; both: side by side" if both else ""))
         sp.add_argument("--ff-modes", type=int, choices=range(1, 5), default=None, metavar="{1..4}",
-                        help="modes per link of the model the flexible inverse is computed on (default: the "
-                             "design model's, 1)")
+                        help="modes per link of the model the flexible inverse is computed on; None: the "
+                             "design model's (1)")
         sp.add_argument("--ff-basis", choices=c.MODE_BASES, default=None,
                         help="that model's shapes: clamped-free modes, or static-correction (the last mode replaced "
                              "by the static shape under a tip moment, so that link 1 bends under the elbow torque as "
-                             "the beam does; needs --ff-modes 2 or more) (default: the design model's, clamped-free)")
+                             "the beam does; needs --ff-modes 2 or more); None: the design model's (clamped-free)")
 
     sp = sub.add_parser("modes", help="natural frequencies and damping ratios of every plant",
                         description="Clamped-free beam frequencies, and the coupled arm's modes at rest "
