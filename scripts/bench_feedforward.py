@@ -50,6 +50,13 @@ def rms_mm(spec: RunSpec):
     return (1e3 * m["rms_tip_error_m"] if m["stable"] else None), (res.reason or "")
 
 
+def rms(a) -> float:
+    """Root mean square of an array (its units)."""
+    import numpy as np
+
+    return float(np.sqrt(np.mean(np.asarray(a) ** 2)))
+
+
 def cell(v, why=""):
     return (f"{v:.2f} mm" if v >= 0.1 else f"{v:.3f} mm") if v is not None else f"fails ({why[:60]})" if why else "fails"
 
@@ -70,7 +77,7 @@ def open_loop_rms_mm(nom, settle=1.0):
     for k in range(times.size):
         err[k] = np.hypot(*(plant.sensors()[:2] - S["tip"][k]))
         plant.step(S["u"][k])
-    return 1e3 * float(np.sqrt(np.mean(err[times >= 0] ** 2)))
+    return 1e3 * rms(err[times >= 0])
 
 
 def decoupling_along(nom) -> dict:
@@ -151,8 +158,7 @@ def elbow_split(modes=None, settle: float = 1.0) -> tuple[float, float, float]:
         d_th2[k] = plant.sensors()[3] - q[1]
         plant.step(S["u"][k])
     keep = times >= 0
-    rms = lambda a: 1e3 * float(np.sqrt(np.mean(a[keep] ** 2)))  # noqa: E731
-    return rms(d_th2), rms(d_psi), rms(d_psi - d_th2)
+    return 1e3 * rms(d_th2[keep]), 1e3 * rms(d_psi[keep]), 1e3 * rms((d_psi - d_th2)[keep])
 
 
 def elbow_moment_correction() -> dict:
@@ -192,7 +198,6 @@ def elbow_moment_correction() -> dict:
             return ctx.bank().feedback("scheduled", ctx.schedule_on, ElbowCorrected(nom, missed(nom.params)[2]))
         return make
 
-    rms = lambda a: 1e3 * float(np.sqrt(np.mean(a ** 2)))  # noqa: E731
     out = {}
     for modes, own in ((None, "model8"), (2, "model12")):
         modal, beam, c = missed(seed_params(modes or 1))
@@ -207,7 +212,7 @@ def elbow_moment_correction() -> dict:
         finally:
             unregister(name)
         plain = rms_mm(RunSpec(plant=own, controller="scheduled", feedforward="flexible", feedforward_modes=modes))[0]
-        out[modes] = {"modal": modal, "beam": beam, "theta2_mrad": (rms(dev), rms(dev - c * r.torque[k, 1])),
+        out[modes] = {"modal": modal, "beam": beam, "theta2_mrad": (1e3 * rms(dev), 1e3 * rms(dev - c * r.torque[k, 1])),
                       "loop_mm": loop, "own": own, "own_plain_mm": plain}
     return out
 

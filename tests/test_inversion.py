@@ -40,8 +40,12 @@ def open_loop_error(nom, params, dt, settle=1.0):
     return times, err
 
 
+def rms(a):
+    return float(np.sqrt(np.mean(np.asarray(a) ** 2)))
+
+
 def rms_after(times, err):
-    return float(np.sqrt(np.mean(err[times >= 0] ** 2)))
+    return rms(err[times >= 0])
 
 
 def test_batch_dynamics_equal_the_scalar_model():
@@ -409,7 +413,6 @@ def test_the_slope_the_modes_miss_at_link_1s_tip_is_most_of_the_elbow_angles_err
     modal, beam = AssumedModesArm(seed_params()).link1_tip_moment_compliance()
     dev = r.sensors[k, 3] - r.theta_ref[k, 1]
     corrected = dev - (beam - modal) * r.torque[k, 1]
-    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
     assert rms(dev) > 0.015 and rms(corrected) < 0.5 * rms(dev)
 
 
@@ -431,7 +434,6 @@ def test_the_static_correction_removes_most_of_the_elbow_angles_error_on_mujoco(
     beam's) more than halves the elbow angle's RMS deviation from the nominal on MuJoCo
     under the feed-forward alone (11.9 -> 5.5 mrad measured), and the tip's error falls
     with it (2.41 -> 2.09 mm)."""
-    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
     out = {}
     for basis in ("clamped-free", "static-correction"):
         r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=2,

@@ -135,8 +135,7 @@ def coupled_modes(params, theta2: float, n_modes: int = 2, segments: int = 10, a
     rows = []
     if analytic:
         for n in sorted({1, n_modes}):
-            basis = params.mode_basis if n >= 2 else "clamped-free"  # one shape: the first mode
-            w, z = AssumedModesArm(replace(params, n_modes=n, mode_basis=basis)).damped_modes(th2, th1)
+            w, z = AssumedModesArm(params.with_n_modes(n)).damped_modes(th2, th1)
             rows.append({"plant": f"model{4 + 4 * n}", "damping_model": params.damping_model,
                          "omega_rad_s": w.tolist(), "damping_ratio": z.tolist()})
     if mujoco:

@@ -176,7 +176,17 @@ def _default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def _warm(specs: dict, feedforwards, feedforward_modes, feedforward_basis=None) -> None:
+def _nominal(sp: DesignSpec, ff: str, inverse: dict | None):
+    """The nominal motion of feed-forward ``ff`` for a design: the rigid reference, or the
+    flexible inverse on the model ``inverse`` names (RunSpec's feedforward_modes and
+    feedforward_basis; None: the design model)."""
+    if ff != "flexible":
+        return nominal_motion(sp, ff)
+    inverse = inverse or {}
+    return nominal_motion(sp, ff, inverse.get("feedforward_modes"), basis=inverse.get("feedforward_basis"))
+
+
+def _warm(specs: dict, feedforwards, inverse: dict | None = None) -> None:
     """Build every design, controller table and nominal motion the runs use, once, in this
     process: forked workers inherit them instead of rebuilding them."""
     for sp in specs.values():
@@ -184,10 +194,7 @@ def _warm(specs: dict, feedforwards, feedforward_modes, feedforward_basis=None) 
         for c in feedback_names(sp.points_deg):  # the bank's schemes; a user's controller has no table
             bank.schedule(c)
         for ff in feedforwards:
-            if ff == "flexible":
-                nominal_motion(sp, ff, feedforward_modes, basis=feedforward_basis)
-            else:
-                nominal_motion(sp, ff)
+            _nominal(sp, ff, inverse)
 
 
 def _worker_init() -> None:
@@ -199,7 +206,7 @@ def _worker_init() -> None:
 
 
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
-                  feedforward_modes, feedforward_basis, pool=None) -> list[dict]:
+                  inverse: dict, pool=None) -> list[dict]:
     """Every (design, plant, controller, feed-forward) run, committed to the store as it
     finishes; a run the store already holds is read, not redone. With a ``pool``
     (:func:`_pool`) the runs go to its worker processes; the store is written by this
@@ -214,8 +221,7 @@ def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, pla
     keys, todo = [], []
     for tag, plant, ctrl, ff in combos:
         spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params, feedforward=ff,
-                       **({"feedforward_modes": feedforward_modes, "feedforward_basis": feedforward_basis}
-                          if ff == "flexible" else {}))
+                       **(inverse if ff == "flexible" else {}))
         key = run_key({"design_tag": tag, "run": spec.to_dict()})
         keys.append(key)
         if key not in done:
@@ -251,13 +257,13 @@ def _mm(x) -> str:
     return "       –" if x is None or not math.isfinite(x) else f"{1e3 * x:8.2f}"
 
 
-def _inverse_section(specs: dict, feedforward_modes, feedforward_basis, log) -> dict:
+def _inverse_section(specs: dict, inverse: dict, log) -> dict:
     """The flexible feed-forward of each design: how it was computed and how long it took
     (designs on the same arm and line share one inverse)."""
 
     out = {}
     for tag, sp in specs.items():
-        nom = nominal_motion(sp, "flexible", feedforward_modes, basis=feedforward_basis)
+        nom = _nominal(sp, "flexible", inverse)
         out[tag] = nom.summary()
         log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link "
             f"({nom.params.mode_basis}), "
@@ -498,6 +504,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
         raise ParameterError(f"feedforwards must be a non-empty subset of {constants.FEEDFORWARDS}, got {feedforwards!r}")
     check_feedforward_basis("", feedforward_basis, feedforward_modes, params)
+    inverse = {"feedforward_modes": feedforward_modes, "feedforward_basis": feedforward_basis}  # RunSpec's fields
     t0 = time.perf_counter()
     out = Path(out)
     intent = "resume" if resume else intent
@@ -515,18 +522,18 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
             f"{np.round(designs['paper'].arm.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
         design_info = _design_section(designs["paper"], designs["robust"], 60 if quick else 200, log)
         if workers > 1:
-            _warm(specs, feedforwards, feedforward_modes, feedforward_basis)  # before the fork: the workers inherit it
+            _warm(specs, feedforwards, inverse)  # before the fork: the workers inherit it
         pool = _pool(workers)
         try:
             return _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params,
-                                 feedforwards, feedforward_modes, feedforward_basis, video, t0)
+                                 feedforwards, inverse, video, t0)
         finally:
             if pool is not None:
                 pool.shutdown(cancel_futures=True)
 
 
 def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params, feedforwards,
-                  feedforward_modes, feedforward_basis, video, t0) -> dict:
+                  inverse, video, t0) -> dict:
     """reproduce's stages after the design: frozen certificates and closed-loop runs (in the
     pool when there is one), then the derived files."""
     n_frozen = 60 if quick else 500
@@ -544,9 +551,8 @@ def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant
     store.put_meta("version", __version__)
     store.put_meta("provenance", provenance())
     if "flexible" in feedforwards:
-        store.put_meta("inverse", _inverse_section(specs, feedforward_modes, feedforward_basis, log))
-    rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, feedforward_modes,
-                         feedforward_basis, pool)
+        store.put_meta("inverse", _inverse_section(specs, inverse, log))
+    rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, inverse, pool)
     if pool is not None:
         pool.shutdown()  # the figures and the video get a pool of their own (_draw)
     store.put_meta("run_keys", [r["key"] for r in rows])

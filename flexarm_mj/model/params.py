@@ -139,6 +139,12 @@ class ArmParams:
         """A copy with some fields replaced (validated again)."""
         return replace(self, **changes)
 
+    def with_n_modes(self, n: int) -> "ArmParams":
+        """A copy with n modes per link in this basis, except that a single shape per link is
+        the first clamped-free mode whatever the basis (the static correction replaces a
+        mode beside another one)."""
+        return replace(self, n_modes=n, mode_basis=self.mode_basis if n >= 2 else "clamped-free")
+
     def to_dict(self) -> dict:
         """Every field, links as nested dicts (JSON-serialisable; :meth:`from_dict` reads it)."""
         out = {}

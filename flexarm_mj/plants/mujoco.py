@@ -28,16 +28,15 @@ def hinge_angles_from_modes(params: ArmParams, segments: int, eta1, eta2) -> tup
     """Bending-hinge angles (rad, (N,) per link) that put each chain on the assumed-modes
     deflection w = Σ φ_j η_j: segment k's absolute angle is the slope w' at its midpoint
     (the last half segment takes w'(l), so θ2 keeps meaning "from link 1's tip tangent").
-    The η are amplitudes of params' shapes (its mode_basis; a single shape per link can only
-    be the clamped-free mode)."""
+    The η are amplitudes of params' shapes (its mode_basis, :meth:`ArmParams.with_n_modes`)."""
     out = []
     for link, eta in ((params.link1, eta1), (params.link2, eta2)):
         eta = np.asarray(eta, dtype=float)
-        basis = params.mode_basis if eta.size >= 2 else "clamped-free"
         l = link.length
         dl = l / segments
         mids = np.append((np.arange(1, segments)) * dl, l)
-        slope = eta @ modal_data(link, eta.size, basis).shapes(mids, 1) if eta.size else np.zeros(segments)
+        slope = (eta @ modal_data(link, eta.size, params.with_n_modes(eta.size).mode_basis).shapes(mids, 1)
+                 if eta.size else np.zeros(segments))
         out.append(np.diff(np.concatenate([[0.0], slope])))
     return out[0], out[1]
 
