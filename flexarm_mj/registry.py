@@ -28,6 +28,7 @@ import importlib
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 from flexarm_mj.constants import PAPER_POINTS_DEG
 from flexarm_mj.errors import ParameterError
@@ -310,7 +311,6 @@ def load_plugins(modules=()) -> list[str]:
     point of the group ``flexarm_mj.plugins`` of installed packages. Returns the names
     loaded; a module that cannot be imported is a ParameterError naming it."""
     import os
-    from importlib.metadata import entry_points
 
     names = [m.strip() for m in (*modules, *os.environ.get("FLEXARM_PLUGINS", "").split(",")) if m and m.strip()]
     loaded = []
@@ -323,7 +323,7 @@ def load_plugins(modules=()) -> list[str]:
             raise ParameterError(f"plugin {name!r} cannot be imported ({exc}); is it on PYTHONPATH?") from None
         _LOADED.add(name)
         loaded.append(name)
-    for ep in entry_points(group="flexarm_mj.plugins"):
+    for ep in _plugin_entry_points():
         if ep.value not in _LOADED:
             ep.load()
             _LOADED.add(ep.value)
@@ -332,6 +332,17 @@ def load_plugins(modules=()) -> list[str]:
 
 
 _LOADED: set[str] = set()
+
+
+@lru_cache(maxsize=1)
+def _plugin_entry_points() -> tuple:
+    """The entry points of the group ``flexarm_mj.plugins``, read once per process: reading
+    the installed packages' metadata takes about 10 ms, and every run of a study and every
+    StudySpec loads the plugins (packages installed while a process runs are seen by the
+    next process)."""
+    from importlib.metadata import entry_points
+
+    return tuple(entry_points(group="flexarm_mj.plugins"))
 
 
 def resolve_factory(entry: ControllerEntry | PlantEntry) -> Callable:

@@ -475,3 +475,30 @@ def test_layers_import_only_from_the_layers_before_them():
                 if LAYERS.index(parts[1]) > own:
                     bad.append(f"{rel} imports {m}")
     assert not bad, bad
+
+
+def test_an_installed_packages_entry_point_plugin_is_loaded_once(tmp_path):
+    """A package that declares an entry point in the group ``flexarm_mj.plugins`` registers
+    its controller on load_plugins(); the installed packages' metadata is read once per
+    process (every study run and every StudySpec loads the plugins)."""
+    (tmp_path / "ep_plugin.py").write_text(textwrap.dedent('''
+        from flexarm_mj import register_controller
+        register_controller("ep_ff", "flexarm_mj.controllers.builtin:make_feedforward")
+    '''))
+    dist = tmp_path / "ep_plugin-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-plugin\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[flexarm_mj.plugins]\nep = ep_plugin\n")
+    code = textwrap.dedent('''
+        import importlib.metadata as md
+        reads = []
+        real = md.entry_points
+        md.entry_points = lambda **kw: reads.append(kw) or real(**kw)
+        from flexarm_mj.registry import controller_names, load_plugins
+        first, second = load_plugins(), load_plugins()
+        print(first, second, "ep_ff" in controller_names(), len(reads))
+    ''')
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path)})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["['ep_plugin']", "[]", "True", "1"]

@@ -203,7 +203,7 @@ def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: 
             th = lo + (s if s <= span else 2 * span - s)
             i = min(max(int((th - lo) / span * (grid.size - 1)), 0), grid.size - 2)
             w = (th - grid[i]) / (grid[i + 1] - grid[i])
-            return ((1 - w) * As[i] + w * As[i + 1]) @ x
+            return (1 - w) * (As[i] @ x) + w * (As[i + 1] @ x)  # two products, no blended matrix
 
         sol = solve_ivp(rhs, (0, duration), x0, rtol=1e-7, atol=1e-10, t_eval=np.linspace(0, duration, 601),
                         method="LSODA")

@@ -54,14 +54,13 @@ def output_matrix(arm: AssumedModesArm, q, outputs: str = "tip") -> np.ndarray:
     """C_n for the chosen outputs at configuration q, shape (p, 2 nq)."""
     _check_outputs(outputs)
     nq = arm.nq
-    rows = []
+    C = np.zeros((4 if outputs == "both" else 2, 2 * nq))
     if outputs in ("tip", "both"):
-        rows.append(np.hstack([arm.tip_jacobian(q), np.zeros((2, nq))]))
+        C[:2, :nq] = arm.tip_jacobian(q)
     if outputs in ("joints", "both"):
-        J = np.zeros((2, 2 * nq))
-        J[0, 0] = J[1, 1] = 1.0
-        rows.append(J)
-    return np.vstack(rows)
+        r = 2 if outputs == "both" else 0
+        C[r, 0] = C[r + 1, 1] = 1.0
+    return C
 
 
 def _dC_dq(arm: AssumedModesArm, q, qd) -> np.ndarray:

@@ -137,20 +137,31 @@ def shaped_abcd(plant, W1, W2=None):
     A1, B1, C1, D1 = W1
     if W2 is None:
         W2 = np.eye(C.shape[0])
-    if isinstance(W2, np.ndarray):
-        W2 = (np.zeros((0, 0)), np.zeros((0, W2.shape[1])), np.zeros((W2.shape[0], 0)), W2)
-    A2, B2, C2, D2 = W2
-    n, n1, n2 = A.shape[0], A1.shape[0], A2.shape[0]
-    As = np.zeros((n + n1 + n2, n + n1 + n2))
+    if isinstance(W2, np.ndarray):  # static: no states of its own
+        A2 = B2 = C2 = None
+        D2 = W2
+    else:
+        A2, B2, C2, D2 = W2
+    n, n1 = A.shape[0], A1.shape[0]
+    n2 = 0 if A2 is None else A2.shape[0]
+    N = n + n1 + n2
+    # Filled block by block (not stacked): the scheduler shapes a plant every control tick.
+    As = np.zeros((N, N))
     As[:n, :n] = A
     As[:n, n:n + n1] = B @ C1
     As[n:n + n1, n:n + n1] = A1
+    Bs = np.empty((N, B1.shape[1]))
+    Bs[:n] = B @ D1
+    Bs[n:n + n1] = B1
+    Cs = np.empty((D2.shape[0], N))
+    Cs[:, :n] = D2 @ C
+    Cs[:, n:n + n1] = D2 @ D @ C1
     if n2:
         As[n + n1:, :n] = B2 @ C
         As[n + n1:, n:n + n1] = B2 @ D @ C1
         As[n + n1:, n + n1:] = A2
-    Bs = np.vstack([B @ D1, B1, B2 @ D @ D1])
-    Cs = np.hstack([D2 @ C, D2 @ D @ C1, C2])
+        Bs[n + n1:] = B2 @ D @ D1
+        Cs[:, n + n1:] = C2
     return As, Bs, Cs, D2 @ D @ D1
 
 

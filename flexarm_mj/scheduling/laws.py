@@ -188,6 +188,11 @@ class NaiveScheduler(Scheduler):
 
 @dataclass(frozen=True)
 class _Interval:
+    """The constants of one interval [θ_k, θ_k+1] of the paper's law: the closed loops at
+    θ_k (AF0 = A0 + B0 F0, AL0 = A0 + L0 C0) and the transformed ones at θ_k+1."""
+
+    AF0: np.ndarray
+    AL0: np.ndarray
     TF1: np.ndarray
     TF1inv_AF1_TF1: np.ndarray
     F1_TF1: np.ndarray
@@ -224,7 +229,7 @@ class PaperScheduler(Scheduler):
             TF1 = lyapunov_similarity(AF0, AF1, self.Q)
             TL1 = lyapunov_similarity(AL0, AL1, self.Q)
             self._intervals.append(_Interval(
-                TF1=TF1, TF1inv_AF1_TF1=np.linalg.solve(TF1, AF1 @ TF1), F1_TF1=p1.F @ TF1,
+                AF0=AF0, AL0=AL0, TF1=TF1, TF1inv_AF1_TF1=np.linalg.solve(TF1, AF1 @ TF1), F1_TF1=p1.F @ TF1,
                 TL1=TL1, TL1inv_AL1_TL1=np.linalg.solve(TL1, AL1 @ TL1),
                 TL1inv_L1=np.linalg.solve(TL1, p1.L)))
 
@@ -235,10 +240,11 @@ class PaperScheduler(Scheduler):
         if len(self.points) == 1:
             return k, lam, p0.A + p0.B @ p0.F, p0.F, p0.A + p0.L @ p0.C, p0.L
         iv = self._intervals[k]
-        AFb = (1 - lam) * (p0.A + p0.B @ p0.F) + lam * iv.TF1inv_AF1_TF1
-        Fb = (1 - lam) * p0.F + lam * iv.F1_TF1
-        ALb = (1 - lam) * (p0.A + p0.L @ p0.C) + lam * iv.TL1inv_AL1_TL1
-        Lb = (1 - lam) * p0.L + lam * iv.TL1inv_L1
+        mu = 1 - lam
+        AFb = mu * iv.AF0 + lam * iv.TF1inv_AF1_TF1
+        Fb = mu * p0.F + lam * iv.F1_TF1
+        ALb = mu * iv.AL0 + lam * iv.TL1inv_AL1_TL1
+        Lb = mu * p0.L + lam * iv.TL1inv_L1
         return k, lam, AFb, Fb, ALb, Lb
 
     def transforms(self, theta: float, A=None, B=None, C=None, strict: bool = True) -> "Transforms":
@@ -254,13 +260,16 @@ class PaperScheduler(Scheduler):
         if A is None:
             A, B, C = self.family(theta)
         k, lam, AFb, Fb, ALb, Lb = self.interpolants(theta)
-        where = f"theta = {math.degrees(theta):.4f} deg (interval {k}, lambda = {lam:.4f})"
+
+        def where():  # for the error messages only: not formatted on the control-tick path
+            return f"theta = {math.degrees(theta):.4f} deg (interval {k}, lambda = {lam:.4f})"
+
         if strict:
             scale = max(1.0, np.linalg.norm(A, 2))
             for sep, eq, pair in ((_separation(A, AFb), "32", "A_lambda and Abar_F"),
                                   (_separation(ALb, A), "35", "Abar_L and A_lambda")):
                 if sep < 1e-12 * scale:
-                    raise SchedulingError(f"Eq. {eq} has no unique solution at {where}: {pair} "
+                    raise SchedulingError(f"Eq. {eq} has no unique solution at {where()}: {pair} "
                                           f"share an eigenvalue (separation {sep:.3g})")
         # Eqs. 32 and 35 by Bartels–Stewart with one real Schur form of A_λ shared by both:
         # A T − T Ā_F = −B F̄ and (Y = T_L⁻¹) Ā_L Y − Y A = L̄ C.
@@ -274,11 +283,11 @@ class PaperScheduler(Scheduler):
         (cF, luF), (cY, luY) = _cond1(TF), _cond1(Y)
         for c, name, eq, info in ((cF, "T_F", "32", info1), (cY, "T_L", "35", info2)):
             if info > 0:  # LAPACK: A and B have (nearly) common eigenvalues; perturbed values used
-                raise SchedulingError(f"Eq. {eq} has no unique solution at {where}: its matrices share "
+                raise SchedulingError(f"Eq. {eq} has no unique solution at {where()}: its matrices share "
                                       f"an eigenvalue (LAPACK trsyl info = {info}); cond({name}) = {c:.3g}")
             if not np.isfinite(c) or c > self.cond_limit:
                 raise SchedulingError(f"{name} of Eq. {eq} is singular or badly conditioned at "
-                                      f"{where}: cond({name}) = {c:.3g} > {self.cond_limit:.3g}")
+                                      f"{where()}: cond({name}) = {c:.3g} > {self.cond_limit:.3g}")
         F = _DGETRS(*luF, Fb.T, trans=1)[0].T  # F̄ T_F⁻¹ (solve T_Fᵀ Fᵀ = F̄ᵀ with T_F's LU)
         L = _DGETRS(*luY, Lb)[0]  # T_L L̄ with T_L = Y⁻¹
         return Transforms(TF, Y, F, L, cF, cY)
