@@ -1,6 +1,7 @@
 """Invariants of the assumed-modes arm: M SPD, Christoffel form of C, energy balance,
 rigid limit, Rayleigh–Ritz convergence, clamped beam with tip mass."""
 
+import functools
 import math
 
 import numpy as np
@@ -13,13 +14,18 @@ from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.params import LinkParams, seed_params
 from flexarm_mj.model.simulate_open import simulate_open_loop
 
-ARMS = {n: AssumedModesArm(seed_params(n)) for n in (1, 2, 3)}
+
+@functools.cache
+def _arm(n: int) -> AssumedModesArm:
+    """The seed arm with n modes per link, built when a test first asks (not while the
+    module is collected, by every worker)."""
+    return AssumedModesArm(seed_params(n))
 
 
 @settings(max_examples=40, deadline=None)
 @given(n=st.sampled_from([1, 2, 3]), seed=st.integers(0, 2**31 - 1))
 def test_mass_matrix_spd(n, seed):
-    arm = ARMS[n]
+    arm = _arm(n)
     rng = np.random.default_rng(seed)
     q = rng.uniform(-math.pi, math.pi, arm.nq)
     q[2:] = rng.normal(scale=0.1, size=arm.nq - 2)
@@ -30,7 +36,7 @@ def test_mass_matrix_spd(n, seed):
 
 @pytest.mark.parametrize("n", [1, 2])
 def test_velocity_terms_match_christoffel_from_finite_differences(n):
-    arm = ARMS[n]
+    arm = _arm(n)
     rng = np.random.default_rng(7)
     q = rng.normal(scale=0.3, size=arm.nq)
     qd = rng.normal(size=arm.nq)
@@ -55,7 +61,7 @@ def test_energy_conserved_without_damping(basis):
 
 
 def test_energy_balance_with_damping_and_input():
-    arm = ARMS[1]
+    arm = _arm(1)
     u = lambda t: np.array([0.3 * math.sin(2 * t), -0.1 * math.cos(3 * t)])  # noqa: E731
     q0 = np.zeros(arm.nq)
     q0[1] = -1.0
@@ -113,7 +119,7 @@ def test_clamped_beam_with_tip_mass():
 
 
 def test_tip_jacobian_matches_finite_differences():
-    arm = ARMS[2]
+    arm = _arm(2)
     rng = np.random.default_rng(3)
     q = rng.normal(scale=0.3, size=arm.nq)
     h = 1e-6
@@ -122,7 +128,7 @@ def test_tip_jacobian_matches_finite_differences():
 
 
 def test_forward_dynamics_speed_smoke():
-    arm = ARMS[1]
+    arm = _arm(1)
     a = arm.forward_dynamics(np.array([0, -1.0, 0.01, 0.0]), np.array([0.1, 0.2, 0, 0]), [0.1, 0.0])
     assert a.shape == (4,) and np.all(np.isfinite(a))
 
@@ -213,16 +219,16 @@ def test_the_static_correction_basis_carries_link_1s_tip_moment_as_the_beam_does
     for n in (2, 3, 4):
         modal, beam = AssumedModesArm(seed_params(n, mode_basis="static-correction")).link1_tip_moment_compliance()
         assert modal == pytest.approx(beam, rel=1e-12)
-    w_cf = ARMS[2].natural_frequencies(math.radians(-63))
+    w_cf = _arm(2).natural_frequencies(math.radians(-63))
     w_sc = AssumedModesArm(seed_params(2, mode_basis="static-correction")).natural_frequencies(math.radians(-63))
     assert w_sc[0] == pytest.approx(w_cf[0], rel=2e-3) and w_sc[1] == pytest.approx(w_cf[1], rel=3e-3)
     # `flexarm modes` on such an arm: its 1-mode model can only be the clamped-free one
     from flexarm_mj.analysis.paper_audit import coupled_modes
 
     one, two = coupled_modes(seed_params(2, mode_basis="static-correction"), math.radians(-63), 2, mujoco=False)
-    assert one["plant"] == "model8" and one["omega_rad_s"] == pytest.approx(list(ARMS[1].damped_modes(
+    assert one["plant"] == "model8" and one["omega_rad_s"] == pytest.approx(list(_arm(1).damped_modes(
         *_at_theta2(-63))[0]), rel=1e-12)
-    assert two["omega_rad_s"][2] > 1.1 * ARMS[2].damped_modes(*_at_theta2(-63))[0][2]
+    assert two["omega_rad_s"][2] > 1.1 * _arm(2).damped_modes(*_at_theta2(-63))[0][2]
 
 
 def _at_theta2(deg):
