@@ -6,7 +6,7 @@ from __future__ import annotations
 import contextlib
 import os
 
-__all__ = ["temporary_environ"]
+__all__ = ["temporary_environ", "preserved_environ"]
 
 
 @contextlib.contextmanager
@@ -22,4 +22,20 @@ def temporary_environ(values: dict[str, str]):
             if v is None:
                 os.environ.pop(k, None)
             else:
+                os.environ[k] = v
+
+
+@contextlib.contextmanager
+def preserved_environ():
+    """Whatever the block sets, changes or removes in ``os.environ``, afterwards it is as it
+    was: for library calls that set variables for their own child processes and leave them
+    in this one (Dask's nanny does)."""
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        for k in set(os.environ) - set(saved):
+            del os.environ[k]
+        for k, v in saved.items():
+            if os.environ.get(k) != v:
                 os.environ[k] = v

@@ -10,6 +10,9 @@ from flexarm_mj.registry import unregister
 from flexarm_mj.studies import StudySpec, expand_jobs, load_spec, sweep
 from flexarm_mj.studies.runner import perturbed_params
 
+#: The user's setting, read as the module is collected (before any cluster of this process).
+USER_MALLOC_TRIM = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
 SMALL = {"name": "small", "plants": ["model8"], "controllers": ["ff", "naive"],
          "design": {"weight": "robust"}, "dimensions": {"payload_mass": {"grid": [0.0, 0.2]},
                                                       "duration": {"grid": [0.5]}}}
@@ -110,7 +113,7 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
         from threadpoolctl import threadpool_info
 
         blas = [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
-        return os.getppid(), os.environ.get("FLEXARM_PROBE"), blas
+        return os.getppid(), os.environ.get("FLEXARM_PROBE"), blas, os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
     monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
     _local_cluster(1).close()  # the server starts here (or started with an earlier cluster)
@@ -119,11 +122,30 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
     cluster = _local_cluster(1)
     try:
         with Client(cluster) as client:
-            ((parent, probe, blas),) = client.run(facts).values()
+            ((parent, probe, blas, trim),) = client.run(facts).values()
     finally:
         cluster.close()
     assert parent != os.getpid()  # forked by the server, not spawned by this process's nanny
     assert probe == "set after the server started" and blas and set(blas) == {1}  # numpy's, scipy's, ...
+    # Dask's default for its workers, MALLOC_TRIM_THRESHOLD_=65536, makes glibc unmap every freed
+    # large array and map it again: the 4 s move's 2-mode inverse took 0.85 s instead of 0.51 s
+    # in a worker. The workers keep what the user's environment has (unset: glibc's adaptive default).
+    assert trim == USER_MALLOC_TRIM
+
+
+@pytest.mark.xdist_group("local-cluster")
+def test_a_local_cluster_leaves_this_process_environment_as_it_was(monkeypatch):
+    """Dask's nanny sets its workers' variables (MALLOC_TRIM_THRESHOLD_, PYTHONHASHSEED,
+    __DASK_PARENT_PID) in the environment of the process that starts the cluster and leaves
+    them there, so every process started from it later inherited them: found by the limits
+    benchmark, whose test-suite run after its sweeps took 55 s instead of 51 s."""
+    from flexarm_mj.studies.runner import _local_cluster
+
+    for name in ("MALLOC_TRIM_THRESHOLD_", "PYTHONHASHSEED", "__DASK_PARENT_PID"):
+        monkeypatch.delenv(name, raising=False)  # left by an earlier cluster of this process, if any
+    before = dict(os.environ)
+    _local_cluster(1).close()
+    assert dict(os.environ) == before
 
 
 def test_failing_run_recorded_not_fatal(tmp_path):

@@ -220,18 +220,28 @@ def _local_cluster(workers: int):
     threads are pinned to one per worker (in the environment the server and the workers
     inherit, and by the preload's ``dask_setup`` in each worker): the runs are many small
     matrix products, and two workers each spawning BLAS threads on two cores only
-    oversubscribe them."""
+    oversubscribe them.
+
+    Dask's nanny sets its workers' variables in this process's environment before it starts
+    them and leaves them there (PYTHONHASHSEED, MALLOC_TRIM_THRESHOLD_, ...): they are undone
+    once the workers have started, so that nothing this process starts later inherits them.
+    Of Dask's defaults for the workers, MALLOC_TRIM_THRESHOLD_=65536 is dropped: with it
+    glibc unmaps every freed large array and maps it again, which made the flexible inverse
+    1.7 times slower in a worker (0.85 s against 0.51 s for the 4 s move, 2 modes); the
+    workers keep the user's setting, if any."""
     import os
 
     import dask
     from dask.distributed import LocalCluster
 
-    from flexarm_mj.environ import temporary_environ
+    from flexarm_mj.environ import preserved_environ, temporary_environ
 
     blas = str(worker_blas_threads())
-    with temporary_environ({k: blas for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}):
+    with preserved_environ(), \
+            temporary_environ({k: blas for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}):
         method = _start_method()
-        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        with dask.config.set({"distributed.worker.multiprocessing-method": method,
+                              "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
             # env: a forked worker starts with its server's environment as it was when the
             # server started; Dask then sets these in it: this process's variables now
             # (one removed since stays set there) and the BLAS threads dask_setup pins.
