@@ -1,0 +1,57 @@
+"""Benchmark: where the test suite's time goes (the figure "python -m pytest ÷ 45 s" of
+bench_limits.py, taken apart).
+
+    python scripts/bench_tests.py [--readme]
+    flexarm bench tests [--readme]
+
+Runs the default selection once (``python -m pytest -q -p no:cacheprovider``, two xdist
+workers) with the plugin scripts/_suite_profile.py, which times each worker's start-up
+(interpreter, imports and collection, before its first test) and, inside the tests, the
+package's cost centres (each call counted once, for the outermost one it runs under).
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _bench import update_readme  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main():
+    with tempfile.TemporaryDirectory() as out:
+        env = {**os.environ, "FLEXARM_SUITE_PROFILE": out,
+               "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT / "scripts"), os.environ.get("PYTHONPATH")]))}
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "_suite_profile"],
+                           cwd=ROOT, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if r.returncode != 0:
+            sys.exit(f"the test suite failed:\n{r.stdout[-3000:]}")
+        workers = [json.loads(p.read_text()) for p in sorted(Path(out).glob("worker-*.json"))]
+    startup = [w["startup_s"] for w in workers]
+    tests = sum(w["tests_s"] for w in workers)
+    spent = {k: sum(w["categories"][k] for w in workers) for k in workers[0]["categories"]}
+    rows = [("wall time of the suite", f"{wall:.1f} s"),
+            (f"{len(workers)} workers: start-up to the first test (interpreter, imports, collection), each",
+             " / ".join(f"{s:.1f} s" for s in startup)),
+            ("time inside tests, all workers", f"{tests:.1f} s")]
+    for k, v in sorted(spent.items(), key=lambda kv: -kv[1]):
+        rows.append((f"… {k}", f"{v:.1f} s ({100 * v / tests:.0f} %)"))
+    other = tests - sum(spent.values())
+    rows.append(("… the rest (the tests' and the package's Python, pytest)", f"{other:.1f} s ({100 * other / tests:.0f} %)"))
+    w = max(len(n) for n, _ in rows)
+    for n, v in rows:
+        print(f"  {n:<{w}}  {v}")
+    update_readme("tests", "\n".join(["| where the suite's time goes | measured |", "|---|---|",
+                                      *(f"| {n} | {v} |" for n, v in rows)]))
+
+
+if __name__ == "__main__":
+    main()
