@@ -1,8 +1,8 @@
 """Benchmark: where the test suite's time goes (the figure "python -m pytest ÷ 45 s" of
 bench_limits.py, taken apart).
 
-    python scripts/bench_tests.py [--readme]
-    flexarm bench tests [--readme]
+    python scripts/bench_tests.py [--readme] [--json]
+    flexarm bench tests [--readme] [--json]
 
 Runs the default selection once (``python -m pytest -q -p no:cacheprovider``, two xdist
 workers) with the plugin scripts/_suite_profile.py, which times each worker's start-up
@@ -39,16 +39,20 @@ def main():
     tests = sum(w["tests_s"] for w in workers)
     spent = {k: sum(w["categories"][k] for w in workers) for k in workers[0]["categories"]}
     rows = [("wall time of the suite", f"{wall:.1f} s"),
-            (f"{len(workers)} workers: start-up to the first test (interpreter, imports, collection), each",
+            (f"{len(workers)} workers: from loading the plugin to the first test (imports, collection), each",
              " / ".join(f"{s:.1f} s" for s in startup)),
             ("time inside tests, all workers", f"{tests:.1f} s")]
     for k, v in sorted(spent.items(), key=lambda kv: -kv[1]):
         rows.append((f"… {k}", f"{v:.1f} s ({100 * v / tests:.0f} %)"))
     other = tests - sum(spent.values())
     rows.append(("… the rest (the tests' and the package's Python, pytest)", f"{other:.1f} s ({100 * other / tests:.0f} %)"))
-    w = max(len(n) for n, _ in rows)
-    for n, v in rows:
-        print(f"  {n:<{w}}  {v}")
+    if "--json" in sys.argv:
+        print(json.dumps({"wall_s": wall, "startup_s": startup, "tests_s": tests, "categories_s": spent,
+                          "rest_s": other}, indent=1))
+    else:
+        w = max(len(n) for n, _ in rows)
+        for n, v in rows:
+            print(f"  {n:<{w}}  {v}")
     update_readme("tests", "\n".join(["| where the suite's time goes | measured |", "|---|---|",
                                       *(f"| {n} | {v} |" for n, v in rows)]))
 

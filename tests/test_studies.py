@@ -128,8 +128,8 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
     assert parent != os.getpid()  # forked by the server, not spawned by this process's nanny
     assert probe == "set after the server started" and blas and set(blas) == {1}  # numpy's, scipy's, ...
     # Dask's default for its workers, MALLOC_TRIM_THRESHOLD_=65536, makes glibc unmap every freed
-    # large array and map it again: the 4 s move's 2-mode inverse took 0.85 s instead of 0.51 s
-    # in a worker. The workers keep what the user's environment has (unset: glibc's adaptive default).
+    # large array and map it again: the 4 s move's 2-mode inverse takes 0.85 s instead of 0.51 s
+    # with it. The workers keep what the user's environment has (unset: glibc's adaptive default).
     assert trim == USER_MALLOC_TRIM
 
 

@@ -226,9 +226,10 @@ def _local_cluster(workers: int):
     them and leaves them there (PYTHONHASHSEED, MALLOC_TRIM_THRESHOLD_, ...): they are undone
     once the workers have started, so that nothing this process starts later inherits them.
     Of Dask's defaults for the workers, MALLOC_TRIM_THRESHOLD_=65536 is dropped: with it
-    glibc unmaps every freed large array and maps it again, which made the flexible inverse
-    1.7 times slower in a worker (0.85 s against 0.51 s for the 4 s move, 2 modes); the
-    workers keep the user's setting, if any."""
+    glibc unmaps every freed large array and maps it again (and no longer adapts its mmap
+    threshold), which makes the flexible inverse 1.7 times slower (the 4 s move, 2 modes:
+    0.85 s against 0.51 s in a process with and without it); the workers keep the user's
+    setting, if any."""
     import os
 
     import dask
