@@ -1,7 +1,8 @@
 """Benchmark: study runs per second on 1 and 2 Dask workers for a MuJoCo study,
 and the per-run overhead of scheduling and result writing against in-process serial runs;
 the package's LocalCluster start, first in a process (it starts the forkserver the workers
-are forked from) and later (forked from that server)."""
+are forked from) and later (forked from that server); a flexible inverse in a worker
+against the same in this process."""
 
 import sys
 import tempfile
@@ -77,8 +78,41 @@ def reused(workers) -> tuple[float, float, float]:
         cluster.close()
 
 
+def _inverse_time() -> float:
+    """Best of 3 wall s of a fresh flexible inverse (the 4 s move, 2 modes per link)."""
+    from flexarm_mj import TipLine, seed_params, stable_inversion
+    from flexarm_mj.model.inversion import clear_inverse_cache
+
+    def once():
+        clear_inverse_cache()
+        t0 = time.perf_counter()
+        stable_inversion(seed_params(2), TipLine())
+        return time.perf_counter() - t0
+
+    once()
+    return min(once() for _ in range(3))
+
+
+def inverse_in_worker() -> tuple[float, float]:
+    """(in a worker of the package's LocalCluster, in this process): the same inverse, s. A
+    worker runs with the allocator settings it was started with (Dask's default for them,
+    MALLOC_TRIM_THRESHOLD_=65536, made this 1.7 times slower)."""
+    from dask.distributed import Client
+
+    from flexarm_mj.studies.runner import _local_cluster
+
+    cluster = _local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            (worker,) = client.run(_inverse_time).values()
+    finally:
+        cluster.close()
+    return worker, _inverse_time()
+
+
 def main():
     first, later = cluster_starts(2)  # also starts the forkserver before the timed sweeps
+    in_worker, here = inverse_in_worker()
     t_serial, n = timed(1, serial=True)
     t1, _ = timed(1)
     t2, _ = timed(2)
@@ -98,7 +132,10 @@ def main():
         ("on a started cluster, first sweep, 2 workers: runs/s", n / f2, "runs/s"),
         ("on a reused cluster, a later sweep, 1 worker: runs/s", n / r1, "runs/s"),
         ("on a reused cluster, a later sweep, 2 workers: runs/s", n / r2, "runs/s"),
-    ], [("speed-up, 2 workers / 1 worker, cluster started by the sweep (forkserver up)", t1 / t2),
+        ("flexible inverse (4 s move, 2 modes) in a Dask worker", in_worker, "s"),
+        ("the same in this process", here, "s"),
+    ], [("flexible inverse, Dask worker / this process", in_worker / here),
+        ("speed-up, 2 workers / 1 worker, cluster started by the sweep (forkserver up)", t1 / t2),
         ("speed-up, 2 workers / 1 worker, first sweep on a started cluster", f1 / f2),
         ("speed-up, 2 workers / 1 worker, a later sweep on the reused cluster", r1 / r2)])
 
