@@ -224,7 +224,8 @@ def _local_cluster(workers: int):
 
     Dask's nanny sets its workers' variables in this process's environment before it starts
     them and leaves them there (PYTHONHASHSEED, MALLOC_TRIM_THRESHOLD_, ...): they are undone
-    once the workers have started, so that nothing this process starts later inherits them.
+    once the workers have started, so that nothing this process starts later inherits them
+    (a worker the nanny restarts later, after a crash, sets them again).
     Of Dask's defaults for the workers, MALLOC_TRIM_THRESHOLD_=65536 is dropped: with it
     glibc unmaps every freed large array and maps it again (and no longer adapts its mmap
     threshold), which makes the flexible inverse 1.7 times slower (the 4 s move, 2 modes:
