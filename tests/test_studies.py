@@ -154,3 +154,21 @@ def test_failing_run_recorded_not_fatal(tmp_path):
     rows = sweep(spec, tmp_path, workers=1, progress=False, figures=False)
     assert len(rows) == 2 and all(r["status"] in ("diverged", "error") for r in rows)
     assert all(r.get("reason") or r.get("exception") for r in rows)
+
+
+def test_the_worker_preload_loads_each_kernel_with_the_types_a_run_passes():
+    """The preload calls each compiled kernel once so that numba loads its cached code in the
+    forkserver (0.3 s less in every forked worker's first run): with the argument types a run
+    passes, or a run would compile a second version of the kernel instead of using it."""
+    from flexarm_mj.controllers.runtime import _table_tick
+    from flexarm_mj.model import kernels
+    from flexarm_mj.model.inversion import _nominal_rows
+    from flexarm_mj.model.trajectory import _reference_kernel, _tip_kernel
+    from flexarm_mj.simulation import RunSpec, simulate
+    from flexarm_mj.studies.preload import load_compiled_kernels
+
+    load_compiled_kernels()
+    assert simulate(RunSpec(plant="model8", controller="scheduled", feedforward="flexible", settle=0.0)).stable
+    for kernel in (_table_tick, _nominal_rows, _reference_kernel, _tip_kernel, kernels.rk4, kernels.sensor_vector,
+                   kernels.state_check, kernels.structure_functions):
+        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)

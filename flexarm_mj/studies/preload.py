@@ -12,6 +12,37 @@ import flexarm_mj.simulation.runs  # noqa: F401
 from flexarm_mj.constants import worker_blas_threads
 
 
+def load_compiled_kernels() -> None:
+    """Call each compiled kernel a run uses once, on the smallest arguments of the types a
+    run passes, so that numba loads its cached machine code (and starts its JIT, about
+    0.3 s) here: in the forkserver once, instead of in the first run of every worker forked
+    from it. Also leaves the seed arm's rigid reference in its cache."""
+    import numpy as np
+
+    from flexarm_mj.controllers.runtime import _table_tick
+    from flexarm_mj.model.inversion import _nominal_rows
+    from flexarm_mj.model.params import seed_params
+    from flexarm_mj.model.trajectory import TipLine, reference_motion
+    from flexarm_mj.plants.analytic import AnalyticPlant
+
+    reference_motion(seed_params(), TipLine()).sample(np.zeros(1))
+    plant = AnalyticPlant(seed_params())
+    plant.step(np.zeros(2))
+    plant.sensors()
+    _table_tick(np.zeros((2, 2, 3)), np.zeros((1, 2, 3)), np.array([0.0, 1.0]), 0.5, np.zeros(1), np.zeros(6),
+                np.zeros(6), 4)
+
+    def frozen(a):  # a FlexibleNominal's arrays are read-only
+        a.setflags(write=False)
+        return a
+
+    _nominal_rows(np.zeros(1), frozen(np.array([0.0, 1.0])), *(frozen(np.zeros((2, k))) for k in (4, 2, 2)),
+                  np.zeros((1, 2)), 0.0, 1e-3, np.zeros((1, 10)))
+
+
+load_compiled_kernels()
+
+
 def dask_setup(worker) -> None:
     """Pin the worker's BLAS/OpenMP pools to :func:`~flexarm_mj.constants.worker_blas_threads`
     (1 unless FLEXARM_BLAS_THREADS says otherwise): a forked worker's BLAS was loaded by
