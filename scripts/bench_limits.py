@@ -96,14 +96,13 @@ def sweep_rows():
     import bench_sweep as bs
 
     first, later = bs.cluster_starts(2)  # the first cluster of this process starts the forkserver
-    t1, n = bs.timed(1)
-    t2, _ = bs.timed(2)
-    _, f1, r1 = bs.reused(1)
-    _, f2, r2 = bs.reused(2)
+    (t1, n), (t2, _) = bs.paired(bs.timed)  # best of bs.REPEATS each, 1 and 2 workers in turn
+    (_, f1, r1), (_, f2, r2) = bs.paired(bs.reused)
     return [("Dask LocalCluster start, 2 workers: the process's first (it starts the forkserver, which imports "
              "the run layer once) ÷ a later one (forked from it)", f"{first:.2f} s ÷ {later:.2f} s", first / later,
              "(reported)"),
-            (f"sweep of {n} MuJoCo runs, Dask 1 worker ÷ 2 workers, cluster started by each sweep (forkserver up)",
+            (f"sweep of {n} MuJoCo runs, Dask 1 worker ÷ 2 workers (best of {bs.REPEATS} each), cluster started by "
+             "each sweep (forkserver up)",
              f"{t1:.1f} s ÷ {t2:.1f} s", t1 / t2, "≥ 1.85 (two bare physics processes)"),
             ("same, first sweep on a started cluster (`--scheduler`; each worker builds the design)",
              f"{f1:.1f} s ÷ {f2:.1f} s", f1 / f2, "(reported)"),

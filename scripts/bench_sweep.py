@@ -110,15 +110,25 @@ def inverse_in_worker() -> tuple[float, float]:
     return worker, _inverse_time()
 
 
+REPEATS = 3
+
+
+def paired(fn):
+    """(best of fn(1), best of fn(2)), the two measured in turn REPEATS times."""
+    ones, twos = [], []
+    for _ in range(REPEATS):
+        ones.append(fn(1))
+        twos.append(fn(2))
+    return (tuple(min(v) for v in zip(*ones)), tuple(min(v) for v in zip(*twos)))
+
+
 def main():
     first, later = cluster_starts(2)  # also starts the forkserver before the timed sweeps
     in_worker, here = inverse_in_worker()
     t_serial, n = timed(1, serial=True)
-    t1, _ = timed(1)
-    t2, _ = timed(2)
-    s1, f1, r1 = reused(1)
-    s2, f2, r2 = reused(2)
-    report(f"study throughput, {n} MuJoCo runs (5 s each, N = 10)", [
+    (t1, _), (t2, _) = paired(timed)
+    (s1, f1, r1), (s2, f2, r2) = paired(reused)
+    report(f"study throughput, {n} MuJoCo runs (5 s each, N = 10; Dask rows: best of {REPEATS}, 1 and 2 workers in turn)", [
         ("serial, in process: runs/s", n / t_serial, "runs/s"),
         ("Dask, 1 worker: runs/s", n / t1, "runs/s"),
         ("Dask, 2 workers: runs/s", n / t2, "runs/s"),
