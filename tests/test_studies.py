@@ -156,19 +156,46 @@ def test_failing_run_recorded_not_fatal(tmp_path):
     assert all(r.get("reason") or r.get("exception") for r in rows)
 
 
-def test_the_worker_preload_loads_each_kernel_with_the_types_a_run_passes():
+def test_the_worker_preload_loads_each_kernel_with_the_types_a_run_passes(monkeypatch):
     """The preload calls each compiled kernel once so that numba loads its cached code in the
-    forkserver (0.3 s less in every forked worker's first run): with the argument types a run
-    passes, or a run would compile a second version of the kernel instead of using it."""
-    from flexarm_mj.controllers.runtime import _table_tick
-    from flexarm_mj.model import kernels
-    from flexarm_mj.model.inversion import _nominal_rows
-    from flexarm_mj.model.trajectory import _reference_kernel, _tip_kernel
+    forkserver (0.3 s less in every forked worker's first run): with the argument types runs
+    pass, or a run would compile or load a second version of the kernel itself. Recorded by
+    wrapping the kernels: the types of every call a scheduled run with the flexible
+    feed-forward and one with the rigid one make must be among the preload's."""
+    import numba
+
+    from flexarm_mj.controllers import runtime
+    from flexarm_mj.model import inversion, kernels, trajectory
     from flexarm_mj.simulation import RunSpec, simulate
     from flexarm_mj.studies.preload import load_compiled_kernels
 
+    seen: dict[str, set] = {}
+    calls: dict[str, int] = {}
+
+    def record(module, name):
+        kernel = getattr(module, name)
+
+        def call(*args):
+            calls[name] = calls.get(name, 0) + 1
+            if calls[name] <= 20:  # a run's every tick passes the types of its first (typeof costs µs)
+                seen.setdefault(name, set()).add(tuple(numba.typeof(a) for a in args))
+            return kernel(*args)
+
+        monkeypatch.setattr(module, name, call)
+
+    # the kernels called from Python only: one that another kernel calls (structure_functions,
+    # forward_dynamics, ...) is loaded with its caller, and must stay unwrapped for it to compile
+    for module, names in ((runtime, ["_table_tick"]), (inversion, ["_nominal_rows"]),
+                          (trajectory, ["_reference_kernel", "_tip_kernel", "_profile_kernel"]),
+                          (kernels, ["rk4", "sensor_vector", "state_check"])):
+        for name in names:
+            record(module, name)
     load_compiled_kernels()
+    preloaded = {k: set(v) for k, v in seen.items()}
+    seen.clear()
+    calls.clear()
     assert simulate(RunSpec(plant="model8", controller="scheduled", feedforward="flexible", settle=0.0)).stable
-    for kernel in (_table_tick, _nominal_rows, _reference_kernel, _tip_kernel, kernels.rk4, kernels.sensor_vector,
-                   kernels.state_check, kernels.structure_functions):
-        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+    assert simulate(RunSpec(plant="model8", controller="scheduled", settle=0.0)).stable
+    assert seen.keys() <= preloaded.keys()
+    for name, types in seen.items():
+        assert types <= preloaded[name], (name, types - preloaded[name])

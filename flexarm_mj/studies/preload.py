@@ -26,6 +26,7 @@ def load_compiled_kernels() -> None:
     from flexarm_mj.plants.analytic import AnalyticPlant
 
     reference_motion(seed_params(), TipLine()).sample(np.zeros(1))
+    TipLine().tip(np.zeros(1))
     plant = AnalyticPlant(seed_params())
     plant.step(np.zeros(2))
     plant.sensors()
