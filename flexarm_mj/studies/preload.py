@@ -3,7 +3,8 @@ flexarm_mj.studies.preload``; the package's own LocalCluster passes it too, and 
 once in the forkserver its workers are forked from): the run layer, the design stack
 (python-control, slycot, the NCF synthesis), the built-in controllers and MuJoCo's plant,
 so that a worker pays these imports once at its start, not inside the first run of a
-sweep. Dask then calls :func:`dask_setup` in each worker."""
+sweep; it also loads the compiled kernels (:func:`load_compiled_kernels`). Dask then calls
+:func:`dask_setup` in each worker."""
 
 import flexarm_mj.controllers.builtin  # noqa: F401
 import flexarm_mj.design.loopshape  # noqa: F401
@@ -13,8 +14,8 @@ from flexarm_mj.constants import worker_blas_threads
 
 
 def load_compiled_kernels() -> None:
-    """Call each compiled kernel a run uses once, on the smallest arguments of the types a
-    run passes, so that numba loads its cached machine code (and starts its JIT, about
+    """Call each compiled kernel a run calls from Python once, on the smallest arguments of
+    the types a run passes, so that numba loads its cached machine code (and starts its JIT, about
     0.3 s) here: in the forkserver once, instead of in the first run of every worker forked
     from it. Also leaves the seed arm's rigid reference in its cache."""
     import numpy as np
