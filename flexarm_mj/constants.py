@@ -51,13 +51,15 @@ LINEARIZATIONS = ("rest", "motion")
 DAMPING_MODELS = ("modal", "stiffness")
 #: Shape bases of the analytic arm's links (ArmParams.mode_basis).
 MODE_BASES = ("clamped-free", "static-correction")
+#: Fewest shapes per link each basis has (the static correction replaces a mode beside another).
+MODE_BASIS_MIN_MODES = {"clamped-free": 1, "static-correction": 2}
 #: Largest tip error, m, before a run is stopped as diverged.
 MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
            "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES",
-           "DAMPING_MODELS", "MODE_BASES"]
+           "DAMPING_MODELS", "MODE_BASES", "MODE_BASIS_MIN_MODES"]
 
 
 def worker_blas_threads() -> int:

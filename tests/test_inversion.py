@@ -290,6 +290,8 @@ def test_run_spec_refuses_bad_feedforward_values():
         RunSpec(feedforward="flexible", feedforward_modes=1, design=DesignSpec(params=sc2))
     with pytest.raises(ParameterError, match="RunSpec.plant model8 has 1 mode per link; .*'static-correction' needs 2"):
         RunSpec(plant="model8", plant_params=sc2)
+    with pytest.raises(ParameterError, match="method"):
+        InversionSettings(method="fast")
 
 
 def test_the_flexible_inverse_is_computed_on_the_design_models_basis_unless_told(monkeypatch):
@@ -301,8 +303,6 @@ def test_the_flexible_inverse_is_computed_on_the_design_models_basis_unless_told
     assert nominal_motion(sc2, "flexible", basis="clamped-free") == seed_params(2)
     assert nominal_motion(DesignSpec(), "flexible", 2, basis="static-correction") == sc2.params
     assert nominal_motion(DesignSpec(), "flexible") == seed_params()
-    with pytest.raises(ParameterError, match="method"):
-        InversionSettings(method="fast")
 
 
 def test_smooth_profile_starts_and_ends_with_zero_acceleration():

@@ -225,7 +225,7 @@ def cmd_modes(args):
     rows = coupled_modes(p, th, args.n_modes, args.segments, analytic=args.plant in ("all", "model"),
                          mujoco=args.plant in ("all", "mujoco"))
     what = {f"model{4 + 4 * n}": f"assumed-modes arm, {n} mode(s) per link"
-            + (f" ({p.mode_basis})" if n >= 2 and p.mode_basis != "clamped-free" else "") + f", damping {p.damping_model}"
+            + (f" ({b})" if (b := p.with_n_modes(n).mode_basis) != "clamped-free" else "") + f", damping {p.damping_model}"
             for n in (1, args.n_modes)}
     what["mujoco"] = f"MuJoCo arm, {args.segments} segments per link, hinge damping (Kelvin-Voigt)"
     plants = {r["plant"]: r for r in rows}

@@ -36,7 +36,7 @@ from functools import cache
 import numpy as np
 from scipy.optimize import brentq
 
-from flexarm_mj.constants import MODE_BASES
+from flexarm_mj.constants import MODE_BASES, MODE_BASIS_MIN_MODES
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import LinkParams
 
@@ -154,7 +154,7 @@ def modal_data(link: LinkParams, n: int, basis: str = "clamped-free") -> ModalDa
     """
     if basis not in MODE_BASES:
         raise ParameterError(f"mode basis must be one of {MODE_BASES}, got {basis!r}")
-    if basis == "static-correction" and n < 2:
+    if n < MODE_BASIS_MIN_MODES[basis]:
         raise ParameterError(f"the static-correction basis needs n_modes >= 2 (n − 1 clamped-free modes and "
                              f"the correction; allowed 2..4), got {n}")
     l, EI, rho = link.length, link.EI, link.rho

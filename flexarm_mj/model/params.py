@@ -10,7 +10,7 @@ import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from flexarm_mj.constants import DAMPING_MODELS, MODE_BASES
+from flexarm_mj.constants import DAMPING_MODELS, MODE_BASES, MODE_BASIS_MIN_MODES
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
@@ -127,7 +127,7 @@ class ArmParams:
             raise ParameterError(f"ArmParams.n_modes must be an integer in 1..{MAX_MODES}, got {n!r}")
         if self.mode_basis not in MODE_BASES:
             raise ParameterError(f"ArmParams.mode_basis must be one of {MODE_BASES}, got {self.mode_basis!r}")
-        if self.mode_basis == "static-correction" and n < 2:
+        if n < MODE_BASIS_MIN_MODES[self.mode_basis]:
             raise ParameterError(f"ArmParams.mode_basis 'static-correction' needs n_modes in 2..{MAX_MODES} "
                                  f"(n_modes − 1 clamped-free modes and the correction), got n_modes = {n}")
 
@@ -143,7 +143,8 @@ class ArmParams:
         """A copy with n modes per link in this basis, except that a single shape per link is
         the first clamped-free mode whatever the basis (the static correction replaces a
         mode beside another one)."""
-        return replace(self, n_modes=n, mode_basis=self.mode_basis if n >= 2 else "clamped-free")
+        return replace(self, n_modes=n,
+                       mode_basis=self.mode_basis if n >= MODE_BASIS_MIN_MODES[self.mode_basis] else "clamped-free")
 
     def to_dict(self) -> dict:
         """Every field, links as nested dicts (JSON-serialisable; :meth:`from_dict` reads it)."""
@@ -216,7 +217,7 @@ def check_feedforward_basis(prefix: str, basis, modes: int | None, design: ArmPa
         raise ParameterError(f"{prefix}feedforward_basis must be one of {MODE_BASES} or None, got {basis!r}")
     design = design or seed_params()
     n = design.n_modes if modes is None else modes
-    if (design.mode_basis if basis is None else basis) == "static-correction" and n < 2:
+    if n < MODE_BASIS_MIN_MODES[design.mode_basis if basis is None else basis]:
         whose = " (the design model's)" if basis is None else ""
         raise ParameterError(f"{prefix}feedforward_basis 'static-correction'{whose} needs feedforward_modes in "
                              f"2..{MAX_MODES} (n − 1 clamped-free modes and the correction), got {n} mode(s) per link")

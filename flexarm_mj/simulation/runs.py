@@ -21,6 +21,7 @@ from flexarm_mj.constants import (
     DEFAULT_SEGMENTS,
     FEEDFORWARDS,
     GAIN_TABLE_POINTS,
+    MODE_BASIS_MIN_MODES,
     SCHEDULE_ON,
     SETTLE_S,
     TORQUE_LIMITS,
@@ -99,7 +100,7 @@ class RunSpec:
         if self.plant_params is not None and not isinstance(self.plant_params, ArmParams):
             raise ParameterError(f"RunSpec.plant_params must be an ArmParams or None, "
                                  f"got {type(self.plant_params).__name__}")
-        if self.plant.kind == "model" and self.plant.n_modes < 2 and self.evaluation_params.mode_basis != "clamped-free":
+        if self.plant.kind == "model" and self.plant.n_modes < MODE_BASIS_MIN_MODES[self.evaluation_params.mode_basis]:
             raise ParameterError(f"RunSpec.plant {self.plant} has 1 mode per link; the evaluation arm's mode_basis "
                                  f"{self.evaluation_params.mode_basis!r} needs 2 or more (model12, model16, model20)")
         _number("control_dt", self.control_dt, 1e-5, 0.05)

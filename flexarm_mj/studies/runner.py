@@ -236,11 +236,11 @@ def _local_cluster(workers: int):
     import dask
     from dask.distributed import LocalCluster
 
-    from flexarm_mj.environ import preserved_environ, temporary_environ
+    from flexarm_mj.environ import preserved_environ
 
     blas = str(worker_blas_threads())
-    with preserved_environ(), \
-            temporary_environ({k: blas for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}):
+    with preserved_environ():  # the BLAS pins below, and whatever Dask sets, are undone after
+        os.environ.update({k: blas for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")})
         method = _start_method()
         with dask.config.set({"distributed.worker.multiprocessing-method": method,
                               "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
