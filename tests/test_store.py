@@ -205,24 +205,72 @@ def test_a_second_writer_is_refused_before_its_spec_loads_or_a_cluster_starts(tm
 
 
 # --------------------------------------------------------------- crashes and cuts
-def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_path):
+_HOLD_PLUGIN = """
+import os, time
+from flexarm_mj import BaseController, register_controller
+
+
+class HoldFF(BaseController):
+    \"\"\"The rigid feed-forward; with FLEXARM_TEST_HOLD set, its fourth construction in a
+    folder touches that file and waits to be killed.\"\"\"
+
+    def __init__(self, ctx):
+        super().__init__(ctx.control_dt)
+        self.ref = ctx.reference
+        hold = os.environ.get("FLEXARM_TEST_HOLD")
+        if hold:
+            with open(hold + ".count", "a") as f:
+                f.write("x")
+            if os.path.getsize(hold + ".count") == 4:
+                open(hold, "w").close()
+                time.sleep(600)
+
+    def __call__(self, t, s):
+        return self.ref.sample([t])["u"][0]
+
+
+register_controller("hold_ff", HoldFF)
+"""
+
+
+def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_path, monkeypatch):
+    """SIGKILL while the fourth of eight runs is being computed. Its first version killed on
+    a timer once three runs were committed; on a faster machine a run takes 7 ms and the
+    study had finished before the signal (4 of 6 runs failed): now a plugin's controller
+    holds the study at its fourth run until the kill."""
+    from flexarm_mj.registry import load_plugins, unregister
+
+    (tmp_path / "hold_plugin.py").write_text(_HOLD_PLUGIN)
     spec = tmp_path / "s.toml"
-    spec.write_text('name = "kill"\nplants = ["model8"]\ncontrollers = ["ff"]\n'
+    spec.write_text('name = "kill"\nplants = ["model8"]\ncontrollers = ["hold_ff"]\n'
                     '[dimensions.payload_mass]\ngrid = [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n'
                     '[dimensions.duration]\ngrid = [1.0]\n')
-    out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out),
-                          "--workers", "1", "--no-figures"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out, held = tmp_path / "out", tmp_path / "held"
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "FLEXARM_TEST_HOLD": str(held)}
+    p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "--plugin", "hold_plugin", "sweep", str(spec),
+                          "--out", str(out), "--workers", "1", "--no-figures"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     db = out / "results.sqlite"
-    _wait_for_runs(db, 3)
+    deadline = time.time() + 120
+    while not held.exists() and p.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    assert held.exists(), p.stderr.read().decode() if p.poll() is not None else "not held in 120 s"
+    assert _wait_for_runs(db, 3) == 3  # the three runs before the held one, committed
     p.send_signal(signal.SIGKILL)
     p.wait()
+    p.stderr.close()
     con = sqlite3.connect(db)
     before = dict(con.execute("SELECT key, finished FROM runs"))
     con.close()
-    assert 3 <= len(before) < 8
-    rows = sweep(StudySpec.from_dict(__import__("tomllib").loads(spec.read_text())), out, workers=1, progress=False,
-                 intent="resume", figures=False)
+    assert len(before) == 3
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delenv("FLEXARM_TEST_HOLD", raising=False)
+    load_plugins(["hold_plugin"])
+    try:
+        rows = sweep(StudySpec.from_dict(__import__("tomllib").loads(spec.read_text())), out, workers=1,
+                     progress=False, intent="resume", figures=False)
+    finally:
+        unregister("hold_ff")
     con = sqlite3.connect(db)
     after = dict(con.execute("SELECT key, finished FROM runs"))
     assert len(rows) == len(after) == 8
