@@ -60,6 +60,7 @@ def extract(folder) -> dict:
         "min_margin": {tag: {n: min(i["min_margin"] for i in v["intervals"]) for n, v in fz[tag].items()} for tag in fz},
         "margin_at_worst_theta": same_theta,
         "runs": runs,
+        "arithmetic": (meta.get("provenance") or {}).get("arithmetic"),
     }
 
 

@@ -167,9 +167,15 @@ def test_runs_agree_with_the_recorded_reproduce_numbers(key):
     (1e-15 m differences in the line) moved the robust design's rigid runs by < 1e-13, but
     the flexible feed-forward's by up to 5e-3 and the paper design's on MuJoCo by 4e-5,
     since the flexible inverse's kept iterate is set partly by rounding (README, "How much
-    rounding decides") and those loops amplify it."""
+    rounding decides") and those loops amplify it. So does another machine: where the
+    arithmetic differs from the recording's (``provenance.arithmetic``), a flexible run is
+    held to 1e-3, above the largest closed-loop difference measured between two machines on
+    model12 and MuJoCo (3.9e-4; this run's 6.2e-6), and the rigid runs still to 1e-9 (they
+    differed by < 1e-10). Found when this test failed on a second machine."""
     import json
     from pathlib import Path
+
+    from flexarm_mj.storage.provenance import arithmetic
 
     rec = json.loads((Path(__file__).resolve().parents[1] / "scripts" / "readme" / "reproduce.json").read_text())
     design, plant, label = key.split("/")
@@ -178,7 +184,8 @@ def test_runs_agree_with_the_recorded_reproduce_numbers(key):
                    feedforward=ff or "rigid")
     got = _metrics(spec)["rms_tip_error_m"]
     want = rec["runs"][key]["rms_tip_error_m"]
-    assert abs(got / want - 1) < 1e-9
+    rounding_decides = ff == "flexible" and rec["arithmetic"] != arithmetic()
+    assert abs(got / want - 1) < (1e-3 if rounding_decides else 1e-9)
 
 
 def test_packed_gain_table_interpolates_like_the_three_matrices():

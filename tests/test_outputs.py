@@ -129,6 +129,23 @@ def test_json_outputs_carry_version_parameters_and_command():
     assert p["zero_tolerance"] == 1e-6
 
 
+def test_the_arithmetic_recorded_is_the_machines_whatever_the_process_imported():
+    """provenance's ``arithmetic`` decides whether recorded numbers must agree bit for bit
+    (tests/test_loop_controller.py). Its first version listed the BLAS builds loaded so far:
+    a reproduce process, which had imported slycot (and its own OpenBLAS), listed three, a
+    test process two."""
+    import control  # noqa: F401 - and with it slycot's own OpenBLAS
+
+    from flexarm_mj.storage.provenance import arithmetic, provenance
+
+    code = "import json; from flexarm_mj.storage.provenance import arithmetic; print(json.dumps(arithmetic()))"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    here = arithmetic()
+    assert json.loads(r.stdout) == here == provenance()["arithmetic"]
+    assert here["blas"] and here["cpu"] and here["numba"]
+
+
 def test_study_plots_group_by_the_other_dimension_and_label_units(tmp_path):
     from flexarm_mj.studies import StudySpec, sweep
 

@@ -76,3 +76,21 @@ def test_damping_study_blocks_are_filled():
     for key in ("damping-paper", "damping-robust"):
         assert blocks.get(key), f"README block {key!r} is empty: run python scripts/motion_table.py DIR " \
                                 f"--dim damping_model --block {key} --readme"
+
+
+def test_compare_reproduce_groups_the_differences_and_knows_the_arithmetic():
+    spec = importlib.util.spec_from_file_location("compare_reproduce", ROOT / "scripts" / "compare_reproduce.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rec = json.loads((ROOT / "scripts" / "readme" / "reproduce.json").read_text())
+    now = json.loads(json.dumps(rec))
+    now["runs"]["robust/model12/naive+flexible"]["rms_tip_error_m"] *= 1 + 2e-4
+    res = mod.compare(rec, now)
+    assert res["same_arithmetic"] is True
+    g = res["groups"]["flexible feed-forward, model12 and MuJoCo"]
+    assert g["worst"] == "robust/model12/naive+flexible" and abs(g["max_rel"] - 2e-4) < 1e-12
+    assert all(v["max_rel"] == 0.0 for k, v in res["groups"].items() if k != "flexible feed-forward, model12 and MuJoCo")
+    assert sum(v["runs"] for v in res["groups"].values()) == sum(r["rms_tip_error_m"] is not None for r in rec["runs"].values())
+    now["arithmetic"] = {**rec["arithmetic"], "cpu": "another"}
+    assert mod.compare(rec, now)["same_arithmetic"] is False
+    assert mod.compare({k: v for k, v in rec.items() if k != "arithmetic"}, now)["same_arithmetic"] is None

@@ -7,7 +7,7 @@ import platform
 import sys
 import time
 
-__all__ = ["provenance", "set_command"]
+__all__ = ["arithmetic", "provenance", "set_command"]
 
 _COMMAND: list[str] | None = None
 
@@ -18,13 +18,39 @@ def set_command(argv: list[str]) -> None:
     _COMMAND = list(argv)
 
 
+def arithmetic() -> dict:
+    """What sets the last bits of a floating-point result on this machine: the processor
+    (``platform.machine()`` and the CPU that numba compiles the kernels for), the kernels
+    that the BLAS and LAPACK builds chose for it (OpenBLAS picks them at run time), and the
+    versions of the libraries that do the arithmetic.
+
+    Two runs whose dicts are equal do the same arithmetic, bit for bit. Where they differ,
+    the results that rounding decides differ too (README, "How much rounding decides"): the
+    flexible feed-forward's, and the paper design's diverging runs on MuJoCo."""
+    from importlib.metadata import version
+
+    import llvmlite.binding
+    import numpy  # noqa: F401 - loads NumPy's BLAS
+    import scipy.linalg  # noqa: F401 - and SciPy's
+    from threadpoolctl import threadpool_info
+
+    versions = {name: version(name) for name in ("numpy", "scipy", "slycot", "control", "clarabel", "numba", "mujoco")}
+    # the kernels chosen, not the builds loaded: slycot's own OpenBLAS is loaded only once
+    # python-control is, and chooses the same kernel for the same CPU
+    blas = sorted({f"{i.get('internal_api')} {i.get('architecture')}" for i in threadpool_info()
+                   if i.get("user_api") == "blas"})
+    return {"machine": platform.machine(), "cpu": llvmlite.binding.get_host_cpu_name(), "blas": blas,
+            "python": platform.python_version(), **versions}
+
+
 def provenance(**extra) -> dict:
     """{"flexarm_mj": version, "command", "python", "mujoco" (if loaded), "numpy", "created"
-    (UTC, ISO 8601)} plus ``extra`` (e.g. the full parameters)."""
+    (UTC, ISO 8601), "arithmetic" (:func:`arithmetic`)} plus ``extra`` (e.g. the full
+    parameters)."""
     from flexarm_mj import __version__
 
     mods = {name: getattr(sys.modules[name], "__version__", None) for name in ("numpy", "scipy", "mujoco", "control")
             if name in sys.modules}
     cmd = _COMMAND if _COMMAND is not None else sys.argv
     return {"flexarm_mj": __version__, "command": " ".join(cmd), "python": platform.python_version(),
-            **mods, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **extra}
+            **mods, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "arithmetic": arithmetic(), **extra}
