@@ -20,9 +20,9 @@ def set_command(argv: list[str]) -> None:
 
 def arithmetic() -> dict:
     """What sets the last bits of a floating-point result on this machine: the processor
-    (``platform.machine()`` and the CPU that numba compiles the kernels for), the kernels
-    that the BLAS and LAPACK builds chose for it (OpenBLAS picks them at run time), and the
-    versions of the libraries that do the arithmetic.
+    (``platform.machine()`` and the CPU that numba compiles the kernels for), the BLAS
+    kernels chosen for it (OpenBLAS picks them at run time; MKL would name itself here), and
+    the versions of the libraries that do the arithmetic, whose wheels carry their BLAS.
 
     Two runs whose dicts are equal do the same arithmetic, bit for bit. Where they differ,
     the results that rounding decides differ too (README, "How much rounding decides"): the
@@ -31,12 +31,11 @@ def arithmetic() -> dict:
 
     import llvmlite.binding
     import numpy  # noqa: F401 - loads NumPy's BLAS
-    import scipy.linalg  # noqa: F401 - and SciPy's
     from threadpoolctl import threadpool_info
 
     versions = {name: version(name) for name in ("numpy", "scipy", "slycot", "control", "clarabel", "numba", "mujoco")}
-    # the kernels chosen, not the builds loaded: slycot's own OpenBLAS is loaded only once
-    # python-control is, and chooses the same kernel for the same CPU
+    # the kernels, not the builds loaded so far: SciPy's and slycot's own OpenBLAS load with
+    # their modules and choose the same kernel as NumPy's for the same CPU
     blas = sorted({f"{i.get('internal_api')} {i.get('architecture')}" for i in threadpool_info()
                    if i.get("user_api") == "blas"})
     return {"machine": platform.machine(), "cpu": llvmlite.binding.get_host_cpu_name(), "blas": blas,
