@@ -211,8 +211,8 @@ from flexarm_mj import BaseController, register_controller
 
 
 class HoldFF(BaseController):
-    \"\"\"The rigid feed-forward; with FLEXARM_TEST_HOLD set, its fourth construction in a
-    folder touches that file and waits to be killed.\"\"\"
+    \"\"\"The rigid feed-forward; with FLEXARM_TEST_HOLD set, its fourth construction
+    touches that file and waits to be killed.\"\"\"
 
     def __init__(self, ctx):
         super().__init__(ctx.control_dt)
@@ -245,20 +245,22 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
     spec.write_text('name = "kill"\nplants = ["model8"]\ncontrollers = ["hold_ff"]\n'
                     '[dimensions.payload_mass]\ngrid = [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n'
                     '[dimensions.duration]\ngrid = [1.0]\n')
-    out, held = tmp_path / "out", tmp_path / "held"
+    out, held, log = tmp_path / "out", tmp_path / "held", tmp_path / "stderr.txt"
     env = {**os.environ, "PYTHONPATH": str(tmp_path), "FLEXARM_TEST_HOLD": str(held)}
-    p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "--plugin", "hold_plugin", "sweep", str(spec),
-                          "--out", str(out), "--workers", "1", "--no-figures"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    with open(log, "w") as err:
+        p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "--plugin", "hold_plugin", "sweep",
+                              str(spec), "--out", str(out), "--workers", "1", "--no-figures"],
+                             stdout=subprocess.DEVNULL, stderr=err, env=env)
     db = out / "results.sqlite"
     deadline = time.time() + 120
     while not held.exists() and p.poll() is None and time.time() < deadline:
         time.sleep(0.02)
-    assert held.exists(), p.stderr.read().decode() if p.poll() is not None else "not held in 120 s"
+    if not held.exists():
+        p.kill()
+        pytest.fail(f"the study was not held at its fourth run: {log.read_text()}")
     assert _wait_for_runs(db, 3) == 3  # the three runs before the held one, committed
     p.send_signal(signal.SIGKILL)
     p.wait()
-    p.stderr.close()
     con = sqlite3.connect(db)
     before = dict(con.execute("SELECT key, finished FROM runs"))
     con.close()
