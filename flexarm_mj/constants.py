@@ -64,8 +64,9 @@ __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "
 
 def worker_blas_threads() -> int:
     """BLAS/OpenMP threads of each worker process of a parallel stage (reproduce's runs and
-    figures, a study's Dask workers): 1, since the workers already fill the cores and the
-    matrices are small; the environment variable FLEXARM_BLAS_THREADS overrides it."""
+    figures, a study's Dask workers) and of reproduce's own process, which shares the cores
+    with them: 1, since the workers already fill the cores and the matrices are small; the
+    environment variable FLEXARM_BLAS_THREADS overrides it."""
     import os
 
     return int(os.environ.get("FLEXARM_BLAS_THREADS", "1"))

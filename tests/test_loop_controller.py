@@ -219,6 +219,35 @@ def test_mujoco_rate_check_fast_path_keeps_the_limit():
     p._check()
 
 
+def test_reproduce_computes_on_one_blas_thread_in_its_own_process_too(tmp_path, monkeypatch):
+    """Measured on a second machine: with its own process on the default BLAS threads,
+    reproduce --quick took 1.08-1.15 times as long as with OPENBLAS_NUM_THREADS=1 (that
+    process shares the cores with the pool's workers)."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import flexarm_mj.apps.reproduce as rep
+
+    seen = []
+
+    class Seen(Exception):
+        pass
+
+    def bank(spec):
+        seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+        raise Seen
+
+    monkeypatch.setattr(rep, "controller_bank", bank)
+    with threadpool_limits(2):
+        with pytest.raises(Seen):
+            rep.reproduce(tmp_path / "out", quick=True, video=False, log=lambda *a: None, workers=1)
+        assert {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"} == {2}  # restored
+    assert seen == [{1}]
+    monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
+    with pytest.raises(Seen):
+        rep.reproduce(tmp_path / "out2", quick=True, video=False, log=lambda *a: None, workers=1)
+    assert seen[-1] == {2}
+
+
 def test_reproduce_runs_in_worker_processes_equal_the_serial_ones():
     """reproduce spreads its runs over forked workers (one BLAS thread each): the rows are
     the numbers of this process, to 1e-9 relative."""

@@ -516,7 +516,11 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
                       "plant_params": None if plant_params is None else plant_params.to_dict(),
                       "feedforwards": list(feedforwards), "feedforward_modes": feedforward_modes,
                       **({} if feedforward_basis is None else {"feedforward_basis": feedforward_basis})}}
-    with ResultStore(out, owner, intent) as store:  # refuses a folder it may not write, before any work
+    from threadpoolctl import threadpool_limits
+
+    # This process shares the cores with the pool's workers and computes the designs and
+    # inverses on matrices too small for BLAS threads to pay: one thread here too.
+    with ResultStore(out, owner, intent) as store, threadpool_limits(constants.worker_blas_threads()):
         designs = {k: controller_bank(v).design for k, v in specs.items()}
         log(f"arm: flexible frequencies at θ2 = −65°: "
             f"{np.round(designs['paper'].arm.natural_frequencies(math.radians(-65)), 3).tolist()} rad/s")
