@@ -55,3 +55,39 @@ def test_mujoco_imported_first_is_named_as_the_cause(tmp_path):
     last = p.stderr.strip().splitlines()[-1]
     assert "RenderError" in last and "mujoco was imported before flexarm_mj" in last and "glfw" in last, last
     assert "Tried: egl" not in p.stderr
+
+
+def _distance_to_polyline(points, vertices):
+    """Distance (n,) of each point to the polyline through ``vertices`` (k, 2)."""
+    a, b = vertices[:-1], vertices[1:]
+    d = b - a
+    rel = points[:, None, :] - a[None]
+    t = np.clip((rel * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0, 1)
+    return np.hypot(*(rel - t[..., None] * d).transpose(2, 0, 1)).min(axis=1)
+
+
+def test_the_simplified_trace_is_within_its_tolerance_of_every_sample():
+    from flexarm_mj.output.render import simplified_polyline
+
+    rng = np.random.default_rng(3)
+    s = np.linspace(0, 1, 4001)
+    pts = np.c_[s, 0.02 * np.sin(40 * s) * np.exp(-3 * s)] + 1e-4 * rng.standard_normal((s.size, 2))
+    keep = simplified_polyline(pts, 1e-3)
+    assert keep[0] == 0 and keep[-1] == s.size - 1 and np.all(np.diff(keep) > 0)
+    assert 20 < keep.size < 400
+    assert _distance_to_polyline(pts, pts[keep]).max() <= 1e-3
+    for i in (0, 1, 777, 2500, 4000):  # what a frame draws: the kept vertices so far, then its sample
+        prefix = pts[np.append(keep[: np.searchsorted(keep, i, side="right")], i)]
+        assert _distance_to_polyline(pts[: i + 1], prefix).max() <= 2e-3
+    assert simplified_polyline(np.c_[s, 2 * s], 1e-9).tolist() == [0, s.size - 1]  # a straight line: its ends
+
+
+def test_the_simplified_trace_keeps_where_the_tip_turns_back():
+    """Measured to the segment, not to its line: a tip that overshoots the line's end and
+    comes back lies on the chord's line; distance to the line would drop the overshoot."""
+    from flexarm_mj.output.render import simplified_polyline
+
+    x = np.r_[np.linspace(0, 1.2, 121), np.linspace(1.2, 1.0, 21)[1:]]
+    pts = np.c_[x, np.zeros_like(x)]
+    keep = simplified_polyline(pts, 1e-3)
+    assert 120 in keep and _distance_to_polyline(pts, pts[keep]).max() <= 1e-3

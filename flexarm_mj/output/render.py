@@ -8,6 +8,7 @@ image; only the caption (time, tip error) is drawn on the finished frame.
 from __future__ import annotations
 
 import functools
+import math
 import os
 import sys
 import threading
@@ -77,6 +78,36 @@ def _add_polyline(scene, points: np.ndarray, width, rgba, line: bool = False) ->
             g.emission = 1.0
         scene.ngeom += 1
 
+
+def simplified_polyline(points: np.ndarray, tolerance: float) -> np.ndarray:
+    """Indices (k,), ascending, of the vertices the Ramer–Douglas–Peucker algorithm keeps of
+    the polyline ``points`` (n, 2): every point lies within ``tolerance`` (the points' unit)
+    of the segment between the kept vertices around it; the first and last are always kept."""
+    pts = np.asarray(points, dtype=float)
+    n = pts.shape[0]
+    if n < 3:
+        return np.arange(n)
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        chord, rel = pts[b] - pts[a], pts[a + 1 : b] - pts[a]
+        # distance to the segment, not to its line: a trace that runs back along itself
+        # (the tip settling about the line's end) keeps its turning points
+        along = np.clip(rel @ chord / max(float(chord @ chord), 1e-300), 0.0, 1.0)
+        dist = np.hypot(*(rel - along[:, None] * chord).T)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            m = a + 1 + k
+            keep[m] = True
+            stack += [(a, m), (m, b)]
+    return np.flatnonzero(keep)
+
+
+_TRACE_Z = 0.035  # m: the tip trace's height above the floor (the reference line 5 mm below it)
 
 #: Scene colours of the overlays (RGBA): the reference line, the achieved tip trace, and the
 #: undeformed rigid arm at the reference configuration ("ghost", faint on purpose: a pale
@@ -205,6 +236,9 @@ class _Scene:
         self.renderer = make_renderer(self.model, width, height)
         self.trace_px = max(2.0, height / 120)  # the trace's line width, px
         self.l1, self.l2 = params.link1.length, params.link2.length
+        cam = self.model.camera("overview")  # looks straight down on the arm's plane
+        fovy = math.radians(float(self.model.cam_fovy[cam.id]))
+        self.m_per_px = 2.0 * (float(cam.pos[2]) - _TRACE_Z) * math.tan(fovy / 2) / height  # at the trace's height
 
     def qpos(self, q):
         q = np.asarray(q, dtype=float)
@@ -217,10 +251,10 @@ class _Scene:
         mujoco.mj_forward(self.model, self.data)
         self.renderer.update_scene(self.data, camera="overview")
         sc = self.renderer.scene
-        z = 0.03
+        z = _TRACE_Z - 0.005
         _add_polyline(sc, np.array([[*line[0], z], [*line[1], z]]), 0.006, REFERENCE_RGBA)
         pts = np.empty((trace.shape[0], 3))
-        pts[:, :2], pts[:, 2] = trace, z + 0.005
+        pts[:, :2], pts[:, 2] = trace, _TRACE_Z
         _add_polyline(sc, pts, self.trace_px, TRACE_RGBA, line=True)
         if ghost_theta is not None:
             t1, t2 = ghost_theta
@@ -256,12 +290,12 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
     idx = np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
     line = (result.tip_ref[0], result.tip_ref[-1]) if result.tip_ref.size else ((0, 0), (0, 0))
     tip = result.sensors[:, :2]
-    stride = max(1, t.size // 100)  # at most ~100 trace segments: smooth at video sizes
+    # the whole trace simplified once, to a quarter of a pixel: each frame draws the kept
+    # vertices up to its sample and then that sample (within half a pixel of every sample)
+    keep = simplified_polyline(tip, sc.m_per_px / 4)
     frames = []
     for i in progress(idx, f"rendering {caption or 'frames'}", unit="frame"):
-        trace = tip[: i + 1 : stride] if i >= stride else tip[: i + 1]
-        if trace.shape[0] < 2:
-            trace = np.vstack([tip[0], tip[i]])
+        trace = tip[np.append(keep[: np.searchsorted(keep, i, side="right")], i)]
         f = sc.frame(result.q[i], trace, line, result.theta_ref[i] if ghost else None)
         frames.append(_caption(f, caption_lines(result, int(i), caption)))
     return frames
