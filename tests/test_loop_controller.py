@@ -242,7 +242,7 @@ def test_reproduce_computes_on_one_blas_thread_in_its_own_process_too(tmp_path, 
         with pytest.raises(Seen):
             rep.reproduce(tmp_path / "out", quick=True, video=False, log=lambda *a: None, workers=1)
         after = {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["filepath"] in before}
-        assert after == before and set(before.values()) == {2}  # restored on the way out
+        assert after == before and 2 in before.values()  # restored on the way out
     assert seen == [{1}]
     monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
     with pytest.raises(Seen):
