@@ -222,10 +222,15 @@ def test_mujoco_rate_check_fast_path_keeps_the_limit():
 def test_reproduce_computes_on_one_blas_thread_in_its_own_process_too(tmp_path, monkeypatch):
     """Measured on a second machine: with its own process on the default BLAS threads,
     reproduce --quick took 1.08-1.15 times as long as with OPENBLAS_NUM_THREADS=1 (that
-    process shares the cores with the pool's workers)."""
+    process shares the cores with the pool's workers). Checked on the BLAS builds that
+    threadpool_limits can raise to 2 (cvxpy's OpenBLAS 0.3.15, loaded by other tests, keeps
+    the environment's 1)."""
     from threadpoolctl import threadpool_info, threadpool_limits
 
     import flexarm_mj.apps.reproduce as rep
+
+    def blas():
+        return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
 
     seen = []
 
@@ -233,21 +238,21 @@ def test_reproduce_computes_on_one_blas_thread_in_its_own_process_too(tmp_path, 
         pass
 
     def bank(spec):
-        seen.append({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+        seen.append(blas())
         raise Seen
 
     monkeypatch.setattr(rep, "controller_bank", bank)
     with threadpool_limits(2):
-        before = {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+        before = blas()
+        raised = {f for f, n in before.items() if n == 2}
         with pytest.raises(Seen):
             rep.reproduce(tmp_path / "out", quick=True, video=False, log=lambda *a: None, workers=1)
-        after = {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["filepath"] in before}
-        assert after == before and 2 in before.values()  # restored on the way out
-    assert seen == [{1}]
+        assert {f: n for f, n in blas().items() if f in before} == before  # restored on the way out
+    assert raised and all(seen[0][f] == 1 for f in raised)
     monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
     with pytest.raises(Seen):
         rep.reproduce(tmp_path / "out2", quick=True, video=False, log=lambda *a: None, workers=1)
-    assert seen[-1] == {2}
+    assert all(seen[1][f] == 2 for f in raised)
 
 
 def test_reproduce_runs_in_worker_processes_equal_the_serial_ones():
