@@ -5,6 +5,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).parent))
 from _bench import report  # noqa: E402
 
@@ -13,10 +15,12 @@ from flexarm_mj.output.render import render_frames, write_video  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
-def raw_fps(size=(640, 480), n: int = 20) -> float:
+def raw_fps(result=None, size=(640, 480), n: int = 20) -> float:
     """Frames per second of MuJoCo's own Renderer (update_scene + render) on the same scene,
     the same Renderer that render_frames then reuses (both sides in steady state: the
-    Renderer's 0.2 s OpenGL context is made once per process and size)."""
+    Renderer's 0.2 s OpenGL context is made once per process and size): at the poses of
+    ``result``'s 30 fps frames when given (what render_frames draws, without its overlays
+    and caption), else n frames of the scene's current pose."""
     import os
     import threading
 
@@ -26,28 +30,36 @@ def raw_fps(size=(640, 480), n: int = 20) -> float:
     from flexarm_mj.output.render import _cached_scene
 
     sc = _cached_scene(seed_params(), 10, *size, os.getpid(), threading.get_ident())
-    mujoco.mj_forward(sc.model, sc.data)
+    if result is None:
+        poses = [sc.data.qpos.copy()] * n
+    else:
+        t = result.t
+        idx = np.clip(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, 1.0 / 30) - 1e-9), 0, t.size - 1)
+        poses = [sc.qpos(result.q[i]) for i in idx]
     sc.renderer.update_scene(sc.data, camera="overview")
     sc.renderer.render()
     t0 = time.perf_counter()
-    for _ in range(n):
+    for q in poses:
+        sc.data.qpos[:] = q
+        mujoco.mj_forward(sc.model, sc.data)
         sc.renderer.update_scene(sc.data, camera="overview")
         sc.renderer.render()
-    return n / (time.perf_counter() - t0)
+    return len(poses) / (time.perf_counter() - t0)
 
 
-def project_and_raw(size=(640, 480), repeats: int = 3):
+def project_and_raw(size=(640, 480), repeats: int = 7):
     """(run, frames, render time s, raw fps): the project's frames of the feed-forward run on
-    MuJoCo at 30 fps, and MuJoCo's raw Renderer on the same scene for as many frames,
-    measured side by side, alternately, ``repeats`` times; the best of each (a single short
-    burst of the raw renderer varied by ±5 % from run to run)."""
+    MuJoCo at 30 fps, and MuJoCo's raw Renderer on the same scene at the same poses,
+    measured side by side, alternately, ``repeats`` times; the best of each (on llvmpipe's
+    threads over two cores one pass of either varies by ±5 %, so both sides are taken at
+    their floor)."""
     r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
     best_t, best_raw = float("inf"), 0.0
     for _ in range(repeats):
         t0 = time.perf_counter()
         frames = render_frames(r, fps=30, size=size)
         best_t = min(best_t, time.perf_counter() - t0)
-        best_raw = max(best_raw, raw_fps(size, n=len(frames)))
+        best_raw = max(best_raw, raw_fps(r, size))
     return r, frames, best_t, best_raw
 
 
@@ -64,7 +76,7 @@ def main():
         ("frames per second", len(frames) / t_r, "fps"),
         ("H.264 encode time", t_w, "s"),
         (f"total for the {clip:.0f} s clip", t_r + t_w, "s"),
-        ("raw mujoco.Renderer on the same scene (update_scene + render)", raw, "fps"),
+        ("raw mujoco.Renderer on the same scene at the same poses (update_scene + render)", raw, "fps"),
     ], [("total / 60 s target", (t_r + t_w) / 60.0), ("project's frames / raw renderer", len(frames) / t_r / raw)])
 
 

@@ -91,6 +91,28 @@ def test_a_frame_has_its_legend_and_a_caption_that_names_the_panel(run):
     assert "DIVERGED" not in text
 
 
+@pytest.mark.parametrize("px", [8, 18, 41])
+def test_caption_text_from_cached_glyphs_is_pils_pixel_for_pixel(px):
+    """The caption's changing lines are composed from glyphs PIL rasterised once (PIL
+    rasterises a whole string per call: 0.4 of the 0.6 ms a frame's caption took); the
+    pixels must be what ImageDraw.text draws: pen advances, glyphs laid over one another
+    where they overlap (at 8 px), the colour's blend, and text running off the edge."""
+    from PIL import Image, ImageDraw
+
+    from flexarm_mj.output.render import _font, _glyphs
+
+    base = np.full((3 * px, 420, 3), 255, np.uint8)
+    base[:, ::7] = (90, 120, 200)  # a background that is not plain white
+    for text, rgb, xy in (("t =  1.23 s   tip error =   12.3 mm", (20, 20, 20), (6, px // 2)),
+                          ("DIVERGED at 0.554 s: AV To Wa fi ü", (200, 20, 20), (3, 1)),
+                          ("off the edge →→→ " * 4, (0, 90, 0), (-5, px)), ("", (0, 0, 0), (0, 0))):
+        img = Image.fromarray(base.copy())
+        ImageDraw.Draw(img).text(xy, text, fill=rgb, font=_font(px))
+        got = base.copy()
+        _glyphs(px).draw(got, xy, text, rgb)
+        assert np.array_equal(got, np.asarray(img)), (px, text)
+
+
 def test_a_diverged_panel_is_labelled():
     d = simulate(RunSpec(plant="mujoco", controller="lti-65", design=paper_spec(), settle=0.0))
     assert not d.stable

@@ -127,6 +127,78 @@ def _font(px: int):
     return ImageFont.load_default(size=max(8, int(px)))
 
 
+class _Glyphs:
+    """One font's glyphs, rasterised by PIL once each, from which a line of text is
+    composed on a frame with numpy. ``ImageDraw.text`` rasterises the whole string on
+    every call (0.2–0.4 ms a caption line at 640 × 480, most of a frame's own drawing); the
+    pen advances (PIL's, kerning included: the length of each character pair less that of
+    its second), the glyphs' pixels and PIL's blend of a colour through them are the same,
+    so the pixels are PIL's (tested)."""
+
+    def __init__(self, font):
+        self.font = font
+        self._glyph: dict[str, tuple] = {}
+        self._advance: dict[tuple[str, str], float] = {}
+
+    def _raster(self, c: str) -> tuple:
+        from PIL import Image, ImageDraw
+
+        x0, y0, x1, y1 = self.font.getbbox(c)
+        if x1 <= x0 or y1 <= y0:
+            return 0, 0, None  # blank (a space)
+        img = Image.new("L", (x1 - x0, y1 - y0))
+        ImageDraw.Draw(img).text((-x0, -y0), c, fill=255, font=self.font)
+        return x0, y0, np.asarray(img, dtype=np.uint16)
+
+    def draw(self, image: np.ndarray, xy: tuple[int, int], text: str, rgb) -> None:
+        """Draw ``text`` on ``image`` (H, W, 3) uint8 in place, its origin at ``xy`` (px)
+        as for ``ImageDraw.text``, in colour ``rgb``."""
+        h, w = image.shape[:2]
+        mask = np.zeros((h, w), dtype=np.uint16)
+        pen, prev, right = 0.0, "", -1  # right: the first column no glyph has reached yet
+        for c in text:
+            if prev:
+                adv = self._advance.get((prev, c))
+                if adv is None:
+                    adv = self._advance[(prev, c)] = self.font.getlength(prev + c) - self.font.getlength(c)
+                pen += adv
+            prev = c
+            g = self._glyph.get(c)
+            if g is None:
+                g = self._glyph[c] = self._raster(c)
+            gx, gy, a = g
+            if a is None:
+                continue
+            x, y = xy[0] + int(pen) + gx, xy[1] + gy
+            if x < 0 or y < 0 or x + a.shape[1] > w or y + a.shape[0] > h:
+                x0, y0 = max(x, 0), max(y, 0)
+                a = a[y0 - y: max(min(y + a.shape[0], h) - y, 0), x0 - x: max(min(x + a.shape[1], w) - x, 0)]
+                x, y = x0, y0
+                if a.size == 0:
+                    continue
+            sub = mask[y: y + a.shape[0], x: x + a.shape[1]]
+            if x >= right:
+                sub[...] = a
+            else:  # where glyphs overlap, PIL lays one over the other
+                t = sub * (255 - a) + 128
+                sub[...] = a + (((t >> 8) + t) >> 8)
+            right = max(right, x + a.shape[1])
+        rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+        if rows.size == 0:
+            return
+        box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        m = mask[box][..., None]
+        bg = image[box].astype(np.uint16)
+        # PIL's paste through an "L" mask: DIV255(bg (255 - m) + colour m), rounded as PIL does
+        t = bg * (255 - m) + np.asarray(rgb, dtype=np.uint16) * m + 128
+        image[box] = ((t >> 8) + t) >> 8
+
+
+@functools.lru_cache(maxsize=8)
+def _glyphs(px: int) -> _Glyphs:
+    return _Glyphs(_font(px))
+
+
 def _caption_layout(height: int) -> tuple[int, int]:
     """(text height px ≈ 1/26 of the frame height, at least 8; padding px)."""
     px = max(8, height // 26)
@@ -158,20 +230,15 @@ def _caption(frame: np.ndarray, lines: list[tuple[str, tuple]]) -> np.ndarray:
     first line and the legend are drawn once per video (:func:`_static_overlay`); each frame
     copies them and draws only its other lines, on the bar alone. Draws on ``frame`` itself
     (the renderer's new array) and returns it."""
-    from PIL import Image, ImageDraw
-
     h, w = frame.shape[:2]
     px, pad = _caption_layout(h)
     (bar, bar_px), (legend, legend_px) = _static_overlay(w, h, tuple(lines[0]), len(lines))
-    out = frame
-    out[legend] = legend_px
-    strip = Image.fromarray(bar_px)
-    d = ImageDraw.Draw(strip)
-    font = _font(px)
+    frame[legend] = legend_px
+    frame[:bar] = bar_px
+    glyphs = _glyphs(px)
     for k, (text, rgb) in enumerate(lines[1:], start=1):
-        d.text((pad * 2, pad + k * (px + pad)), text, fill=rgb, font=font)
-    out[:bar] = np.asarray(strip)
-    return out
+        glyphs.draw(frame[:bar], (pad * 2, pad + k * (px + pad)), text, rgb)
+    return frame
 
 
 LEGEND = (("flexible arm", tuple(int(255 * c) for c in (0.08, 0.16, 0.42))),
@@ -252,7 +319,10 @@ class _Scene:
         self.renderer.update_scene(self.data, camera="overview")
         sc = self.renderer.scene
         z = _TRACE_Z - 0.005
-        _add_polyline(sc, np.array([[*line[0], z], [*line[1], z]]), 0.006, REFERENCE_RGBA)
+        # the reference as a GL line as wide as the 12 mm capsule it was (a capsule cost the
+        # frame 0.3 ms, a line 0.07 ms)
+        _add_polyline(sc, np.array([[*line[0], z], [*line[1], z]]), max(1.0, 0.012 / self.m_per_px), REFERENCE_RGBA,
+                      line=True)
         pts = np.empty((trace.shape[0], 3))
         pts[:, :2], pts[:, 2] = trace, _TRACE_Z
         _add_polyline(sc, pts, self.trace_px, TRACE_RGBA, line=True)
