@@ -5,8 +5,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).parent))
 from _bench import report  # noqa: E402
 
@@ -15,27 +13,21 @@ from flexarm_mj.output.render import render_frames, write_video  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
-def raw_fps(result=None, size=(640, 480), n: int = 20) -> float:
+def raw_fps(result, size=(640, 480)) -> float:
     """Frames per second of MuJoCo's own Renderer (update_scene + render) on the same scene,
     the same Renderer that render_frames then reuses (both sides in steady state: the
-    Renderer's 0.2 s OpenGL context is made once per process and size): at the poses of
-    ``result``'s 30 fps frames when given (what render_frames draws, without its overlays
-    and caption), else n frames of the scene's current pose."""
+    Renderer's 0.2 s OpenGL context is made once per process and size), at the poses of
+    ``result``'s 30 fps frames: what render_frames draws, without its overlays and caption."""
     import os
     import threading
 
     import mujoco
 
     from flexarm_mj.model.params import seed_params
-    from flexarm_mj.output.render import _cached_scene
+    from flexarm_mj.output.render import _cached_scene, frame_samples
 
     sc = _cached_scene(seed_params(), 10, *size, os.getpid(), threading.get_ident())
-    if result is None:
-        poses = [sc.data.qpos.copy()] * n
-    else:
-        t = result.t
-        idx = np.clip(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, 1.0 / 30) - 1e-9), 0, t.size - 1)
-        poses = [sc.qpos(result.q[i]) for i in idx]
+    poses = [sc.qpos(result.q[i]) for i in frame_samples(result.t, 30)]
     sc.renderer.update_scene(sc.data, camera="overview")
     sc.renderer.render()
     t0 = time.perf_counter()

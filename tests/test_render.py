@@ -91,3 +91,17 @@ def test_the_simplified_trace_keeps_where_the_tip_turns_back():
     pts = np.c_[x, np.zeros_like(x)]
     keep = simplified_polyline(pts, 1e-3)
     assert 120 in keep and _distance_to_polyline(pts, pts[keep]).max() <= 1e-3
+
+
+def test_two_runs_side_by_side_share_the_first_runs_frame_times(run, tmp_path):
+    import imageio_ffmpeg
+    import mediapy
+
+    from flexarm_mj.output.render import frame_times, render_result
+
+    longer = simulate(RunSpec(plant="model8", controller="ff", settle=1.0, design=DesignSpec()))
+    path = render_result(longer, tmp_path / "pair.mp4", fps=5, size=(80, 64), other=run, labels=("a", "b"))
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    v = mediapy.read_video(path)
+    assert v.shape == (frame_times(longer.t, 5).size, 64, 160, 3) and v.shape[0] == 26
+    assert np.abs(v[-1, 16:, 80:].astype(int) - v[-2, 16:, 80:]).max() < 40  # the 4 s run held at its end

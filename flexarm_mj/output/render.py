@@ -343,6 +343,19 @@ def _cached_scene(params: ArmParams, segments: int, width: int, height: int, pid
     return _Scene(params, segments, width, height)
 
 
+def frame_times(t: np.ndarray, fps: int = 30) -> np.ndarray:
+    """Times (k,), s, of a video's frames at ``fps`` over a run's sample times ``t`` (n,)."""
+    return np.arange(t[0], t[-1] + 1e-9, 1.0 / fps)
+
+
+def frame_samples(t: np.ndarray, fps: int = 30, times=None) -> np.ndarray:
+    """Indices (k,) into a run's sample times ``t`` (n,), s, of the frames of a video at
+    ``fps`` (:func:`frame_times`), or at the given ``times`` (s): each frame shows the first
+    sample at or after its time (the last one after the run's end)."""
+    times = frame_times(t, fps) if times is None else np.asarray(times, float)
+    return np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
+
+
 def render_frames(result: LoopResult, params: ArmParams | None = None, segments: int = 10,
                   fps: int = 30, size=(640, 480), ghost: bool = True, times=None, caption: str = "") -> list:
     """Frames (H, W, 3) uint8 of a recorded run at ``fps`` (or at the given times, s).
@@ -356,8 +369,7 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
     w, h = size
     sc = _cached_scene(params, segments, w, h, os.getpid(), threading.get_ident())
     t = result.t
-    times = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps) if times is None else np.asarray(times, float)
-    idx = np.clip(np.searchsorted(t, times - 1e-9), 0, t.size - 1)
+    idx = frame_samples(t, fps, times)
     line = (result.tip_ref[0], result.tip_ref[-1]) if result.tip_ref.size else ((0, 0), (0, 0))
     tip = result.sensors[:, :2]
     # the whole trace simplified once, to a quarter of a pixel: each frame draws the kept
@@ -395,8 +407,8 @@ def render_result(result: LoopResult, path, params: ArmParams | None = None, seg
     t0 = time.perf_counter()
     frames = render_frames(result, params, segments, fps, size, ghost, caption=labels[0])
     if other is not None:
-        times = np.arange(result.t[0], result.t[-1] + 1e-9, 1.0 / fps)
-        frames2 = render_frames(other, params, segments, fps, size, ghost, times=times, caption=labels[1])
+        frames2 = render_frames(other, params, segments, fps, size, ghost, times=frame_times(result.t, fps),
+                                caption=labels[1])
         frames = [np.concatenate([a, b], axis=1) for a, b in zip(frames, frames2)]
     out = write_video(path, frames, fps)
     if log:
