@@ -13,11 +13,11 @@ from flexarm_mj.output.render import render_frames, write_video  # noqa: E402
 from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
 
 
-def raw_fps(result, size=(640, 480)) -> float:
-    """Frames per second of MuJoCo's own Renderer (update_scene + render) on the same scene,
-    the same Renderer that render_frames then reuses (both sides in steady state: the
-    Renderer's 0.2 s OpenGL context is made once per process and size), at the poses of
-    ``result``'s 30 fps frames: what render_frames draws, without its overlays and caption."""
+def _raw_seconds(result, times, size) -> float:
+    """Wall time, s, of MuJoCo's own Renderer (update_scene + render) on the same scene, the
+    same Renderer that render_frames reuses (its 0.2 s OpenGL context is made once per
+    process and size), at the poses of ``result``'s frames at ``times`` (s): what
+    render_frames draws there, without its overlays and caption."""
     import os
     import threading
 
@@ -27,32 +27,39 @@ def raw_fps(result, size=(640, 480)) -> float:
     from flexarm_mj.output.render import _cached_scene, frame_samples
 
     sc = _cached_scene(seed_params(), 10, *size, os.getpid(), threading.get_ident())
-    poses = [sc.qpos(result.q[i]) for i in frame_samples(result.t, 30)]
-    sc.renderer.update_scene(sc.data, camera="overview")
-    sc.renderer.render()
+    poses = [sc.qpos(result.q[i]) for i in frame_samples(result.t, times=times)]
     t0 = time.perf_counter()
     for q in poses:
         sc.data.qpos[:] = q
         mujoco.mj_forward(sc.model, sc.data)
         sc.renderer.update_scene(sc.data, camera="overview")
         sc.renderer.render()
-    return len(poses) / (time.perf_counter() - t0)
+    return time.perf_counter() - t0
 
 
-def project_and_raw(size=(640, 480), repeats: int = 7):
+def project_and_raw(size=(640, 480), repeats: int = 5, chunk: int = 15):
     """(run, frames, render time s, raw fps): the project's frames of the feed-forward run on
-    MuJoCo at 30 fps, and MuJoCo's raw Renderer on the same scene at the same poses,
-    measured side by side, alternately, ``repeats`` times; the best of each (on llvmpipe's
-    threads over two cores one pass of either varies by ±5 %, so both sides are taken at
-    their floor)."""
+    MuJoCo at 30 fps (render_frames), and MuJoCo's raw Renderer on the same scene at the
+    same poses. The two alternate on chunks of ``chunk`` frames, ``repeats`` times, and
+    each chunk counts at the best of its passes on each side: a whole pass of either varied
+    by ±5 % on llvmpipe's threads over two cores, and the ratio of whole passes by more
+    than the overlays cost; side by side on the same frames, moments apart, both are taken
+    at their floor. Each project chunk is a whole render_frames call, so its once-per-video
+    work (the trace's simplification, the caption's static parts) counts once per chunk."""
+    from flexarm_mj.output.render import frame_times
+
     r = simulate(RunSpec(plant="mujoco", controller="ff", settle=1.0))
-    best_t, best_raw = float("inf"), 0.0
+    frames = render_frames(r, fps=30, size=size)  # the video's frames (and warm caches)
+    times = frame_times(r.t, 30)
+    chunks = [times[i: i + chunk] for i in range(0, times.size, chunk)]
+    own, raw = [float("inf")] * len(chunks), [float("inf")] * len(chunks)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        frames = render_frames(r, fps=30, size=size)
-        best_t = min(best_t, time.perf_counter() - t0)
-        best_raw = max(best_raw, raw_fps(r, size))
-    return r, frames, best_t, best_raw
+        for k, c in enumerate(chunks):
+            t0 = time.perf_counter()
+            render_frames(r, times=c, size=size)
+            own[k] = min(own[k], time.perf_counter() - t0)
+            raw[k] = min(raw[k], _raw_seconds(r, c, size))
+    return r, frames, sum(own), times.size / sum(raw)
 
 
 def main():
