@@ -235,7 +235,7 @@ def test_reproduce_computes_on_one_blas_thread_in_its_own_process_too(tmp_path, 
     seen = []
 
     class Seen(Exception):
-        pass
+        """Stops reproduce where it asks for its first design."""
 
     def bank(spec):
         seen.append(blas())

@@ -109,6 +109,43 @@ def test_another_study_or_reproduce_cannot_take_a_study_folder(tmp_path):
     assert read_owner(tmp_path)["finished_runs"] == 2
 
 
+_GATE_PLUGIN = """
+import os, time
+from flexarm_mj import BaseController, register_controller
+
+
+class Gated(BaseController):
+    \"\"\"The rigid feed-forward. With FLEXARM_TEST_GATE=DIR and FLEXARM_TEST_GATE_AT=N set,
+    its N-th construction writes DIR/held and waits (600 s at most) for DIR/go.\"\"\"
+
+    def __init__(self, ctx):
+        super().__init__(ctx.control_dt)
+        self.ref = ctx.reference
+        gate = os.environ.get("FLEXARM_TEST_GATE")
+        if gate:
+            built = os.path.join(gate, "built")
+            with open(built, "a") as f:
+                f.write("x")
+            if os.path.getsize(built) == int(os.environ["FLEXARM_TEST_GATE_AT"]):
+                open(os.path.join(gate, "held"), "w").close()
+                deadline = time.time() + 600
+                while not os.path.exists(os.path.join(gate, "go")) and time.time() < deadline:
+                    time.sleep(0.01)
+
+    def __call__(self, t, s):
+        return self.ref.sample([t])["u"][0]
+
+
+register_controller("gated", Gated)
+"""
+
+
+def _write_gate_plugin(folder: Path) -> None:
+    """gate_plugin.py in ``folder``: a controller "gated" that holds a study at one of its
+    runs (the writer and kill tests, in real processes)."""
+    (folder / "gate_plugin.py").write_text(_GATE_PLUGIN)
+
+
 # --------------------------------------------------------------- a second writer
 def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp_path):
     owner = {"kind": "study", "name": "tiny", "spec": small().to_dict()}
@@ -137,34 +174,14 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
     is held inside its second (a plugin controller waits for a file) while the second
     process starts: it must be refused, and, released, the first's rows must all be there,
     once."""
-    (tmp_path / "gate_plugin.py").write_text(textwrap.dedent(f'''
-        import os, time
-        import numpy as np
-        from flexarm_mj import BaseController, register_controller
-
-        class Gated(BaseController):
-            """Zero torque; the second one built waits until the test writes 'go'."""
-            def __init__(self, ctx):
-                super().__init__(ctx.control_dt)
-                with open({str(tmp_path / "built")!r}, "a") as f:
-                    f.write("x")
-                if os.path.getsize({str(tmp_path / "built")!r}) >= 2:
-                    deadline = time.time() + 120
-                    while not os.path.exists({str(tmp_path / "go")!r}) and time.time() < deadline:
-                        time.sleep(0.01)
-
-            def __call__(self, t, sensors):
-                return np.zeros(2)
-
-        register_controller("gated", Gated)
-    '''))
+    _write_gate_plugin(tmp_path)
     spec = tmp_path / "s.toml"
     spec.write_text('name = "race"\nplugins = ["gate_plugin"]\nplants = ["model8"]\ncontrollers = ["gated"]\n'
                     '[dimensions.payload_mass]\ngrid = [0.1, 0.2]\n[dimensions.duration]\ngrid = [0.5]\n')
     out = tmp_path / "out"
     args = [sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out), "--workers", "1",
             "--resume", "--json", "--no-figures"]
-    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "FLEXARM_TEST_GATE": str(tmp_path), "FLEXARM_TEST_GATE_AT": "2"}
     a = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         assert _wait_for_runs(out / "results.sqlite", 1) == 1
@@ -205,34 +222,6 @@ def test_a_second_writer_is_refused_before_its_spec_loads_or_a_cluster_starts(tm
 
 
 # --------------------------------------------------------------- crashes and cuts
-_HOLD_PLUGIN = """
-import os, time
-from flexarm_mj import BaseController, register_controller
-
-
-class HoldFF(BaseController):
-    \"\"\"The rigid feed-forward; with FLEXARM_TEST_HOLD set, its fourth construction
-    touches that file and waits to be killed.\"\"\"
-
-    def __init__(self, ctx):
-        super().__init__(ctx.control_dt)
-        self.ref = ctx.reference
-        hold = os.environ.get("FLEXARM_TEST_HOLD")
-        if hold:
-            with open(hold + ".count", "a") as f:
-                f.write("x")
-            if os.path.getsize(hold + ".count") == 4:
-                open(hold, "w").close()
-                time.sleep(600)
-
-    def __call__(self, t, s):
-        return self.ref.sample([t])["u"][0]
-
-
-register_controller("hold_ff", HoldFF)
-"""
-
-
 def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_path, monkeypatch):
     """SIGKILL while the fourth of eight runs is being computed. Its first version killed on
     a timer once three runs were committed; on a faster machine a run takes 7 ms and the
@@ -240,15 +229,15 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
     holds the study at its fourth run until the kill."""
     from flexarm_mj.registry import load_plugins, unregister
 
-    (tmp_path / "hold_plugin.py").write_text(_HOLD_PLUGIN)
+    _write_gate_plugin(tmp_path)
     spec = tmp_path / "s.toml"
-    spec.write_text('name = "kill"\nplants = ["model8"]\ncontrollers = ["hold_ff"]\n'
+    spec.write_text('name = "kill"\nplants = ["model8"]\ncontrollers = ["gated"]\n'
                     '[dimensions.payload_mass]\ngrid = [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n'
                     '[dimensions.duration]\ngrid = [1.0]\n')
     out, held, log = tmp_path / "out", tmp_path / "held", tmp_path / "stderr.txt"
-    env = {**os.environ, "PYTHONPATH": str(tmp_path), "FLEXARM_TEST_HOLD": str(held)}
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "FLEXARM_TEST_GATE": str(tmp_path), "FLEXARM_TEST_GATE_AT": "4"}
     with open(log, "w") as err:
-        p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "--plugin", "hold_plugin", "sweep",
+        p = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "--plugin", "gate_plugin", "sweep",
                               str(spec), "--out", str(out), "--workers", "1", "--no-figures"],
                              stdout=subprocess.DEVNULL, stderr=err, env=env)
     db = out / "results.sqlite"
@@ -266,13 +255,13 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
     con.close()
     assert len(before) == 3
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.delenv("FLEXARM_TEST_HOLD", raising=False)
-    load_plugins(["hold_plugin"])
+    monkeypatch.delenv("FLEXARM_TEST_GATE", raising=False)
+    load_plugins(["gate_plugin"])
     try:
         rows = sweep(StudySpec.from_dict(__import__("tomllib").loads(spec.read_text())), out, workers=1,
                      progress=False, intent="resume", figures=False)
     finally:
-        unregister("hold_ff")
+        unregister("gated")
     con = sqlite3.connect(db)
     after = dict(con.execute("SELECT key, finished FROM runs"))
     assert len(rows) == len(after) == 8

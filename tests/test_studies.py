@@ -190,7 +190,7 @@ def test_the_worker_preload_loads_each_kernel_with_the_types_a_run_passes(monkey
 
     # the kernels called from Python only: one that another kernel calls (structure_functions,
     # forward_dynamics, ...) is loaded with its caller, and must stay unwrapped for it to compile
-    for module, names in ((runtime, ["_table_tick"]), (inversion, ["_nominal_rows"]), (_kernel, ["law_core"]),
+    for module, names in ((runtime, ["_table_tick"]), (inversion, ["_nominal_rows"]), (_kernel, ["law_core", "interpolate"]),
                           (trajectory, ["_reference_kernel", "_tip_kernel", "_profile_kernel", "_path_theta1"]),
                           (kernels, ["rk4", "sensor_vector", "state_check", "inverse_dynamics", "force_jacobians",
                                      "frozen_state_matrices", "tip_jacobian", "mass_matrix"])):

@@ -32,7 +32,6 @@ __all__ = ["structure_functions", "structure_hessians_into", "mass_matrix", "mas
            "tip_jacobian", "sensor_vector", "state_check"]
 
 
-
 @njit(cache=True)
 def structure_functions_into(q, a1, b1, a2, dof, c2, f, df):
     """(f, ∂f/∂q) of M(q) = M0 + Σ f_k B_k at q (nq,), written into f (6,) and df (nq, 6).

@@ -306,6 +306,9 @@ class _Scene:
         cam = self.model.camera("overview")  # looks straight down on the arm's plane
         fovy = math.radians(float(self.model.cam_fovy[cam.id]))
         self.m_per_px = 2.0 * (float(cam.pos[2]) - _TRACE_Z) * math.tan(fovy / 2) / height  # at the trace's height
+        # the reference as a GL line as wide as the 12 mm capsule it was (a capsule cost the
+        # frame 0.3 ms, a line 0.07 ms)
+        self.reference_px = max(1.0, 0.012 / self.m_per_px)
 
     def qpos(self, q):
         q = np.asarray(q, dtype=float)
@@ -319,10 +322,7 @@ class _Scene:
         self.renderer.update_scene(self.data, camera="overview")
         sc = self.renderer.scene
         z = _TRACE_Z - 0.005
-        # the reference as a GL line as wide as the 12 mm capsule it was (a capsule cost the
-        # frame 0.3 ms, a line 0.07 ms)
-        _add_polyline(sc, np.array([[*line[0], z], [*line[1], z]]), max(1.0, 0.012 / self.m_per_px), REFERENCE_RGBA,
-                      line=True)
+        _add_polyline(sc, np.array([[*line[0], z], [*line[1], z]]), self.reference_px, REFERENCE_RGBA, line=True)
         pts = np.empty((trace.shape[0], 3))
         pts[:, :2], pts[:, 2] = trace, _TRACE_Z
         _add_polyline(sc, pts, self.trace_px, TRACE_RGBA, line=True)

@@ -26,7 +26,7 @@ def load_compiled_kernels() -> None:
     from flexarm_mj.model.params import seed_params
     from flexarm_mj.model.trajectory import TipLine, reference_motion
     from flexarm_mj.plants.analytic import AnalyticPlant
-    from flexarm_mj.scheduling._kernel import law_core
+    from flexarm_mj.scheduling._kernel import interpolate, law_core
 
     TipLine().tip(np.zeros(1))
     plant = AnalyticPlant(seed_params())
@@ -40,6 +40,7 @@ def load_compiled_kernels() -> None:
     arm.tip_jacobian(rows[0])
     arm.mass_matrix(rows[0])
     law_core(*(np.zeros(shape) for shape in ((2, 2), (2, 1), (1, 2), (2, 2), (1, 2), (2, 2), (2, 1))))  # the paper's law
+    interpolate(0.5, *(np.zeros((2, 2)) for _ in range(8)))  # and its interpolants
     ref = reference_motion(seed_params(), TipLine())
     ref.sample(np.zeros(1))
     ref.configuration_at_theta2(ref.theta2_range[0])
