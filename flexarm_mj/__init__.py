@@ -98,7 +98,8 @@ _API = {
     "flexarm_mj.analysis.certify": ("certify_design",),
     "flexarm_mj.apps.reproduce": ("reproduce",),
     # errors
-    "flexarm_mj.errors": ("FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "RenderError"),
+    "flexarm_mj.errors": ("FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "ProtocolError",
+                          "RenderError", "StoreError", "ClusterError"),
 }
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, _API, defined=("__version__",))

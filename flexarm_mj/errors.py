@@ -9,8 +9,8 @@ cannot go on), so ``except ValueError`` keeps working.
 
 from __future__ import annotations
 
-__all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "RenderError", "StoreError",
-           "ClusterError"]
+__all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "ProtocolError", "RenderError",
+           "StoreError", "ClusterError"]
 
 
 class FlexarmError(Exception):
@@ -38,6 +38,12 @@ class SimulationDiverged(FlexarmError, RuntimeError):
         self.time = float(time)
         self.reason = reason
         super().__init__(f"simulation diverged at t = {time:.4f} s: {reason}")
+
+
+class ProtocolError(FlexarmError, TypeError):
+    """A controller or plant broke its protocol during a run (a torque that is not two
+    numbers, say): a bug in that component, recorded as an error, never as a divergence.
+    The message says which component, what it returned and when."""
 
 
 class RenderError(FlexarmError, RuntimeError):

@@ -258,10 +258,8 @@ def test_reproduce_computes_on_one_blas_thread_in_its_own_process_too(tmp_path, 
 def test_reproduce_runs_in_worker_processes_equal_the_serial_ones():
     """reproduce spreads its runs over forked workers (one BLAS thread each): the rows are
     the numbers of this process, to 1e-9 relative."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    from flexarm_mj.apps.reproduce import _run_job, _warm, _worker_init
+    from flexarm_mj.apps.reproduce import _run_job, _warm
+    from flexarm_mj.processes import fork_pool
     from flexarm_mj.simulation.runs import RunSpec
 
     spec = DesignSpec()
@@ -269,7 +267,7 @@ def test_reproduce_runs_in_worker_processes_equal_the_serial_ones():
             for i, c in enumerate(("ff", "scheduled"))]
     _warm({"robust": spec}, ("rigid",), None)
     serial = [_run_job(j) for j in jobs]
-    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork"), initializer=_worker_init) as pool:
+    with fork_pool(2) as pool:
         forked = list(pool.map(_run_job, jobs))
     for (k1, r1, _, _), (k2, r2, _, _) in zip(serial, forked):
         assert k1 == k2 and r1["stable"] == r2["stable"]

@@ -469,7 +469,7 @@ def test_points_are_named_by_magnitude():
     assert controller_names(PAPER_POINTS_DEG)[1:4] == ("lti-90", "lti-65", "lti-36")
 
 
-LAYERS = ("_lazy", "constants", "environ", "errors", "progress", "registry", "protocols", "storage", "model", "robust",
+LAYERS = ("_lazy", "constants", "environ", "errors", "processes", "progress", "registry", "protocols", "storage", "model", "robust",
           "scheduling", "design", "controllers", "plants", "simulation", "output", "analysis", "studies", "apps")
 
 

@@ -128,6 +128,8 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
     if isinstance(grid_points, bool) or not isinstance(grid_points, int) or grid_points < 2:
         raise ParameterError(f"grid_points must be an integer >= 2, got {grid_points!r}")
     schemes = tuple(str(parse_controller(s)) for s in schemes)
+    if not schemes:
+        raise ParameterError("schemes must name at least one feedback scheme, e.g. ('scheduled',)")
     bank = controller_bank(spec)
     d = bank.design
     for name in schemes:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from flexarm_mj import __version__, constants
 from flexarm_mj.errors import FlexarmError, ParameterError
-from flexarm_mj.registry import controller_names, plant_names
+from flexarm_mj.registry import controller_names, feedback_names, plant_names
 
 __all__ = ["main", "build_parser", "UsageError"]
 
@@ -62,6 +62,25 @@ def _controller(s):
         return parse_controller(s)
     except ParameterError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _schemes(s):
+    """--schemes: a non-empty comma-separated list of feedback schemes (a scheme of the
+    design's bank: the paper's law, its rivals, an LTI controller), each checked here."""
+    from flexarm_mj.registry import parse_controller
+
+    names = [x.strip() for x in s.split(",")]
+    if not s.strip() or any(not x for x in names):
+        raise argparse.ArgumentTypeError(f"must be a comma-separated list of feedback schemes, got {s!r}")
+    for x in names:
+        try:
+            ok = parse_controller(x).role in ("lti", "scheduled")
+        except ParameterError:
+            ok = False
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{x!r} is not a feedback scheme; allowed: "
+                                             f"{', '.join(feedback_names())} or lti-DEG")
+    return tuple(names)
 
 
 def _plant(s):
@@ -137,15 +156,17 @@ def _emit(args, data: dict, text: str) -> None:
     print(json.dumps(_clean(data), indent=1, allow_nan=False) if args.json else text)
 
 
-def _outdir(path: str, create: bool = True) -> Path:
-    """The output folder, checked writable before any work; created only when ``create``
-    (a store creates its own folder once it has checked what the folder holds)."""
+def _outdir(path: str) -> Path:
+    """The output folder, checked before any work: not a file, not being written by another
+    flexarm, and writable where it would be created. It is not created here: a folder
+    appears with its first file (:func:`~flexarm_mj.storage.atomic_path`), so a refused
+    command leaves nothing behind."""
     import tempfile
 
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise UsageError(f"output folder {path!r} is a file; choose a folder for --out")
-    if not create and p.is_dir():
+    if p.is_dir():
         from flexarm_mj.storage.store import check_unlocked
 
         check_unlocked(p)  # a folder another flexarm is writing: refused before any import or work
@@ -156,8 +177,6 @@ def _outdir(path: str, create: bool = True) -> Path:
         if not probe_in.is_dir():
             raise NotADirectoryError(20, "not a directory")
         tempfile.TemporaryFile(dir=probe_in).close()
-        if create:
-            p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"output folder {path!r} is not writable ({exc.strerror}); choose a writable --out") from None
     return p
@@ -322,11 +341,13 @@ def cmd_simulate(args):
               "run": spec.to_dict(), "inverse": res.meta.get("inverse"), "version": __version__,
               "provenance": _prov()})
     if out is not None:
-        np.savez(out / f"run_{spec.plant}_{spec.controller}.npz", t=res.t, sensors=res.sensors,
-                 torque=res.torque, tip_ref=res.tip_ref, theta_ref=res.theta_ref,
-                 sensor_names=np.array(SENSOR_NAMES), sensor_units=np.array(SENSOR_UNITS),
-                 units=np.array(json.dumps({"t": "s", "torque": "N m", "tip_ref": "m", "theta_ref": "rad"})),
-                 run=np.array(json.dumps(_clean(m))))
+        from flexarm_mj.storage import atomic_path
+
+        with atomic_path(out / f"run_{spec.plant}_{spec.controller}.npz") as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, t=res.t, sensors=res.sensors, torque=res.torque, tip_ref=res.tip_ref,
+                     theta_ref=res.theta_ref, sensor_names=np.array(SENSOR_NAMES), sensor_units=np.array(SENSOR_UNITS),
+                     units=np.array(json.dumps({"t": "s", "torque": "N m", "tip_ref": "m", "theta_ref": "rad"})),
+                     run=np.array(json.dumps(_clean(m))))
     status = "stable" if m["stable"] else f"DIVERGED at {m['diverged_at_s']:.3f} s ({res.reason})"
     text = (f"{spec.plant} / {spec.controller} ({spec.feedforward} feed-forward): tip RMS "
             f"{m['rms_tip_error_m'] * 1e3:.2f} mm, max {m['max_tip_error_m'] * 1e3:.2f} mm, final "
@@ -338,7 +359,7 @@ def cmd_reproduce(args):
     from flexarm_mj.apps.reproduce import reproduce
 
     params, plant_params = _params(args)
-    out = _outdir(args.out, create=False)
+    out = _outdir(args.out)
     ffs = constants.FEEDFORWARDS if args.ff == "both" else (args.ff,)
     res = reproduce(out, quick=args.quick, intent=_intent(args), video=not args.no_video,
                     log=_log(args), params=params, plant_params=plant_params, feedforwards=ffs,
@@ -399,8 +420,8 @@ def cmd_sweep(args):
     from flexarm_mj.studies.results import summarize
 
     intent = _intent(args)
-    out = _outdir(args.out, create=False)
-    spec = load_spec(args.spec)  # validated before any run starts
+    out = _outdir(args.out)
+    spec = load_spec(args.spec, log=None if args.quiet else _stderr)  # validated before any run starts
     rows = sweep(spec, out, workers=args.workers, scheduler=args.scheduler, intent=intent, yes=args.yes,
                  progress=not args.json and not args.quiet, log=None if args.quiet else _stderr, figures=args.figures)
     summ = summarize(rows)
@@ -427,7 +448,7 @@ def cmd_claims(args):
 
     intent = _intent(args)
     spec = load_claims_spec(args.spec)  # validated before any work
-    out = _outdir(args.out, create=False)
+    out = _outdir(args.out)
     rows = claims_sweep(spec, out, quick=args.quick, workers=args.workers, intent=intent,
                         progress=not args.json and not args.quiet, log=None if args.quiet else _stderr)
     ok = [r for r in rows if not r.get("exception")]
@@ -446,17 +467,18 @@ def cmd_claims(args):
 
 def cmd_report(args):
     from flexarm_mj.storage import read_owner
+    from flexarm_mj.storage.store import folder_lock
 
     owner = read_owner(args.folder)
     if owner is None:
         raise UsageError(f"{args.folder} holds no results store (results.sqlite)")
     if owner["kind"] == "study":
         from flexarm_mj.studies.results import regenerate
-
-        rows = regenerate(args.folder)
+    elif owner["kind"] == "claims":
+        from flexarm_mj.studies.claims import regenerate
     else:
         from flexarm_mj.apps.reproduce import regenerate
-
+    with folder_lock(args.folder):  # it rewrites the folder's files: no writer may be at work
         rows = regenerate(args.folder)
     if args.json:
         print(json.dumps({"folder": str(args.folder), "owner": owner["kind"], "runs": len(rows)}))
@@ -478,7 +500,7 @@ def cmd_certify(args):
 
     params, _ = _params(args)
     out = _outdir(args.out) if args.out else None
-    res = certify_design(_design_spec(args, params), schemes=tuple(s for s in args.schemes.split(",") if s),
+    res = certify_design(_design_spec(args, params), schemes=args.schemes,
                          grid_points=args.grid, nu_max=args.nu_max, out=out,
                          log=None if args.json or args.quiet else print,
                          method=args.method)
@@ -714,7 +736,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_report)
 
     sp = sub.add_parser("certify", help="rate-bounded stability certificate and gain rates per scheme")
-    sp.add_argument("--schemes", default="scheduled,naive", help="comma-separated controllers")
+    sp.add_argument("--schemes", type=_schemes, default="scheduled,naive",
+                    help="comma-separated feedback schemes: " + ", ".join(feedback_names()) + " (lti-DEG at any "
+                         "design point)")
     sp.add_argument("--grid", type=_number("--grid", 2, 1000, integer=True), default=3,
                     help="θ2 grid nodes besides the design points and their midpoints, in [2, 1000]")
     sp.add_argument("--nu-max", type=_number("--nu-max", 0.0, 1e6, lo_open=True), default=10.0,
@@ -773,6 +797,10 @@ def main(argv=None) -> int:
     except FlexarmError as exc:  # bad input or a named failure: one line
         print(f"flexarm: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # the store commits each run in its own transaction: nothing finished is lost
+        print("flexarm: interrupted; every run that had finished is in the store (the same command with "
+              "--resume continues)", file=sys.stderr)
+        return 130
     return 0
 
 

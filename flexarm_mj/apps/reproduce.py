@@ -28,6 +28,7 @@ from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams, check_feedforward_basis
 from flexarm_mj.output import plots
+from flexarm_mj.processes import default_workers, fork_pool
 from flexarm_mj.progress import counter
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
@@ -117,19 +118,6 @@ def _frozen_section(bank: ControllerBank, reports: dict, log, tag: str) -> tuple
     return table, curves
 
 
-def _pool(workers: int):
-    """A pool of ``workers`` forked processes (one BLAS thread each), or None for 1: the
-    children inherit every design, table and nominal built before it (:func:`_warm`)."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        return None  # serial (a platform without fork rebuilds nothing in this process either)
-
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork"),
-                               initializer=_worker_init)
-
-
 def _submit(pool, fn, *args):
     """fn(*args) in the pool (a future), or here (a finished stand-in with .result())."""
     if pool is not None:
@@ -170,12 +158,6 @@ def _run_job(job) -> tuple:
     return key, row, (_history(res) if keep_history else None), run_id
 
 
-def _default_workers() -> int:
-    import os
-
-    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-
-
 def _nominal(sp: DesignSpec, ff: str, inverse: dict | None):
     """The nominal motion of feed-forward ``ff`` for a design: the rigid reference, or the
     flexible inverse on the model ``inverse`` names (RunSpec's feedforward_modes and
@@ -197,19 +179,11 @@ def _warm(specs: dict, feedforwards, inverse: dict | None = None) -> None:
             _nominal(sp, ff, inverse)
 
 
-def _worker_init() -> None:
-    from threadpoolctl import threadpool_limits
-
-    # One BLAS thread per worker (the workers already fill the cores; these are 4-24 state
-    # matrices); FLEXARM_BLAS_THREADS overrides it.
-    threadpool_limits(constants.worker_blas_threads())
-
-
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
                   inverse: dict, pool=None) -> list[dict]:
     """Every (design, plant, controller, feed-forward) run, committed to the store as it
     finishes; a run the store already holds is read, not redone. With a ``pool``
-    (:func:`_pool`) the runs go to its worker processes; the store is written by this
+    (:func:`~flexarm_mj.processes.fork_pool`) the runs go to its worker processes; the store is written by this
     process alone."""
     shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
     # --quick runs the paper's design with the schemes its figures show only, and the
@@ -354,7 +328,7 @@ def _draw(jobs) -> list:
     """Run the figure (and video) jobs (fn, args, kwargs) on every core: matplotlib spends
     about a second on each figure's layout and text, the video tens of seconds in the
     renderer. Returns the jobs' results, in order."""
-    pool = _pool(min(len(jobs), _default_workers()))
+    pool = fork_pool(min(len(jobs), default_workers()))
     if pool is None:
         return [fn(*args, **kw) for fn, args, kw in jobs]
     with pool:
@@ -387,6 +361,11 @@ def regenerate(out, video: bool = False, log=print) -> list[dict]:
     owner, rows, meta = load(out)
     if owner.get("kind") != "reproduce":
         raise StoreError(f"{out} is not a reproduce folder (its owner is {owner.get('kind')!r})")
+    missing = [k for k in ("design", "frozen", "frozen_curves", "specs") if not isinstance(meta.get(k), dict)]
+    if missing or any(not all(isinstance(r.get(f), str) for f in ("design", "plant", "controller")) for r in rows):
+        raise StoreError(f"{out / 'results.sqlite'} is not a finished reproduce store ("
+                         + (f"no {', '.join(missing)}" if missing else "a row without design, plant and controller")
+                         + "); `flexarm reproduce --resume` completes it")
     blobs = read_histories(out, {r["key"] for r in rows})
     hist = _histories(rows, blobs.get, meta["specs"])
     keys = meta.get("run_keys")
@@ -498,7 +477,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     workers: processes the closed-loop runs are spread over (default: the machine's cores;
     1: all in this process); the results do not depend on it."""
     feedforwards = tuple(feedforwards)
-    workers = _default_workers() if workers is None else workers
+    workers = default_workers() if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
         raise ParameterError(f"workers must be an integer in [1, 256], got {workers!r}")
     if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
@@ -527,7 +506,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         design_info = _design_section(designs["paper"], designs["robust"], 60 if quick else 200, log)
         if workers > 1:
             _warm(specs, feedforwards, inverse)  # before the fork: the workers inherit it
-        pool = _pool(workers)
+        pool = fork_pool(workers)
         try:
             return _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params,
                                  feedforwards, inverse, video, t0)

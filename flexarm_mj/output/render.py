@@ -384,17 +384,18 @@ def render_frames(result: LoopResult, params: ArmParams | None = None, segments:
 
 
 def write_video(path, frames, fps: int = 30) -> Path:
-    """MP4 (H.264) or, when the name ends in .gif, GIF; ffmpeg from imageio-ffmpeg."""
+    """MP4 (H.264) or, when the name ends in .gif, GIF; ffmpeg from imageio-ffmpeg. Written
+    atomically (:func:`~flexarm_mj.storage.atomic_path`): a killed render leaves the previous
+    file, and a link at ``path`` is replaced, not written through."""
     import imageio_ffmpeg
     import mediapy
 
+    from flexarm_mj.storage import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    if path.suffix.lower() == ".gif":
-        mediapy.write_video(path, frames, fps=fps, codec="gif")
-    else:
-        mediapy.write_video(path, frames, fps=fps, codec="h264")
+    with atomic_path(path) as tmp:
+        mediapy.write_video(tmp, frames, fps=fps, codec="gif" if path.suffix.lower() == ".gif" else "h264")
     return path
 
 

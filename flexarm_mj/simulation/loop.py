@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexarm_mj.constants import MAX_TIP_ERROR_M
-from flexarm_mj.errors import ParameterError, SimulationDiverged
+from flexarm_mj.errors import ParameterError, ProtocolError, SimulationDiverged
 from flexarm_mj.protocols import Controller, Plant
 
 __all__ = ["LoopOptions", "LoopResult", "run_loop"]
@@ -148,7 +148,9 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
             None: no reference (tip_ref and theta_ref are zeros, no tip-error limit).
     Raises:
         ParameterError before the first tick when the controller or plant does not
-        implement its protocol, or when their control periods differ.
+        implement its protocol, or when their control periods differ; ProtocolError at
+        the tick where the controller returns something that is not a (2,) torque.
+        A non-finite torque or tip sensor ends the run as diverged.
     """
     _check_protocols(plant, controller)
     if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
@@ -196,11 +198,7 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
             seen, prev = (seen if prev is None else prev), seen
         u = controller(t, seen)
         if type(u) is not ndarray or u.dtype is not f64 or u.shape != (2,):
-            u = np.asarray(u, dtype=float)
-            if u.shape != (2,):
-                diverged_at = t
-                reason = f"controller returned a torque of shape {u.shape}, not (2,)"
-                break
+            u = _torque(u, controller, t)
         u0, u1 = u.tolist()
         if not (isfinite(u0) and isfinite(u1)):
             diverged_at = t
@@ -220,10 +218,15 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
                 break
         if rx is not None:
             e = math.hypot(s[0] - rx[k], s[1] - ry[k])
-            if e > max_err:
+            if not e <= max_err:  # NaN too: a plant whose sensors are no longer numbers has diverged
                 diverged_at = t
-                reason = f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m"
+                reason = (f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m" if e == e
+                          else f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})")
                 break
+        elif not (isfinite(s[0]) and isfinite(s[1])):
+            diverged_at = t
+            reason = f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})"
+            break
         S[k] = s
         Ur = U[k]
         Ur[0], Ur[1] = u0, u1
@@ -244,6 +247,19 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
     return LoopResult(t=times[:T], sensors=cut(S), torque=cut(U),
                       tip_ref=tip_ref[:T], theta_ref=theta_ref[:T], q=cut(Q) if T else None,
                       diverged_at=diverged_at, reason=reason, meta=meta)
+
+
+def _torque(u, controller, t: float) -> np.ndarray:
+    """A controller's output as a (2,) float array; ProtocolError when it is not two numbers."""
+    try:
+        arr = np.asarray(u, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != (2,):
+        what = f"shape {arr.shape}" if arr is not None and u is not None else type(u).__name__
+        raise ProtocolError(f"controller {type(controller).__name__} returned {what} at t = {t:.4f} s, not a torque "
+                            "of shape (2,) N m")
+    return arr
 
 
 _REQUIRED = {"plant": (Plant, ("name", "control_dt", "time", "q", "reset", "sensors", "step")),

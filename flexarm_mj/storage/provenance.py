@@ -34,12 +34,25 @@ def arithmetic() -> dict:
     from threadpoolctl import threadpool_info
 
     versions = {name: version(name) for name in ("numpy", "scipy", "slycot", "control", "clarabel", "numba", "mujoco")}
-    # the kernels, not the builds loaded so far: SciPy's and slycot's own OpenBLAS load with
-    # their modules and choose the same kernel as NumPy's for the same CPU
-    blas = sorted({f"{i.get('internal_api')} {i.get('architecture')}" for i in threadpool_info()
-                   if i.get("user_api") == "blas"})
+    # The kernels of the BLAS builds this package computes with (NumPy's, SciPy's, slycot's:
+    # each chooses the same kernel for the same CPU), not of every build loaded so far: a
+    # solver another library brings (cvxpy's SCS ships OpenBLAS 0.3.15, which names a CPU
+    # differently) would make the answer depend on what the process imported before.
+    builds = [i for i in threadpool_info() if i.get("user_api") == "blas"]
+    ours = [i for i in builds if _ours(i.get("filepath", ""))] or builds
+    blas = sorted({f"{i.get('internal_api')} {i.get('architecture')}" for i in ours})
     return {"machine": platform.machine(), "cpu": llvmlite.binding.get_host_cpu_name(), "blas": blas,
             "python": platform.python_version(), **versions}
+
+
+#: Where the BLAS builds of the libraries this package computes with live (wheels: NAME.libs/
+#: beside the package, or inside it).
+_BLAS_OWNERS = ("numpy", "scipy", "slycot")
+
+
+def _ours(filepath: str) -> bool:
+    parts = filepath.replace("\\", "/").split("/")
+    return any(p in _BLAS_OWNERS or p.removesuffix(".libs") in _BLAS_OWNERS for p in parts[:-1])
 
 
 def provenance(**extra) -> dict:

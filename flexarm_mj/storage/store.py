@@ -30,9 +30,11 @@ import time
 from pathlib import Path
 
 from flexarm_mj.errors import ParameterError, StoreError
+from flexarm_mj.storage.atomic import remove_temporaries
+from flexarm_mj.storage.files import open_regular, regular_or_absent
 
 __all__ = ["ResultStore", "run_key", "canonical_json", "jsonable", "INTENTS", "DB_NAME", "spec_diff", "read_owner",
-           "read_meta", "read_histories", "load", "check_owner", "check_unlocked"]
+           "read_meta", "read_histories", "load", "check_owner", "check_unlocked", "folder_lock"]
 
 DB_NAME = "results.sqlite"
 LOCK_NAME = ".lock"
@@ -96,72 +98,142 @@ def spec_diff(old, new, prefix: str = "") -> list[str]:
     return out
 
 
+def _uri(path: Path, query: str) -> str:
+    """The SQLite URI of exactly ``path``: every character that a URI gives a meaning to
+    (``#``, ``?``, ``%``, spaces) percent-encoded, so the store opens the file it names."""
+    return f"{Path(os.path.abspath(path)).as_uri()}?{query}"
+
+
 def _connect(path: Path, readonly: bool = False) -> sqlite3.Connection:
+    """A connection to the database file ``path`` and nothing else: it and SQLite's files
+    beside it must be regular files (no symbolic link, FIFO or directory); a writer
+    creates a missing database itself (never through a link), then opens it read-write
+    only, so SQLite never creates a file of its own choosing."""
+    for suffix in ("-wal", "-shm", "-journal"):
+        regular_or_absent(f"{path}{suffix}")
+    exists = regular_or_absent(path)
     # A cleanly closed store keeps everything in the main file: read it as immutable, so a
     # read-only look (the ownership check before any work) leaves the folder untouched.
     # With a -wal file beside it (a writer is active, or crashed) the WAL must be read too.
     if readonly:
-        clean = not Path(f"{path}-wal").exists()
-        uri = f"file:{path}?mode=ro" + ("&immutable=1" if clean else "")
+        query = "mode=ro" + ("" if Path(f"{path}-wal").exists() else "&immutable=1")
     else:
-        uri = f"file:{path}"
-    con = sqlite3.connect(uri, uri=True, timeout=30, isolation_level=None)
+        if not exists:
+            os.close(open_regular(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+        query = "mode=rw"
+    con = sqlite3.connect(_uri(path, query), uri=True, timeout=30, isolation_level=None)
     if not readonly:
         con.execute("PRAGMA journal_mode=WAL")
         con.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a commit survives a process crash
     return con
 
 
-def read_meta(folder, key: str, default=None):
-    """A stored meta value of a folder's store, read-only; ``default`` when the folder has
-    no store, the store no such value, or it cannot be read."""
+#: The tables of a store and their columns, in order (``specs`` came later: may be absent).
+_TABLES = {"meta": ("key", "value"), "runs": ("key", "seq", "run_id", "status", "row", "history", "finished"),
+           "specs": ("hash", "spec", "added")}
+_OWNER_KINDS = ("study", "claims", "reproduce")
+
+
+def _strict_json(text, where: str):
+    """JSON text as this package writes it (no NaN or infinities), else StoreError."""
+    def refuse(name):
+        raise ValueError(f"{name} is not JSON")
+
+    try:
+        return json.loads(text, parse_constant=refuse)
+    except (TypeError, ValueError, RecursionError) as exc:
+        raise StoreError(f"{where} is malformed ({str(exc).splitlines()[0][:120]})") from None
+
+
+def _validate(con, path: Path) -> bool:
+    """Check, read-only, that the database at ``path`` is a results store this version can
+    use: its tables and their columns, its schema version (not newer than this one's), an
+    owner record, every meta value and every row JSON of the kind this package writes.
+    False for an empty database (a new store); StoreError, one line naming the file and
+    what is wrong, for anything else."""
+    try:
+        names = [n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+        if not names:
+            return False
+        foreign = sorted(set(names) - set(_TABLES))
+        if foreign or not {"meta", "runs"} <= set(names):
+            raise StoreError(f"{path} is not a flexarm_mj results store (tables: {', '.join(sorted(names))}); "
+                             "it was left untouched: choose another --out")
+        for name in names:
+            cols = tuple(r[1] for r in con.execute(f"PRAGMA table_info({name})"))
+            if cols != _TABLES[name]:
+                raise StoreError(f"{path}: table {name} has columns ({', '.join(cols)}), not this store's "
+                                 f"({', '.join(_TABLES[name])}); it was left untouched")
+        meta = {k: _strict_json(v, f"{path}: meta value {k!r}") for k, v in con.execute("SELECT key, value FROM meta")}
+        _check_meta(meta, path)
+        for key, status, row in con.execute("SELECT key, status, row FROM runs"):
+            if not (isinstance(key, str) and len(key) == 64 and all(c in "0123456789abcdef" for c in key)):
+                raise StoreError(f"{path}: a run's key {str(key)[:80]!r} is not a content hash")
+            if status not in ("stable", "diverged", "error") or not isinstance(
+                    _strict_json(row, f"{path}: the row of run {key[:12]}"), dict):
+                raise StoreError(f"{path}: the row of run {key[:12]} is not a JSON object with a known status")
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"{path} is not a readable results store ({exc})") from None
+    return True
+
+
+def _check_meta(meta: dict, path: Path) -> None:
+    schema = meta.get("schema")
+    if isinstance(schema, bool) or not isinstance(schema, int):
+        raise StoreError(f"{path} has no schema version of a flexarm_mj store (got {schema!r}); it was left untouched")
+    if schema > _SCHEMA:
+        raise StoreError(f"{path} was written by a newer flexarm_mj (store schema {schema}; this version reads "
+                         f"{_SCHEMA}); upgrade flexarm_mj, or choose another --out")
+    owner = meta.get("owner")
+    if not (isinstance(owner, dict) and owner.get("kind") in _OWNER_KINDS and isinstance(owner.get("name"), str)
+            and isinstance(owner.get("spec"), dict) and isinstance(owner.get("spec_hash"), str)):
+        raise StoreError(f"{path}: its owner record is malformed (kind, name, spec, spec_hash)")
+
+
+def _read_only(folder, what):
+    """``what(con)`` on a read-only connection to the folder's store, once the store has
+    been checked (:func:`_validate`); None when the folder holds no store (or an empty
+    database)."""
     path = Path(folder) / DB_NAME
-    if not path.exists():
-        return default
+    if not regular_or_absent(path):
+        return None
     try:
         con = _connect(path, readonly=True)
-        try:
-            return _meta(con, key, default)
-        finally:
-            con.close()
-    except sqlite3.Error:
-        return default
-
-
-def read_histories(folder, keys) -> dict[str, bytes]:
-    """key -> stored time history (bytes) of the runs among ``keys`` that have one, read-only."""
-    con = _connect(Path(folder) / DB_NAME, readonly=True)
+    except sqlite3.Error as exc:
+        raise StoreError(f"could not open {path} ({exc})") from None
     try:
-        return {k: h for k, h in con.execute("SELECT key, history FROM runs WHERE history IS NOT NULL")
-                if k in keys}
+        return what(con) if _validate(con, path) else None
+    except sqlite3.Error as exc:
+        raise StoreError(f"could not read {path} ({exc})") from None
     finally:
         con.close()
 
 
+def read_meta(folder, key: str, default=None):
+    """A stored meta value of a folder's store, read-only; ``default`` when the folder has
+    no store or the store no such value. StoreError for a store it cannot trust."""
+    found = _read_only(folder, lambda con: (_meta(con, key, default),))
+    return default if found is None else found[0]
+
+
+def read_histories(folder, keys) -> dict[str, bytes]:
+    """key -> stored time history (bytes) of the runs among ``keys`` that have one, read-only."""
+    def histories(con):
+        return {k: h for k, h in con.execute("SELECT key, history FROM runs WHERE history IS NOT NULL") if k in keys}
+
+    return _read_only(folder, histories) or {}
+
+
 def read_owner(folder) -> dict | None:
     """The owner record of a folder's store ({"kind", "name", "spec", "spec_hash", ...}),
-    or None when the folder has no store. Read-only."""
-    path = Path(folder) / DB_NAME
-    if not path.exists():
-        return None
-    try:
-        con = _connect(path, readonly=True)
-        try:
-            row = con.execute("SELECT value FROM meta WHERE key = 'owner'").fetchone()
-            n = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.OperationalError as exc:
-        if "no such table" in str(exc):  # a writer is creating it this instant: its lock decides
-            return None
-        raise StoreError(f"could not read {path} ({exc})") from None
-    except sqlite3.DatabaseError as exc:
-        raise StoreError(f"{path} is not a readable results store ({exc})") from None
-    if row is None:
-        return None
-    owner = json.loads(row[0])
-    owner["finished_runs"] = n
-    return owner
+    or None when the folder has no store. Read-only; the whole store is checked first
+    (StoreError, one line, for a foreign, newer or malformed one)."""
+    def owner(con):
+        rec = _meta(con, "owner")
+        rec["finished_runs"] = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        return rec
+
+    return _read_only(folder, owner)
 
 
 class ResultStore:
@@ -192,6 +264,7 @@ class ResultStore:
         self.folder.mkdir(parents=True, exist_ok=True)
         self._lock = _acquire_lock(self.folder)
         try:
+            remove_temporaries(self.folder)  # no other writer can be writing them now
             check_owner(self.folder, self.owner, intent, unlocked=False)  # again, now that no one else can write
             if intent == "replace" and self.path.exists():
                 self._set_aside()
@@ -229,7 +302,7 @@ class ResultStore:
                 self._put("owner", {k: self.owner[k] for k in ("kind", "name", "spec", "spec_hash")})
                 self.con.execute("INSERT OR IGNORE INTO specs VALUES (?, ?, ?)",
                                  (self.owner["spec_hash"], canonical_json(self.owner["spec"]), time.time()))
-        except sqlite3.OperationalError as exc:
+        except sqlite3.Error as exc:
             raise StoreError(f"could not write {self.path} ({exc})") from None
 
     def _put(self, key: str, value) -> None:
@@ -253,7 +326,7 @@ class ResultStore:
                     "SELECT ?, COALESCE(MAX(seq), 0) + 1, ?, ?, ?, ?, ? FROM runs WHERE true "
                     "ON CONFLICT(key) DO NOTHING",
                     (key, run_id, status, json.dumps(jsonable(row), allow_nan=False), history, time.time()))
-        except sqlite3.OperationalError as exc:
+        except sqlite3.Error as exc:
             raise StoreError(f"could not commit a run to {self.path} ({exc})") from None
         return cur.rowcount == 1
 
@@ -314,18 +387,14 @@ def _meta(con, key, default=None):
 def load(folder) -> tuple[dict, list[dict], dict]:
     """(owner, rows in finishing order, every meta value) of a folder's store, read-only:
     what derived files are regenerated from."""
-    path = Path(folder) / DB_NAME
-    if not path.exists():
+    def everything(con):
+        meta = {k: json.loads(v) for k, v in con.execute("SELECT key, value FROM meta")}
+        return meta["owner"], _rows(con), meta
+
+    found = _read_only(folder, everything)
+    if found is None:
         raise StoreError(f"{folder} holds no results store ({DB_NAME}); nothing to regenerate")
-    try:
-        con = _connect(path, readonly=True)
-        try:
-            meta = {k: json.loads(v) for k, v in con.execute("SELECT key, value FROM meta")}
-            return meta.get("owner", {}), _rows(con), meta
-        finally:
-            con.close()
-    except sqlite3.Error as exc:
-        raise StoreError(f"could not read {path} ({exc}); is the disk full?") from None
+    return found
 
 
 def check_owner(folder: Path, owner: dict, intent: str, *, unlocked: bool = True) -> None:
@@ -381,19 +450,31 @@ def check_unlocked(folder) -> None:
     import fcntl
 
     path = Path(folder) / LOCK_NAME
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except FileNotFoundError:
+    if not regular_or_absent(path):
         return
+    fd = open_regular(path, os.O_RDONLY)
     _lock_or_refuse(Path(folder), fd)
     fcntl.flock(fd, fcntl.LOCK_UN)
     os.close(fd)
 
 
 def _acquire_lock(folder: Path) -> int:
-    path = folder / LOCK_NAME
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = open_regular(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT)
     _lock_or_refuse(folder, fd)
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"flexarm pid {os.getpid()} since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
     return fd
+
+
+@contextlib.contextmanager
+def folder_lock(folder):
+    """Hold a results folder's writer lock (StoreError naming the holder when another
+    process has it): what rewrites a folder's derived files without opening its store
+    (``flexarm report``) takes it too, and clears what killed writes left behind."""
+    folder = Path(folder)
+    fd = _acquire_lock(folder)
+    try:
+        remove_temporaries(folder)
+        yield
+    finally:
+        os.close(fd)

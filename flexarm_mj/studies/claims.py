@@ -46,7 +46,7 @@ import numpy as np
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["BOX_PARAMETERS", "STATEMENTS", "CLAIM_TOLERANCES", "BoxDimension", "ClaimsSpec", "load_claims_spec",
-           "candidates", "evaluate_candidate", "claims_sweep", "claims_report"]
+           "candidates", "evaluate_candidate", "claims_sweep", "claims_report", "regenerate"]
 
 #: Unknowns a claims box may span: name -> (lo, hi, meaning). ArmParams fields, plus the
 #: tip unit scale of W2 and the move duration.
@@ -386,3 +386,21 @@ def claims_report(rows: list[dict], spec: ClaimsSpec, out) -> str:
     text = "\n".join(lines) + "\n"
     atomic_write_text(out / "report.md", text)
     return text
+
+
+def regenerate(out) -> list[dict]:
+    """Rewrite a claims folder's claims.csv and report.md from its store alone; returns its
+    rows (in candidate order)."""
+    from flexarm_mj.errors import StoreError
+    from flexarm_mj.storage import load
+
+    owner, rows, _meta = load(out)
+    if owner.get("kind") != "claims":
+        raise StoreError(f"{out} is not a claims folder (its owner is {owner.get('kind')!r})")
+    try:
+        spec = ClaimsSpec.from_dict(owner["spec"])
+    except ParameterError as exc:
+        raise StoreError(f"{Path(out) / 'results.sqlite'}: its stored claims spec is malformed ({exc})") from None
+    rows.sort(key=lambda r: r.get("candidate", 0) if isinstance(r.get("candidate"), int) else 0)
+    claims_report(rows, spec, out)
+    return rows

@@ -6,13 +6,55 @@ from __future__ import annotations
 import csv
 import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from flexarm_mj.storage import atomic_path, atomic_write_text
 
-__all__ = ["write_outputs", "summarize", "regenerate", "curve"]
+__all__ = ["write_outputs", "summarize", "regenerate", "curve", "Layout"]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What a study's tables and figures are drawn by: its name, plants, controllers,
+    feed-forwards, dimension names and whether it samples, as plain names. Read from the
+    stored spec as data (:meth:`from_stored`): drawing a folder's figures needs none of
+    the plugins that registered its names, and imports nothing the folder names."""
+
+    name: str
+    plants: tuple
+    controllers: tuple
+    feedforwards: tuple
+    dimensions: tuple
+    samples: int
+
+    @classmethod
+    def of(cls, spec) -> "Layout":
+        """The layout of a StudySpec."""
+        return cls(spec.name, tuple(spec.plants), tuple(spec.controllers), tuple(spec.feedforwards),
+                   tuple(d.name for d in spec.dimensions), spec.samples)
+
+    @classmethod
+    def from_stored(cls, spec: dict, where) -> "Layout":
+        """The layout of a stored spec (``StudySpec.to_dict()`` form); StoreError naming
+        ``where`` when it is not that."""
+        from flexarm_mj.errors import StoreError
+
+        def names(key, default=None):
+            v = spec.get(key, default)
+            if not (isinstance(v, list) and v and all(isinstance(x, str) for x in v)):
+                raise StoreError(f"{where}: the stored spec's {key} is not a list of names")
+            return tuple(v)
+
+        dims = spec.get("dimensions", {})
+        samples = spec.get("samples", 0)
+        if not isinstance(spec.get("name"), str) or not isinstance(dims, dict) or isinstance(samples, bool) \
+                or not isinstance(samples, int):
+            raise StoreError(f"{where}: the stored spec is not a study spec (name, dimensions, samples)")
+        return cls(spec["name"], names("plants"), names("controllers"), names("feedforwards", ["rigid"]),
+                   tuple(str(d) for d in dims), samples)
 
 
 def _status(r: dict) -> str:
@@ -85,8 +127,9 @@ def _ticks(ax, dim: str, which: str = "x") -> None:
 
 def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
     """Write every derived file of a study into ``out``, each atomically: the tables, and
-    the figures unless ``figures`` is False."""
+    the figures unless ``figures`` is False. ``spec``: a StudySpec or its :class:`Layout`."""
     out = Path(out)
+    spec = spec if isinstance(spec, Layout) else Layout.of(spec)
     rows = [{**r, "status": _status(r)} for r in rows]
     atomic_write_text(out / "runs.csv", _csv(rows))
     summ = summarize(rows)
@@ -99,7 +142,7 @@ def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    dims = [d.name for d in spec.dimensions]
+    dims = list(spec.dimensions)
     from flexarm_mj.simulation.runs import run_label
 
     ctrls = [run_label(c, f) for c in spec.controllers for f in spec.feedforwards]
@@ -165,14 +208,18 @@ def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
 
 
 def regenerate(out) -> list[dict]:
-    """Rewrite a study folder's derived files from its store alone; returns its rows."""
+    """Rewrite a study folder's derived files from its store alone (no plugin is imported:
+    the spec is read as data); returns its rows."""
     from flexarm_mj.errors import StoreError
     from flexarm_mj.storage import load
-
-    from .spec import StudySpec
 
     owner, rows, _meta = load(out)
     if owner.get("kind") != "study":
         raise StoreError(f"{out} is not a study folder (its owner is {owner.get('kind')!r})")
-    write_outputs(rows, StudySpec.from_dict(owner["spec"]), out)
+    where = Path(out) / "results.sqlite"
+    bad = next((r["key"] for r in rows if not (isinstance(r.get("plant"), str) and isinstance(r.get("controller"), str))),
+               None)
+    if bad is not None:
+        raise StoreError(f"{where}: the row of run {bad[:12]} has no plant and controller names")
+    write_outputs(rows, Layout.from_stored(owner["spec"], where), out)
     return rows

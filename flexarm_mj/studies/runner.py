@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from flexarm_mj import __version__
 from flexarm_mj.constants import worker_blas_threads
 from flexarm_mj.errors import ClusterError, ParameterError
 from flexarm_mj.studies.spec import StudySpec
@@ -70,22 +69,6 @@ def estimate_seconds(spec: StudySpec, runs: int, workers: int) -> float:
         if durations else DEFAULT_DURATION_S
     per = np.mean([_WALL_PER_SIM_S["mujoco" if p == "mujoco" else "model"] for p in spec.plants])
     return runs * per * (dur + SETTLE_S) / max(1, workers)
-
-
-_KEYS_META = "job_keys"
-
-
-def cached_job_keys(out, owner: dict) -> list[str] | None:
-    """The job keys a folder's store recorded for this spec under this package version,
-    read-only (None when there are none, or for another spec or version)."""
-    from flexarm_mj.storage import read_meta, run_key
-
-    rec = read_meta(out, _KEYS_META)
-    if rec is None:
-        return None
-    if rec.get("version") != __version__ or rec.get("spec_hash") != run_key(owner["spec"]):
-        return None
-    return rec["keys"]
 
 
 def job_key(job: "Job") -> str:
@@ -189,6 +172,7 @@ def run_spec(job: Job):
 def run_job(job: Job) -> dict:
     """Run one job; returns its row: inputs, metrics, the divergence reason, or the
     exception that stopped it (``exception`` with a short traceback)."""
+    from flexarm_mj.processes import exit_guard
     from flexarm_mj.registry import load_plugins
     from flexarm_mj.simulation.runs import simulate
 
@@ -197,7 +181,8 @@ def run_job(job: Job) -> dict:
            "seed": job.seed, **job.inputs}
     try:
         load_plugins(job.plugins)  # a Dask worker process registers the study's own names too
-        res = simulate(run_spec(job))
+        with exit_guard(f"run {job.id}"):
+            res = simulate(run_spec(job))
         row.update(res.metrics())
         row["reason"] = res.reason or None
     except Exception as exc:  # recorded, never fatal for the sweep
@@ -247,8 +232,11 @@ def _local_cluster(workers: int):
             # env: a forked worker starts with its server's environment as it was when the
             # server started; Dask then sets these in it: this process's variables now
             # (one removed since stays set there) and the BLAS threads dask_setup pins.
-            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                preload=[WORKER_PRELOAD], env={**os.environ, "FLEXARM_BLAS_THREADS": blas})
+            # Loopback only: a study's cluster (scheduler, workers, nannies, dashboard) is private to
+            # this machine (":0" served the dashboard on every interface).
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                dashboard_address="127.0.0.1:0", preload=[WORKER_PRELOAD],
+                                env={**os.environ, "FLEXARM_BLAS_THREADS": blas})
 
 
 def _start_method() -> str:
@@ -361,13 +349,11 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
                              f"pass --yes to launch a study above {RUNS_NEEDING_YES} runs")
     owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
     check_owner(out, owner, intent)  # read-only, before the jobs are expanded or any cluster starts
-    given = jobs is not None
     jobs = expand_jobs(spec) if jobs is None else jobs
-    # The keys of this spec, as this version computed them when it first ran it (resume);
-    # else every RunSpec is built and hashed: bad names and values are refused here.
-    keys = None if given else cached_job_keys(out, owner)
-    if keys is None or len(keys) != len(jobs):
-        keys = [job_key(j) for j in jobs]
+    # Every RunSpec is built and hashed (bad names and values are refused here, about
+    # 0.2 ms a run), and what is done is read from the store's rows: a resume never trusts
+    # a list it stored earlier.
+    keys = [job_key(j) for j in jobs]
     client = cluster = None
     if scheduler is not None or workers > 1:
         client, cluster = _client(scheduler, workers)
@@ -380,9 +366,6 @@ def sweep(spec: StudySpec, out, workers: int = 2, scheduler: str | None = None, 
                     f"{len(todo)} to run (about {estimate_seconds(spec, len(todo), 1 if client is None else max(workers, 1)):.0f} s)")
             atomic_write_text(out / "spec.json", canonical_json(spec.to_dict()))
             atomic_write_text(out / "provenance.json", canonical_json(provenance(study=spec.name)))
-            if not given:
-                store.put_meta(_KEYS_META, {"spec_hash": store.owner["spec_hash"], "version": __version__,
-                                            "keys": keys})
             counts = {"diverged": 0, "errors": 0, "lost": 0}
             bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"study {spec.name}", unit="run",
                        disable=not progress or quiet())

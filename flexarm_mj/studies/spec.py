@@ -102,8 +102,9 @@ class Dimension:
                 if self.mean is None or self.std is None:
                     raise ParameterError(f"{where}: normal needs 'mean' and 'std'")
                 self._check(self.mean, lo, hi, f"{where}.mean")
-                if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) or not self.std >= 0:
-                    raise ParameterError(f"{where}.std must be a number >= 0, got {self.std!r}")
+                if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) \
+                        or not (math.isfinite(self.std) and self.std >= 0):
+                    raise ParameterError(f"{where}.std must be a finite number >= 0, got {self.std!r}")
             else:
                 raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
             if self.name in _INTEGER or self.name in _CATEGORICAL:
@@ -276,11 +277,16 @@ class StudySpec:
         return out
 
 
-def load_spec(path) -> StudySpec:
-    """Read and validate a TOML study spec; errors name the field."""
+def load_spec(path, log=None) -> StudySpec:
+    """Read and validate a TOML study spec; errors name the field. A spec that names
+    plugins imports them (trusted code, like a Python script): ``log`` is told which,
+    before they are imported."""
     from flexarm_mj.storage.files import read_toml
 
     data = read_toml(path, "study spec")
     if data.get("kind") == "claims":
         raise ParameterError(f"{path} is a claims study (kind = \"claims\"): run it with `flexarm claims`")
+    plugins = data.get("plugins")
+    if log and isinstance(plugins, list) and plugins:
+        log(f"{path} names plugins: importing {', '.join(map(str, plugins))} (a spec's plugins are code it runs)")
     return StudySpec.from_dict(data)
