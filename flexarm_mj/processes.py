@@ -16,9 +16,12 @@ import signal
 import sys
 import threading
 
-__all__ = ["default_workers", "die_with_parent", "child_init", "fork_pool", "exit_guard"]
+__all__ = ["default_workers", "die_with_parent", "child_init", "fork_pool", "exit_guard", "LOCAL_WORKER_ENV"]
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: Set ("1") in the environment of the Dask workers of the package's own local cluster: they
+#: leave SIGINT to the study's process, as the forked pools' workers do.
+LOCAL_WORKER_ENV = "FLEXARM_LOCAL_WORKER"
 
 
 def default_workers() -> int:

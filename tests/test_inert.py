@@ -340,14 +340,17 @@ def _held_sweep(tmp_path, at: int, workers: int = 1, extra=()):
     return proc, out, spec, env
 
 
-def test_sigint_is_one_line_and_the_store_resumes_with_nothing_lost(tmp_path):
-    """Ctrl-C (SIGINT to the process group) printed a 36-line traceback."""
-    proc, out, spec, env = _held_sweep(tmp_path, at=3)
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=pytest.mark.long)])
+def test_sigint_is_one_line_and_the_store_resumes_with_nothing_lost(tmp_path, workers):
+    """Ctrl-C (SIGINT to the process group) printed a 36-line traceback, and with Dask
+    workers each worker's traceback too."""
+    proc, out, spec, env = _held_sweep(tmp_path, at=3, workers=workers)
     os.killpg(proc.pid, signal.SIGINT)
     assert proc.wait(timeout=60) == 130
     lines = [ln for ln in (tmp_path / "stderr.txt").read_text().splitlines() if ln.strip()]
     assert len(lines) == 1 and "interrupted" in lines[0] and "--resume" in lines[0], lines
-    assert read_owner(out)["finished_runs"] == 2
+    # serial: runs 1 and 2 finished; on two workers the other worker may also finish run 4
+    assert read_owner(out)["finished_runs"] in ((2,) if workers == 1 else (2, 3))
     env.pop("FLEXARM_TEST_GATE")
     r = subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out),
                         "--workers", "1", "--resume", "--quiet", "--json"], env=env, capture_output=True, text=True,
@@ -379,6 +382,13 @@ def test_the_workers_of_a_killed_parent_die_with_it(tmp_path):
         alive = [c for c in children if _alive(c)]
         time.sleep(0.05)
     assert not alive
+
+
+def test_a_forked_worker_leaves_sigint_to_its_parent():
+    from flexarm_mj.processes import fork_pool
+
+    with fork_pool(2) as pool:
+        assert pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN
 
 
 def _alive(pid: int) -> bool:
@@ -490,3 +500,121 @@ def test_a_local_cluster_listens_on_loopback_only():
         client.close()
         cluster.close()
     assert listening and all(a.ip in ("127.0.0.1", "::1") for a in listening), listening
+
+
+# ------------------------------------------------------------------------ fuzz
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_SPEC_KEYS = ["name", "plants", "controllers", "dimensions", "samples", "seed", "design", "plugins", "feedforwards",
+              "feedforward_modes", "feedforward_basis", "kind", "grid", "dist", "low", "high", "mean", "std",
+              "payload_mass", "duration", "EI1_pct", "damping_model", "segments", "weight", "outputs", "gamma"]
+_WORDS = ["model8", "mujoco", "scheduled", "ff", "lti-65", "normal", "uniform", "robust", "seed", "tip", "rigid",
+          "flexible", "modal", "static-correction", "x", ""]
+_scalars = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True), st.booleans(), st.sampled_from(_WORDS),
+                     st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=8))
+_values = st.recursive(_scalars, lambda kids: st.one_of(st.lists(kids, max_size=4),
+                                                        st.dictionaries(st.sampled_from(_SPEC_KEYS), kids, max_size=4)),
+                       max_leaves=12)
+
+
+def _toml_key(k: str) -> str:
+    return json.dumps(k)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if v != v else ("inf" if v == float("inf") else "-inf" if v == -float("inf") else repr(v))
+    if isinstance(v, (int, str)):
+        return json.dumps(v) if isinstance(v, str) else str(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+
+
+def _toml(doc: dict) -> str:
+    return "".join(f"{_toml_key(k)} = {_toml_value(v)}\n" for k, v in doc.items())
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(doc=st.dictionaries(st.sampled_from(_SPEC_KEYS), _values, max_size=8),
+       junk=st.one_of(st.none(), st.binary(max_size=40)))
+def test_fuzzed_specs_load_or_are_refused_in_one_line(tmp_path, doc, junk):
+    """Whatever the spec file holds, the loader returns a StudySpec or raises one
+    ParameterError line, and `flexarm sweep` refuses it with exit 2 and one line before
+    any folder exists."""
+    from flexarm_mj.errors import ParameterError
+    from flexarm_mj.studies import load_spec
+
+    path = tmp_path / "fuzz.toml"
+    path.write_bytes(_toml(doc).encode() + (junk or b""))
+    try:
+        load_spec(path)
+    except ParameterError as exc:
+        assert str(exc) and "\n" not in str(exc).strip()
+        out = tmp_path / "fuzz_out"
+        one_line(flexarm("sweep", path, "--out", out, "--workers", "1", "--quiet"), "")
+        assert not out.exists()
+
+
+class _Reached(Exception):
+    """The command got past its validation to its work."""
+
+
+_WORK = ("flexarm_mj.analysis.paper_audit.coupled_modes", "flexarm_mj.model.linearize.frozen_plant",
+         "flexarm_mj.controllers.builtin.arm_design", "flexarm_mj.simulation.runs.simulate",
+         "flexarm_mj.apps.reproduce.reproduce", "flexarm_mj.studies.runner.sweep",
+         "flexarm_mj.studies.claims.claims_sweep", "flexarm_mj.analysis.certify.certify_design",
+         "flexarm_mj.studies.results.regenerate", "flexarm_mj.apps.reproduce.regenerate",
+         "flexarm_mj.studies.claims.regenerate", "runpy.run_path")
+
+
+def _options():
+    from flexarm_mj.apps.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "cmd")
+    return {name: [(o, a.nargs == 0) for a in p._actions for o in a.option_strings if o not in ("-h", "--help")]
+            for name, p in sub.choices.items()}
+
+
+_JUNK = st.one_of(st.sampled_from(["-1", "0", "1e9", "nan", "inf", "-inf", "1x2", "", "3", "0.5", "model8", "mujoco",
+                                   "scheduled", "lti-65", "a=b", "payload_mass=-1", "link1.EI=0", "n_modes=9",
+                                   "10x10", "99999", ",", "eq24", "out.mp4", "x.gif"]),
+                  st.integers(-10**9, 10**9).map(str), st.floats().map(str),
+                  st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=10))
+
+
+@st.composite
+def _argv(draw):
+    opts = _options()
+    cmd = draw(st.sampled_from(sorted(opts)))
+    argv = [cmd]
+    if cmd in ("sweep", "claims", "report", "bench"):
+        argv.append(draw(_JUNK))
+    for opt, flag in draw(st.lists(st.sampled_from(opts[cmd]), max_size=4)) if opts[cmd] else []:
+        argv += [opt] if flag else [opt, draw(_JUNK)]
+    return argv
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(argv=_argv())
+def test_fuzzed_command_lines_are_refused_in_one_line_or_reach_their_work(tmp_path, argv):
+    """Every generated command line either passes its validation (its work is stubbed
+    here) or exits with status 2 and one line on stderr, with no traceback and no folder."""
+    import contextlib
+    from unittest import mock
+
+    before = set(tmp_path.iterdir())
+    with contextlib.ExitStack() as stack:
+        for target in _WORK:
+            stack.enter_context(mock.patch(target, side_effect=_Reached))
+        try:
+            r = flexarm(*argv, cwd=tmp_path)
+        except _Reached:
+            return
+    assert r.returncode == 2, (argv, r.returncode, r.stderr[-2000:])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("flexarm: error: "), (argv, r.stderr[-2000:])
+    assert set(tmp_path.iterdir()) == before, argv

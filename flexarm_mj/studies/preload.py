@@ -11,6 +11,7 @@ import flexarm_mj.design.loopshape  # noqa: F401
 import flexarm_mj.plants.mujoco  # noqa: F401
 import flexarm_mj.simulation.runs  # noqa: F401
 from flexarm_mj.constants import worker_blas_threads
+from flexarm_mj.processes import LOCAL_WORKER_ENV
 
 
 def load_compiled_kernels() -> None:
@@ -61,7 +62,15 @@ load_compiled_kernels()
 def dask_setup(worker) -> None:
     """Pin the worker's BLAS/OpenMP pools to :func:`~flexarm_mj.constants.worker_blas_threads`
     (1 unless FLEXARM_BLAS_THREADS says otherwise): a forked worker's BLAS was loaded by
-    its server, before this worker's environment could set its thread count."""
+    its server, before this worker's environment could set its thread count. A worker of
+    the package's own LocalCluster also leaves SIGINT to the study's process (a terminal
+    sends it to the whole group; the study turns it into one line and closes the cluster);
+    a worker started by ``dask worker`` keeps its own Ctrl-C."""
+    import os
+    import signal
+
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(worker_blas_threads())
+    if os.environ.get(LOCAL_WORKER_ENV) == "1":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -216,12 +216,14 @@ def _local_cluster(workers: int):
     threshold), which makes the flexible inverse 1.7 times slower (the 4 s move, 2 modes:
     0.85 s against 0.51 s in a process with and without it); the workers keep the user's
     setting, if any."""
+    import logging
     import os
 
     import dask
     from dask.distributed import LocalCluster
 
     from flexarm_mj.environ import preserved_environ
+    from flexarm_mj.processes import LOCAL_WORKER_ENV
 
     blas = str(worker_blas_threads())
     with preserved_environ():  # the BLAS pins below, and whatever Dask sets, are undone after
@@ -234,9 +236,11 @@ def _local_cluster(workers: int):
             # (one removed since stays set there) and the BLAS threads dask_setup pins.
             # Loopback only: a study's cluster (scheduler, workers, nannies, dashboard) is private to
             # this machine (":0" served the dashboard on every interface).
+            # silence_logs: Dask's warnings (a worker closing slowly after Ctrl-C, a cancelled
+            # task) are not the study's; what a run raised is in its row.
             return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                dashboard_address="127.0.0.1:0", preload=[WORKER_PRELOAD],
-                                env={**os.environ, "FLEXARM_BLAS_THREADS": blas})
+                                dashboard_address="127.0.0.1:0", preload=[WORKER_PRELOAD], silence_logs=logging.ERROR,
+                                env={**os.environ, "FLEXARM_BLAS_THREADS": blas, LOCAL_WORKER_ENV: "1"})
 
 
 def _start_method() -> str:
