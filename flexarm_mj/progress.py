@@ -32,11 +32,11 @@ def _bar(**kw):
     return tqdm(leave=False, delay=delay, mininterval=0.5, **kw)
 
 
-def counter(desc: str, unit: str = "it", total: int | None = None, initial: int = 0):
+def counter(desc: str, unit: str = "it", total: int | None = None, initial: int = 0, disable: bool = False):
     """A tqdm bar updated by hand (``update``, ``set_postfix``, ``close``), for stages that
     count steps as they go (an SDP bisection, runs finishing in other processes); disabled
-    when quiet."""
-    return _bar(desc=desc, unit=unit, total=total, initial=initial, disable=_QUIET)
+    when quiet (or ``disable``)."""
+    return _bar(desc=desc, unit=unit, total=total, initial=initial, disable=_QUIET or disable)
 
 
 def progress(iterable, desc: str, total: int | None = None, unit: str = "it"):

@@ -137,11 +137,11 @@ def _span(rows: list[dict]) -> dict | None:
 
 
 def render_claims(c: dict) -> str:
-    from flexarm_mj.studies.claims import BOX_PARAMETERS, STATEMENTS
+    from flexarm_mj.studies.claims import STATEMENTS
 
     box = c["spec"]["box"]
     lines = [f"{c['candidates']} candidate arms (a Latin hypercube, seed {c['spec']['seed']}) in the box "
-             + ", ".join(f"{BOX_PARAMETERS[k][2].split(',')[0]} ∈ [{v['low']:g}, {v['high']:g}]"
+             + ", ".join(f"`{k}` ∈ [{v['low']:g}, {v['high']:g}]"
                          + (" (log)" if v["scale"] == "log" else "") for k, v in box.items())
              + f"; {c['errors']} errors.", "", "| statement | holds for |", "|---|---|"]
     lines += [f"| {what} | {c['holds'][k]} of {c['candidates'] - c['errors']} |" for k, what in STATEMENTS.items()]

@@ -207,7 +207,8 @@ def test_a_malformed_store_is_refused_in_one_line_before_any_run(tmp_path, sql, 
     out = _store_with(tmp_path, sql)
     before = (out / "results.sqlite").read_bytes()
     spec = spec_file(tmp_path)
-    for args in (("sweep", spec, "--out", out, "--workers", "1", "--quiet", "--resume"), ("report", out)):
+    for args in (("sweep", spec, "--out", out, "--workers", "1", "--quiet", "--resume"), ("report", out),
+                 ("reproduce", "--quick", "--out", out, "--resume", "--quiet")):
         r = flexarm(*args)
         one_line(r, needle)
     assert (out / "results.sqlite").read_bytes() == before
@@ -346,11 +347,15 @@ def test_sigint_is_one_line_and_the_store_resumes_with_nothing_lost(tmp_path, wo
     workers each worker's traceback too."""
     proc, out, spec, env = _held_sweep(tmp_path, at=3, workers=workers)
     os.killpg(proc.pid, signal.SIGINT)
-    assert proc.wait(timeout=60) == 130
+    try:
+        code = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("still running 60 s after SIGINT; stderr: " + (tmp_path / "stderr.txt").read_text()[-3000:])
     lines = [ln for ln in (tmp_path / "stderr.txt").read_text().splitlines() if ln.strip()]
-    assert len(lines) == 1 and "interrupted" in lines[0] and "--resume" in lines[0], lines
-    # serial: runs 1 and 2 finished; on two workers the other worker may also finish run 4
-    assert read_owner(out)["finished_runs"] in ((2,) if workers == 1 else (2, 3))
+    assert code == 130 and len(lines) == 1 and "interrupted" in lines[0] and "--resume" in lines[0], (code, lines)
+    # serial: runs 1 and 2 finished; on two workers runs 1, 2 and 4 may be in flight or done
+    assert read_owner(out)["finished_runs"] in ((2,) if workers == 1 else (0, 1, 2, 3))
     env.pop("FLEXARM_TEST_GATE")
     r = subprocess.run([sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out),
                         "--workers", "1", "--resume", "--quiet", "--json"], env=env, capture_output=True, text=True,
@@ -489,9 +494,9 @@ def test_a_local_cluster_listens_on_loopback_only():
     """A study's local cluster served its dashboard on 0.0.0.0."""
     import psutil
 
-    from flexarm_mj.studies.runner import _client
+    from flexarm_mj.processes import dask_client
 
-    client, cluster = _client(None, 2)
+    client, cluster = dask_client(None, 2)
     try:
         me = psutil.Process()
         listening = [c.laddr for p in [me, *me.children(recursive=True)]

@@ -374,14 +374,14 @@ def test_a_study_runs_both_feedforwards_side_by_side(tmp_path):
     assert set(by) == {"rigid", "flexible"} and all(r["status"] == "stable" for r in rows)
     assert by["flexible"]["rms_tip_error_m"] < 0.1 * by["rigid"]["rms_tip_error_m"]
     assert "model8,ff+flexible," in (tmp_path / "summary.csv").read_text()
-    from flexarm_mj.studies.runner import expand_jobs, job_key, run_spec
+    from flexarm_mj.studies.runner import expand_runs
 
     # the inverse's basis reaches every flexible run of a study, and its key
     sc = StudySpec.from_dict({"name": "ff_sc", "plants": ["model8"], "controllers": ["ff"], "feedforwards": ["flexible"],
                               "feedforward_modes": 2, "feedforward_basis": "static-correction"})
-    (job,) = expand_jobs(sc)
-    assert run_spec(job).feedforward_basis == "static-correction"
-    assert job_key(job) != job_key(replace(job, feedforward_basis="clamped-free"))
+    (job,) = expand_runs(sc)
+    assert job.run.feedforward_basis == "static-correction"
+    assert job.key != replace(job, run=replace(job.run, feedforward_basis="clamped-free")).key
     assert sc.to_dict()["feedforward_basis"] == "static-correction" and "feedforward_basis" not in spec.to_dict()
     for bad, msg in (({"feedforwards": ["exact"]}, "feedforwards"), ({"feedforward_modes": 9}, "feedforward_modes"),
                      ({"feedforward_basis": "static-correction"}, "feedforward_basis 'static-correction' needs"),

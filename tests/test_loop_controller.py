@@ -263,13 +263,13 @@ def test_reproduce_runs_in_worker_processes_equal_the_serial_ones():
     from flexarm_mj.simulation.runs import RunSpec
 
     spec = DesignSpec()
-    jobs = [(f"k{i}", "robust", RunSpec(plant="model8", controller=c, design=spec, settle=0.2), False, f"r{i}")
-            for i, c in enumerate(("ff", "scheduled"))]
+    jobs = [("robust", RunSpec(plant="model8", controller=c, design=spec, settle=0.2), False)
+            for c in ("ff", "scheduled")]
     _warm({"robust": spec}, ("rigid",), None)
     serial = [_run_job(j) for j in jobs]
     with fork_pool(2) as pool:
         forked = list(pool.map(_run_job, jobs))
-    for (k1, r1, _, _), (k2, r2, _, _) in zip(serial, forked):
-        assert k1 == k2 and r1["stable"] == r2["stable"]
+    for (r1, _), (r2, _) in zip(serial, forked):
+        assert r1["controller"] == r2["controller"] and r1["stable"] == r2["stable"]
         for f in ("rms_tip_error_m", "max_tip_error_m", "peak_torque_Nm"):
             assert abs(r1[f] / r2[f] - 1) < 1e-9  # BLAS summation order may differ at 1e-14

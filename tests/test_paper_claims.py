@@ -182,7 +182,7 @@ def test_claims_on_this_projects_arm_match_the_readme():
 
 @pytest.mark.parametrize("change,needle", [({"kind": "study"}, "kind must be \"claims\""),
                                            ({"box": {"hub1_inertia": {"low": -1, "high": 1}}},
-                                            r"box.hub1_inertia.low must be a number in \[0, 10\]"),
+                                            r"box.hub1_inertia.low: -1 is outside the allowed range \[0, inf\) \(hub 1 inertia, kg m²\)"),
                                            ({"box": {"hub1_inertia": {"low": 0, "high": 1, "scale": "log"}}},
                                             "log scale needs low > 0"),
                                            ({"tolerances": {"gamma": 0.5}}, "tolerances.gamma must be")])

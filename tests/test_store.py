@@ -22,7 +22,7 @@ from cli_runner import flexarm
 from flexarm_mj.errors import StoreError
 from flexarm_mj.storage import ResultStore, atomic_write_text, read_owner, run_key
 from flexarm_mj.studies import StudySpec, sweep
-from flexarm_mj.studies.runner import expand_jobs, job_key
+from flexarm_mj.studies.runner import expand_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,10 +61,10 @@ def _wait_for_runs(db: Path, n: int, timeout: float = 120.0) -> int:
 # ------------------------------------------------------------------------- keys
 def test_run_key_is_a_content_hash():
     a = small()
-    ka = [job_key(j) for j in expand_jobs(a)]
+    ka = [r.key for r in expand_runs(a)]
     assert len(set(ka)) == len(ka) == 2
-    assert ka == [job_key(j) for j in expand_jobs(small())]  # same spec, same keys
-    kb = [job_key(j) for j in expand_jobs(small(grid=(0.1, 0.3)))]
+    assert ka == [r.key for r in expand_runs(small())]  # same spec, same keys
+    kb = [r.key for r in expand_runs(small(grid=(0.1, 0.3)))]
     assert ka[0] == kb[0] and ka[1] != kb[1]  # the shared point is the same run, the new one is not
     assert run_key({"a": 1.0, "b": [1, 2]}) == run_key({"b": [1, 2], "a": 1.0})
 
@@ -199,14 +199,15 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
 def test_a_second_writer_is_refused_before_its_spec_loads_or_a_cluster_starts(tmp_path, monkeypatch):
     """Found timing the test above: the second writer was refused only once it had expanded
     its jobs (2.6 s of numerical imports) and, with --workers 2, started a Dask cluster."""
+    from flexarm_mj import processes
     from flexarm_mj.storage.store import _acquire_lock
     from flexarm_mj.studies import runner
 
     sweep(small(), tmp_path, workers=1, progress=False, figures=False)
     fd = _acquire_lock(tmp_path)  # a live writer holds the folder (another open of the lock file)
     try:
-        monkeypatch.setattr(runner, "_client", lambda *a: pytest.fail("a cluster started"))
-        monkeypatch.setattr(runner, "expand_jobs", lambda *a: pytest.fail("the jobs were expanded"))
+        monkeypatch.setattr(processes, "dask_client", lambda *a: pytest.fail("a cluster started"))
+        monkeypatch.setattr(runner, "expand_runs", lambda *a: pytest.fail("the runs were expanded"))
         with pytest.raises(StoreError, match="is being written by flexarm pid"):
             sweep(small(), tmp_path, workers=2, progress=False, intent="resume")
         spec = tmp_path.parent / f"{tmp_path.name}.toml"
@@ -274,14 +275,14 @@ def test_a_cut_last_write_is_recovered_and_that_run_redone_once(tmp_path):
     torn transaction on recovery; resume redoes exactly that run."""
     spec = small(grid=(0.05, 0.1, 0.15))
     owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
-    jobs = expand_jobs(spec)
+    jobs = expand_runs(spec)
     live = tmp_path / "live"
     st = ResultStore(live, owner, "new")
     st.con.execute("PRAGMA wal_autocheckpoint=0")
-    from flexarm_mj.studies.runner import run_job
+    from flexarm_mj.studies.runner import run_study_run
 
     for j in jobs:
-        st.add(job_key(j), run_job(j), run_id=j.id)
+        st.add(j.key, run_study_run(j), run_id=j.id)
     crashed = tmp_path / "crashed"
     crashed.mkdir()
     for f in ("results.sqlite", "results.sqlite-wal"):
@@ -295,12 +296,12 @@ def test_a_cut_last_write_is_recovered_and_that_run_redone_once(tmp_path):
     redone = []
     import flexarm_mj.studies.runner as runner
 
-    real = runner.run_job
+    real = runner.run_study_run
     try:
-        runner.run_job = lambda j: redone.append(j.id) or real(j)
+        runner.run_study_run = lambda j: redone.append(j.id) or real(j)
         rows = sweep(spec, crashed, workers=1, progress=False, figures=False, intent="resume")
     finally:
-        runner.run_job = real
+        runner.run_study_run = real
     assert redone == [jobs[2].id] and len(rows) == 3
 
 
@@ -400,8 +401,9 @@ def test_simulate_json_carries_reason_and_design(tmp_path):
     ('seed = "12"', "seed must be an integer"),
     ('seed = -1', "seed must be an integer >= 0"),
     ('[design]\nweight = "bogus"', "design.weight must be one of"),
-    ('[design]\ngamma = -1', "design.gamma must be a number > 1"),
-    ('[design]\nfactor = 0.5', "design.factor (γ/γ_min) must be > 1"),
+    ('[design]\ngamma = -1', "design.gamma must be a finite number > 1"),
+    ('[design]\ngamma = inf', "design.gamma must be a finite number > 1"),
+    ('[design]\nfactor = 0.5', "design.factor (γ/γ_min) must be a finite number > 1"),
     ('samples = 1000000000\n[dimensions.payload_mass]\ndist = "uniform"\nlow = 0.0\nhigh = 1.0',
      "samples must be an integer in [0, 1000000]"),
 ])

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from flexarm_mj.registry import unregister
-from flexarm_mj.studies import StudySpec, expand_jobs, load_spec, sweep
-from flexarm_mj.studies.runner import perturbed_params
+from flexarm_mj.studies import StudySpec, expand_runs, load_spec, sweep
 
 #: The user's setting, read as the module is collected (before any cluster of this process).
 USER_MALLOC_TRIM = os.environ.get("MALLOC_TRIM_THRESHOLD_")
@@ -22,14 +21,14 @@ SMALL = {"name": "small", "plants": ["model8"], "controllers": ["ff", "naive"],
 def test_shipped_specs_load():
     for name in ("higher_modes", "higher_modes_paper", "payload_stiffness", "motion"):
         spec = load_spec(f"scripts/studies/{name}.toml")
-        assert expand_jobs(spec)
+        assert expand_runs(spec)
 
 
 @pytest.mark.parametrize("change,needle", [
     ({"dimensions": {"payload": {"grid": [1.0]}}}, "dimensions.payload: unknown parameter"),
     ({"dimensions": {"payload_mass": {"dist": "uniform", "low": 0.5, "high": 0.1}}, "samples": 3},
      "negative range"),
-    ({"dimensions": {"damping_ratio": {"grid": [-0.1]}}}, r"outside the allowed range \[0.0, 0.5\]"),
+    ({"dimensions": {"damping_ratio": {"grid": [-0.1]}}}, r"outside the allowed range \[0, 1\) \(damping ratio"),
     ({"plants": ["robot"]}, "plants: unknown plant"),
     ({"colour": "red"}, "unknown field"),
     ({"dimensions": {"control_rate_hz": {"grid": [300.0]}}}, "not an integer divisor"),
@@ -44,13 +43,22 @@ def test_missing_name_rejected():
         StudySpec.from_dict({k: v for k, v in SMALL.items() if k != "name"})
 
 
-def test_perturbations_apply_once_to_nominal():
+def test_perturbations_apply_once_to_the_nominal_plant_never_the_design():
     from flexarm_mj.model.params import seed_params
+    from flexarm_mj.simulation.runs import RunSpec
+    from flexarm_mj.studies.parameters import apply_all
 
-    p = perturbed_params({"EI1_pct": 20.0, "payload_mass": 0.5})
-    assert p.link1.EI == pytest.approx(1.4 * 1.2) and p.payload_mass == 0.5
-    assert perturbed_params({"EI1_pct": 20.0}).link1.EI == pytest.approx(1.68)  # not compounding
-    assert perturbed_params({}) == seed_params()
+    base = RunSpec(controller="ff", plant_params=seed_params())
+    run = apply_all(base, {"EI1_pct": 20.0, "payload_mass": 0.5})
+    p = run.plant_params
+    assert p.link1.EI == pytest.approx(1.4 * 1.2) and p.payload_mass == 0.5 and run.design == base.design
+    assert apply_all(base, {"EI1_pct": 20.0}).plant_params.link1.EI == pytest.approx(1.68)  # not compounding
+    assert apply_all(base, {"link1.EI": 2.0}).plant_params.link1.EI == 2.0  # a field by its own name
+    assert apply_all(base, {}) == base
+    spec = StudySpec.from_dict({**SMALL, "dimensions": {"payload_mass": {"grid": [0.1, 0.2]}}})
+    assert [r.run.plant_params.payload_mass for r in expand_runs(spec)] == [0.1, 0.1, 0.2, 0.2]  # ff, naive
+    with pytest.raises(ValueError, match="more than one dimension changes link1.EI"):
+        StudySpec.from_dict({**SMALL, "dimensions": {"EI1_pct": {"grid": [10.0]}, "link1.EI": {"grid": [2.0]}}})
 
 
 def _stable_part(rows):
@@ -106,7 +114,7 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
     variable set since, and the BLAS threads asked for now, must still reach it."""
     from dask.distributed import Client
 
-    from flexarm_mj.studies.runner import _local_cluster
+    from flexarm_mj.processes import local_cluster
 
     def facts():
         import os
@@ -117,10 +125,10 @@ def test_a_later_local_cluster_is_forked_from_the_started_server_with_this_proce
         return os.getppid(), os.environ.get("FLEXARM_PROBE"), blas, os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
     monkeypatch.setenv("FLEXARM_BLAS_THREADS", "2")
-    _local_cluster(1).close()  # the server starts here (or started with an earlier cluster)
+    local_cluster(1).close()  # the server starts here (or started with an earlier cluster)
     monkeypatch.delenv("FLEXARM_BLAS_THREADS")
     monkeypatch.setenv("FLEXARM_PROBE", "set after the server started")
-    cluster = _local_cluster(1)
+    cluster = local_cluster(1)
     try:
         with Client(cluster) as client:
             ((parent, probe, blas, trim),) = client.run(facts).values()
@@ -140,12 +148,12 @@ def test_a_local_cluster_leaves_this_process_environment_as_it_was(monkeypatch):
     __DASK_PARENT_PID) in the environment of the process that starts the cluster and leaves
     them there, so every process started from it later inherited them: found by the limits
     benchmark, whose test-suite run after its sweeps took 55 s instead of 51 s."""
-    from flexarm_mj.studies.runner import _local_cluster
+    from flexarm_mj.processes import local_cluster
 
     for name in ("MALLOC_TRIM_THRESHOLD_", "PYTHONHASHSEED", "__DASK_PARENT_PID"):
         monkeypatch.delenv(name, raising=False)  # left by an earlier cluster of this process, if any
     before = dict(os.environ)
-    _local_cluster(1).close()
+    local_cluster(1).close()
     assert dict(os.environ) == before
 
 

@@ -308,7 +308,7 @@ def test_params_file(tmp_path):
 
 
 @pytest.mark.parametrize("arg,needle", [("nonsense=1", "unknown arm parameter 'nonsense'"),
-                                        ("payload_mass=-1", "ArmParams.payload_mass must be >= 0"),
+                                        ("payload_mass=-1", "ArmParams.payload_mass must be a finite number in [0, inf) (kg)"),
                                         ("payload_mass", "expected NAME=VALUE")])
 @pytest.mark.parametrize("cmd", ["simulate", "modes", "plant", "design", "certify", "render", "reproduce"])
 def test_bad_param_exits_2_with_one_line(cmd, arg, needle, tmp_path, capsys):

@@ -210,14 +210,12 @@ def _params(args, *, n_modes: int | None = None):
 def _design_spec(args, params=None):
     from flexarm_mj.design import DesignSpec
 
-    weight = getattr(args, "weight", "robust") or "robust"
-    gamma = getattr(args, "gamma", None)
-    if gamma is None and weight == "seed":
-        gamma = constants.PAPER_GAMMA
     kw = {} if params is None else {"params": params}
-    return DesignSpec(outputs=getattr(args, "outputs", "both") or "both", weight=weight, gamma=gamma,
-                      linearization=getattr(args, "linearization", "rest") or "rest",
-                      tip_scale=getattr(args, "tip_scale", 1.0), joint_scale=getattr(args, "joint_scale", 1.0), **kw)
+    return DesignSpec.for_weight(getattr(args, "weight", "robust") or "robust", getattr(args, "gamma", None),
+                                 outputs=getattr(args, "outputs", "both") or "both",
+                                 linearization=getattr(args, "linearization", "rest") or "rest",
+                                 tip_scale=getattr(args, "tip_scale", 1.0), joint_scale=getattr(args, "joint_scale", 1.0),
+                                 **kw)
 
 
 def _run_spec(args, controller, params, plant_params):
@@ -427,10 +425,8 @@ def cmd_sweep(args):
     summ = summarize(rows)
     if args.json:
         from flexarm_mj.simulation.runs import design_dict
-        from flexarm_mj.studies.runner import design_spec
 
-        data = {"study": spec.name, "out": str(out), "version": __version__,
-                "design": design_dict(design_spec(spec.design, constants.DEFAULT_DURATION_S)),
+        data = {"study": spec.name, "out": str(out), "version": __version__, "design": design_dict(spec.design_spec()),
                 "summary": summ, "reasons": sorted({r["reason"] for r in rows if r.get("reason")}),
                 "errors": sorted({r["exception"] for r in rows if r.get("exception")})}
         print(json.dumps(_clean(data), indent=1, allow_nan=False))

@@ -28,14 +28,14 @@ from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams, check_feedforward_basis
 from flexarm_mj.output import plots
-from flexarm_mj.processes import default_workers, fork_pool
-from flexarm_mj.progress import counter
+from flexarm_mj.processes import backend, default_workers
 from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
 from flexarm_mj.scheduling import frozen_stability_report
 from flexarm_mj.simulation.loop import LoopResult
 from flexarm_mj.simulation.runs import RunSpec, run_label, simulate
 from flexarm_mj.storage import ResultStore, atomic_write_text, load, run_key
+from flexarm_mj.storage.executor import Task, execute
 from flexarm_mj.storage.provenance import provenance
 
 __all__ = ["reproduce", "regenerate", "figure_schemes", "SUMMARY_FIELDS"]
@@ -118,17 +118,6 @@ def _frozen_section(bank: ControllerBank, reports: dict, log, tag: str) -> tuple
     return table, curves
 
 
-def _submit(pool, fn, *args):
-    """fn(*args) in the pool (a future), or here (a finished stand-in with .result())."""
-    if pool is not None:
-        return pool.submit(fn, *args)
-    from concurrent.futures import Future
-
-    f = Future()
-    f.set_result(fn(*args))
-    return f
-
-
 def _history(res: LoopResult) -> bytes:
     buf = io.BytesIO()
     arrays = {k: getattr(res, k) for k in ("t", "sensors", "torque", "tip_ref", "theta_ref")}
@@ -148,14 +137,14 @@ def _from_history(blob: bytes) -> LoopResult:
 
 
 def _run_job(job) -> tuple:
-    """One closed-loop run of reproduce (in a worker process or here): (key, row, history
-    or None, run id)."""
-    key, tag, spec, keep_history, run_id = job
+    """One closed-loop run of reproduce (in a worker process or here): (row, history or
+    None) for ``job`` = (design tag, RunSpec, whether its history is kept)."""
+    tag, spec, keep_history = job
     t0 = time.perf_counter()
     res = simulate(spec)
     row = {"design": tag, "plant": str(spec.plant), "controller": str(spec.controller), "feedforward": spec.feedforward,
            **res.metrics(), "wall_s": time.perf_counter() - t0, "reason": res.reason or None}
-    return key, row, (_history(res) if keep_history else None), run_id
+    return row, (_history(res) if keep_history else None)
 
 
 def _nominal(sp: DesignSpec, ff: str, inverse: dict | None):
@@ -180,50 +169,40 @@ def _warm(specs: dict, feedforwards, inverse: dict | None = None) -> None:
 
 
 def _runs_section(specs: dict, store: ResultStore, plants, log, quick: bool, plant_params, feedforwards,
-                  inverse: dict, pool=None) -> list[dict]:
+                  inverse: dict, where) -> list[dict]:
     """Every (design, plant, controller, feed-forward) run, committed to the store as it
-    finishes; a run the store already holds is read, not redone. With a ``pool``
-    (:func:`~flexarm_mj.processes.fork_pool`) the runs go to its worker processes; the store is written by this
-    process alone."""
-    shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
-    # --quick runs the paper's design with the schemes its figures show only, and the
-    # flexible feed-forward with those schemes only.
-    combos = [(d, p, c, f) for f in feedforwards for d, sp in specs.items() for p in plants
-              for c in controller_names(sp.points_deg)
-              if not (quick and (d == "paper" or f != "rigid") and c not in shown[d])]
-    done = store.keys()
-    keys, todo = [], []
-    for tag, plant, ctrl, ff in combos:
-        spec = RunSpec(plant=plant, controller=ctrl, design=specs[tag], plant_params=plant_params, feedforward=ff,
-                       **(inverse if ff == "flexible" else {}))
-        key = run_key({"design_tag": tag, "run": spec.to_dict()})
-        keys.append(key)
-        if key not in done:
-            todo.append((key, tag, spec, ctrl in shown[tag], f"{tag}/{plant}/{run_label(ctrl, ff)}"))
-    bar = counter("closed-loop runs", unit="run", total=len(combos), initial=len(combos) - len(todo))
-
-    def record(result):
-        key, row, history, run_id = result
-        store.add(key, row, history=history, run_id=run_id)
-        bar.update()
-
-    if pool is not None:
-        from concurrent.futures import as_completed
-
-        for fut in as_completed([pool.submit(_run_job, j) for j in todo]):
-            record(fut.result())
-    else:
-        for j in todo:
-            record(_run_job(j))
-    bar.close()
-    out = {r["key"]: r for r in store.rows(set(keys))}
-    result = [out[k] for k in keys]
+    finishes (:func:`~flexarm_mj.storage.executor.execute` on the backend ``where``: this
+    process, or forked workers that inherit the designs); a run the store already holds is
+    read, not redone."""
+    tasks = _run_tasks(specs, plants, quick, plant_params, feedforwards, inverse)
+    execute(store, tasks, _run_job, where, desc="closed-loop runs")
+    out = {r["key"]: r for r in store.rows({t.key for t in tasks})}
+    result = [out[t.key] for t in tasks]
     for r in result:
         status = "stable" if r["stable"] else f"diverged at {r['diverged_at_s']:.3f} s"
         log(f"  {r['design']:6s} {r['plant']:8s} {run_label(r['controller'], r.get('feedforward')):19s} "
             f"rms {_mm(r['rms_tip_error_m'])} mm, max {_mm(r['max_tip_error_m'])} mm, "
             f"peak {r['peak_torque_Nm']:.2f} N m, {status}")
     return result
+
+
+def _run_tasks(specs: dict, plants, quick: bool, plant_params, feedforwards, inverse: dict) -> list[Task]:
+    """reproduce's runs as executor tasks. --quick runs the paper's design with the schemes
+    its figures show only, and the flexible feed-forward with those schemes only; the
+    shown runs keep their time histories."""
+    shown = {tag: figure_schemes(sp.points_deg) for tag, sp in specs.items()}
+    tasks = []
+    for ff in feedforwards:
+        for tag, sp in specs.items():
+            for plant in plants:
+                for ctrl in controller_names(sp.points_deg):
+                    if quick and (tag == "paper" or ff != "rigid") and ctrl not in shown[tag]:
+                        continue
+                    spec = RunSpec(plant=plant, controller=ctrl, design=sp, plant_params=plant_params, feedforward=ff,
+                                   **(inverse if ff == "flexible" else {}))
+                    tasks.append(Task(run_key({"design_tag": tag, "run": spec.to_dict()}),
+                                      f"{tag}/{plant}/{run_label(ctrl, ff)}", (tag, spec, ctrl in shown[tag])))
+    return tasks
 
 
 def _mm(x) -> str:
@@ -328,12 +307,12 @@ def _draw(jobs) -> list:
     """Run the figure (and video) jobs (fn, args, kwargs) on every core: matplotlib spends
     about a second on each figure's layout and text, the video tens of seconds in the
     renderer. Returns the jobs' results, in order."""
-    pool = fork_pool(min(len(jobs), default_workers()))
-    if pool is None:
-        return [fn(*args, **kw) for fn, args, kw in jobs]
-    with pool:
+    where = backend(min(len(jobs), default_workers()), fork=True)
+    try:
         # a failed figure raises here, with its own error
-        return [f.result(timeout=600) for f in [pool.submit(fn, *args, **kw) for fn, args, kw in jobs]]
+        return [f.result(timeout=600) for f in [where.submit(fn, *args, **kw) for fn, args, kw in jobs]]
+    finally:
+        where.close()
 
 
 def _histories(rows, get_blob, specs: dict) -> dict:
@@ -506,21 +485,20 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
         design_info = _design_section(designs["paper"], designs["robust"], 60 if quick else 200, log)
         if workers > 1:
             _warm(specs, feedforwards, inverse)  # before the fork: the workers inherit it
-        pool = fork_pool(workers)
+        where = backend(workers, fork=True)
         try:
-            return _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params,
+            return _after_design(out, specs, plain, store, design_info, where, log, quick, plant_params,
                                  feedforwards, inverse, video, t0)
         finally:
-            if pool is not None:
-                pool.shutdown(cancel_futures=True)
+            where.close()
 
 
-def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant_params, feedforwards,
+def _after_design(out, specs, plain, store, design_info, where, log, quick, plant_params, feedforwards,
                   inverse, video, t0) -> dict:
     """reproduce's stages after the design: frozen certificates and closed-loop runs (in the
     pool when there is one), then the derived files."""
     n_frozen = 60 if quick else 500
-    jobs = {(k, n): _submit(pool, _frozen_report, sp, n, n_frozen)
+    jobs = {(k, n): where.submit(_frozen_report, sp, n, n_frozen)
             for k, sp in specs.items() for n in feedback_names(sp.points_deg)}
     frozen, curves = {}, {}
     for k, sp in specs.items():
@@ -535,9 +513,8 @@ def _after_design(out, specs, plain, store, design_info, pool, log, quick, plant
     store.put_meta("provenance", provenance())
     if "flexible" in feedforwards:
         store.put_meta("inverse", _inverse_section(specs, inverse, log))
-    rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, inverse, pool)
-    if pool is not None:
-        pool.shutdown()  # the figures and the video get a pool of their own (_draw)
+    rows = _runs_section(specs, store, plant_names(), log, quick, plant_params, feedforwards, inverse, where)
+    where.close()  # the figures and the video get workers of their own (_draw), forked after the runs
     store.put_meta("run_keys", [r["key"] for r in rows])
     store.put_meta("wall_s", time.perf_counter() - t0)
     meta = {k: store.meta(k) for k in ("design", "frozen", "frozen_curves", "specs", "plant_params", "wall_s",

@@ -3,6 +3,7 @@ or a command line describes its design without loading the control stack."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -74,17 +75,30 @@ class DesignSpec:
                                  f"got {self.points_deg!r}") from None
         if not isinstance(self.params, ArmParams):
             raise ParameterError(f"DesignSpec.params must be an ArmParams, got {type(self.params).__name__}")
-        if self.gamma is not None and not (isinstance(self.gamma, (int, float)) and self.gamma > 1):
-            raise ParameterError(f"DesignSpec.gamma must be a number > 1 (it bounds γ_min >= 1) or None, "
+        if self.gamma is not None and not _finite_above_one(self.gamma):
+            raise ParameterError(f"DesignSpec.gamma must be a finite number > 1 (it bounds γ_min >= 1) or None, "
                                  f"got {self.gamma!r}")
-        if not (isinstance(self.factor, (int, float)) and self.factor > 1):
-            raise ParameterError(f"DesignSpec.factor (γ/γ_min) must be > 1, got {self.factor!r}")
+        if not _finite_above_one(self.factor):
+            raise ParameterError(f"DesignSpec.factor (γ/γ_min) must be a finite number > 1, got {self.factor!r}")
         if self.outputs not in OUTPUTS:
             raise ParameterError(f"DesignSpec.outputs must be one of {OUTPUTS}, got {self.outputs!r}")
         if self.weight not in WEIGHT_NAMES:
             raise ParameterError(f"DesignSpec.weight must be one of {WEIGHT_NAMES}, got {self.weight!r}")
         if len(self.points_deg) < 1 or any(np.diff(self.points_deg) <= 0):
             raise ParameterError(f"DesignSpec.points_deg must be increasing, got {self.points_deg!r}")
+
+
+    @classmethod
+    def for_weight(cls, weight: str = "robust", gamma: float | None = None, **fields) -> "DesignSpec":
+        """A design with this loop shape: the paper's γ = 4.6 with the paper's weight
+        ("seed") unless ``gamma`` is given, else ``gamma`` (None: factor·γ_min)."""
+        if gamma is None and weight == "seed":
+            gamma = PAPER_GAMMA
+        return cls(weight=weight, gamma=gamma, **fields)
+
+
+def _finite_above_one(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 1
 
 
 def paper_spec(**changes) -> DesignSpec:

@@ -14,29 +14,43 @@ from flexarm_mj.constants import DAMPING_MODELS, MODE_BASES, MODE_BASIS_MIN_MODE
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
-           "load_params_file", "check_feedforward_basis"]
+           "field_info", "in_range", "range_text", "load_params_file", "check_feedforward_basis"]
 
 #: Largest number of assumed modes per link the model supports.
 MAX_MODES = 4
 
 
-def _check_finite(obj, name: str, value: float) -> None:
+def _field(default, unit: str, meaning: str, low: float = 0.0, high: float = math.inf, *, low_open: bool = False,
+           high_open: bool = False):
+    """A numeric parameter field: its default, unit, meaning and allowed range, in one place
+    (the validation and the studies' dimensions both read them: :func:`field_info`)."""
+    return field(default=default, metadata={"unit": unit, "meaning": meaning, "low": low, "high": high,
+                                            "low_open": low_open, "high_open": high_open})
+
+
+def range_text(m: dict) -> str:
+    """The range of field metadata ``m`` as an interval: ``[0, inf)``, ``(0, 1)``."""
+    high_open = m["high_open"] or m["high"] == math.inf
+    return f"{'(' if m['low_open'] else '['}{m['low']:g}, {m['high']:g}{')' if high_open else ']'}"
+
+
+def in_range(m: dict, value) -> bool:
+    """Whether ``value`` is a finite number inside the range of field metadata ``m``."""
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        raise ParameterError(f"{type(obj).__name__}.{name} must be a finite number, got {value!r}")
+        return False
+    above = value > m["low"] if m["low_open"] else value >= m["low"]
+    below = value < m["high"] if m["high_open"] else value <= m["high"]
+    return above and below
 
 
-def _check_positive(obj, name: str) -> None:
-    value = getattr(obj, name)
-    _check_finite(obj, name, value)
-    if value <= 0:
-        raise ParameterError(f"{type(obj).__name__}.{name} must be > 0 (allowed range (0, inf)), got {value!r}")
-
-
-def _check_nonnegative(obj, name: str) -> None:
-    value = getattr(obj, name)
-    _check_finite(obj, name, value)
-    if value < 0:
-        raise ParameterError(f"{type(obj).__name__}.{name} must be >= 0 (allowed range [0, inf)), got {value!r}")
+def _check_numbers(obj) -> None:
+    """Refuse any numeric field of ``obj`` outside its declared range (ParameterError naming it)."""
+    for f in fields(obj):
+        if "low" in f.metadata:
+            value = getattr(obj, f.name)
+            if not in_range(f.metadata, value):
+                raise ParameterError(f"{type(obj).__name__}.{f.name} must be a finite number in "
+                                     f"{range_text(f.metadata)} ({f.metadata['unit']}), got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -50,14 +64,13 @@ class LinkParams:
         area: cross-section area, m² (informational; ρ already carries the mass).
     """
 
-    length: float = 1.0
-    EI: float = 1.4
-    rho: float = 0.15
-    area: float = 6e-5
+    length: float = _field(1.0, "m", "length", low_open=True)
+    EI: float = _field(1.4, "N m²", "bending stiffness", low_open=True)
+    rho: float = _field(0.15, "kg/m", "mass per length", low_open=True)
+    area: float = _field(6e-5, "m²", "cross-section area", low_open=True)
 
     def __post_init__(self) -> None:
-        for name in ("length", "EI", "rho", "area"):
-            _check_positive(self, name)
+        _check_numbers(self)
 
     @property
     def mass(self) -> float:
@@ -100,13 +113,13 @@ class ArmParams:
 
     link1: LinkParams = field(default_factory=LinkParams)
     link2: LinkParams = field(default_factory=LinkParams)
-    hub1_inertia: float = 0.3
-    elbow_mass: float = 0.3
-    elbow_inertia: float = 0.0
-    hub2_inertia: float = 0.05
-    payload_mass: float = 0.1
-    payload_inertia: float = 0.0
-    damping_ratio: float = 0.02
+    hub1_inertia: float = _field(0.3, "kg m²", "hub 1 inertia")
+    elbow_mass: float = _field(0.3, "kg", "elbow motor mass")
+    elbow_inertia: float = _field(0.0, "kg m²", "elbow stator inertia")
+    hub2_inertia: float = _field(0.05, "kg m²", "elbow rotor and hub inertia")
+    payload_mass: float = _field(0.1, "kg", "payload mass at link 2's tip")
+    payload_inertia: float = _field(0.0, "kg m²", "payload inertia")
+    damping_ratio: float = _field(0.02, "", "damping ratio of each link's first mode", high=1.0, high_open=True)
     n_modes: int = 1
     damping_model: str = "modal"
     mode_basis: str = "clamped-free"
@@ -115,11 +128,7 @@ class ArmParams:
         for name in ("link1", "link2"):
             if not isinstance(getattr(self, name), LinkParams):
                 raise ParameterError(f"ArmParams.{name} must be a LinkParams, got {getattr(self, name)!r}")
-        for name in ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia",
-                     "payload_mass", "payload_inertia", "damping_ratio"):
-            _check_nonnegative(self, name)
-        if self.damping_ratio >= 1.0:
-            raise ParameterError(f"ArmParams.damping_ratio must be in [0, 1), got {self.damping_ratio!r}")
+        _check_numbers(self)
         if self.damping_model not in DAMPING_MODELS:
             raise ParameterError(f"ArmParams.damping_model must be one of {DAMPING_MODELS}, got {self.damping_model!r}")
         n = self.n_modes
@@ -207,6 +216,19 @@ LINK_FIELDS = ("length", "EI", "rho", "area")
 def param_names() -> tuple[str, ...]:
     """Every name :meth:`ArmParams.with_overrides` accepts."""
     return ARM_FIELDS + tuple(f"link{i}.{f}" for i in (1, 2) for f in LINK_FIELDS)
+
+
+def field_info(name: str) -> dict | None:
+    """Unit, meaning and allowed range ({"unit", "meaning", "low", "high", "low_open",
+    "high_open"}) of a numeric arm parameter by its :func:`param_names` name
+    (``"payload_mass"``, ``"link1.EI"``); None for a name that is not numeric."""
+    head, _, sub = name.partition(".")
+    cls, key = (LinkParams, sub) if head in ("link1", "link2") and sub else (ArmParams, name)
+    f = next((f for f in fields(cls) if f.name == key), None)
+    if f is None or "low" not in f.metadata:
+        return None
+    meaning = f.metadata["meaning"] if cls is ArmParams else f"link {head[-1]} {f.metadata['meaning']}"
+    return {**f.metadata, "meaning": meaning}
 
 
 def check_feedforward_basis(prefix: str, basis, modes: int | None, design: ArmParams | None = None) -> None:

@@ -45,21 +45,24 @@ import numpy as np
 
 from flexarm_mj.errors import ParameterError
 
-__all__ = ["BOX_PARAMETERS", "STATEMENTS", "CLAIM_TOLERANCES", "BoxDimension", "ClaimsSpec", "load_claims_spec",
+__all__ = ["BOX_EXTRAS", "box_parameter", "STATEMENTS", "CLAIM_TOLERANCES", "BoxDimension", "ClaimsSpec", "load_claims_spec",
            "candidates", "evaluate_candidate", "claims_sweep", "claims_report", "regenerate"]
 
-#: Unknowns a claims box may span: name -> (lo, hi, meaning). ArmParams fields, plus the
-#: tip unit scale of W2 and the move duration.
-BOX_PARAMETERS = {
-    "hub1_inertia": (0.0, 10.0, "J_h1, hub 1 inertia, kg m²"),
-    "elbow_mass": (0.0, 5.0, "m_e, elbow motor mass, kg"),
-    "hub2_inertia": (0.0, 5.0, "J_h2, elbow rotor + hub inertia, kg m²"),
-    "payload_mass": (0.0, 5.0, "m_p, payload mass, kg"),
-    "payload_inertia": (0.0, 1.0, "J_p, payload inertia, kg m²"),
-    "damping_ratio": (0.0, 0.5, "ζ, damping ratio"),
-    "tip_scale": (1e-6, 1e6, "W2 per metre of tip (1: m, 1000: mm)"),
-    "duration": (0.5, 60.0, "move duration, s"),
-}
+#: Unknowns a claims box may span besides the arm's own parameters (every study parameter
+#: that changes the arm: :data:`~flexarm_mj.studies.parameters.PARAMETERS`): W2's tip scale and
+#: the move's duration.
+BOX_EXTRAS = ("tip_scale", "duration")
+
+
+def box_parameter(name: str):
+    """The study parameter a box dimension spans; ParameterError naming the allowed ones."""
+    from flexarm_mj.studies.parameters import PARAMETERS
+
+    allowed = sorted(n for n, p in PARAMETERS.items() if p.arm is not None or n in BOX_EXTRAS)
+    if name not in allowed:
+        raise ParameterError(f"box.{name}: unknown parameter {name!r}; allowed: {allowed}")
+    return PARAMETERS[name]
+
 
 #: The statements, in the order reports list them, with what each checks.
 STATEMENTS = {
@@ -85,13 +88,11 @@ class BoxDimension:
 
     def __post_init__(self):
         where = f"box.{self.name}"
-        if self.name not in BOX_PARAMETERS:
-            raise ParameterError(f"{where}: unknown parameter {self.name!r}; allowed: {sorted(BOX_PARAMETERS)}")
-        lo, hi, what = BOX_PARAMETERS[self.name]
+        par = box_parameter(self.name)
+        if par.choices is not None or par.integer:
+            raise ParameterError(f"{where}: {self.name} is not a continuous parameter; a box spans continuous ones")
         for k in ("low", "high"):
-            v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-                raise ParameterError(f"{where}.{k} must be a number in [{lo:g}, {hi:g}] ({what}), got {v!r}")
+            par.check(getattr(self, k), f"{where}.{k}")
         if not self.low <= self.high:
             raise ParameterError(f"{where}: low = {self.low} > high = {self.high}")
         if self.scale not in ("linear", "log"):
@@ -200,10 +201,14 @@ def candidates(spec: ClaimsSpec) -> list[dict]:
 
 
 def _params_and_options(inputs: dict):
+    """(the candidate's arm, W2's tip scale, the move's duration in s) of a candidate."""
     from flexarm_mj.model.params import seed_params
 
-    arm = {k: v for k, v in inputs.items() if k not in ("tip_scale", "duration")}
-    return seed_params().with_(**arm), float(inputs.get("tip_scale", 1.0)), float(inputs.get("duration", 4.0))
+    params = seed_params()
+    for name, value in inputs.items():
+        if name not in BOX_EXTRAS:
+            params = box_parameter(name).arm(params, value)
+    return params, float(inputs.get("tip_scale", 1.0)), float(inputs.get("duration", 4.0))
 
 
 def evaluate_candidate(inputs: dict, tolerances: dict | None = None, theta2_points: int = 25,
@@ -277,55 +282,48 @@ def _run_candidate(job: tuple) -> dict:
     return row
 
 
+def claims_tasks(spec: ClaimsSpec) -> list:
+    """The study's candidates as executor tasks (:class:`~flexarm_mj.storage.executor.Task`),
+    each keyed by its inputs, tolerances, grids, whether it simulates, and the version."""
+    from flexarm_mj import __version__
+    from flexarm_mj.storage import run_key
+    from flexarm_mj.storage.executor import Task
+
+    tol = dict(spec.tolerances)
+    return [Task(run_key({"candidate": c, "tolerances": tol, "grids": [spec.theta2_points, spec.selection_points],
+                          "simulate": spec.simulate, "version": __version__}), f"candidate/{i:05d}",
+                 (i, c, tol, spec.theta2_points, spec.selection_points, spec.simulate))
+            for i, c in enumerate(candidates(spec))]
+
+
 def claims_sweep(spec: ClaimsSpec, out, quick: bool = False, workers: int = 1, intent: str = "new",
                  progress: bool = True, log=None) -> list[dict]:
     """Evaluate every candidate of the study into ``out`` (each committed as it finishes;
     intent as in :func:`flexarm_mj.studies.runner.sweep`); returns the rows, in candidate
     order, and writes claims.csv and report.md."""
-    from tqdm import tqdm
-
-    from flexarm_mj import __version__
-    from flexarm_mj.progress import quiet
-    from flexarm_mj.storage import ResultStore, atomic_write_text, canonical_json, run_key
+    from flexarm_mj.processes import backend
+    from flexarm_mj.storage import ResultStore, atomic_write_text, canonical_json
+    from flexarm_mj.storage.executor import execute
     from flexarm_mj.storage.store import check_owner
-    from flexarm_mj.studies.runner import _client, execute
 
     spec = spec.quick() if quick else spec
     out = Path(out)
     owner = {"kind": "claims", "name": spec.name, "spec": spec.to_dict()}
     check_owner(out, owner, intent)  # read-only, before any work
-    cands = candidates(spec)
-    tol = dict(spec.tolerances)
-    jobs = [(i, c, tol, spec.theta2_points, spec.selection_points, spec.simulate) for i, c in enumerate(cands)]
-    keys = [run_key({"candidate": c, "tolerances": tol, "grids": [spec.theta2_points, spec.selection_points],
-                     "simulate": spec.simulate, "version": __version__}) for c in cands]
-    client = cluster = None
+    tasks = claims_tasks(spec)
     with ResultStore(out, owner, intent) as store:
-        done = store.keys()
-        todo = [(k, j) for k, j in zip(keys, jobs) if k not in done]
+        left = len({t.key for t in tasks} - store.keys())
         if log:
-            log(f"claims study {spec.name!r}: {len(jobs)} candidates, {len(jobs) - len(todo)} already finished, "
-                f"{len(todo)} to evaluate")
+            log(f"claims study {spec.name!r}: {len(tasks)} candidates, {len(tasks) - left} already finished, "
+                f"{left} to evaluate")
         atomic_write_text(out / "spec.json", canonical_json(spec.to_dict()))
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"claims {spec.name}", unit="arm",
-                   disable=not progress or quiet())
-        def record(key, job, row):
-            store.add(key, row, run_id=f"candidate/{row['candidate']:05d}")
-            bar.update()
-
+        where = backend(workers if left > 1 else 1)
         try:
-            if workers > 1 and len(todo) > 1:
-                client, cluster = _client(None, workers)
-            lost = execute(todo, _run_candidate, client, record)
-            if lost and log:
-                log(f"{lost} candidates were lost with failed workers and not recorded; --resume redoes them")
+            execute(store, tasks, _run_candidate, where, desc=f"claims {spec.name}", unit="arm", progress=progress,
+                    log=log)
         finally:
-            bar.close()
-            if client is not None:
-                client.close()
-            if cluster is not None:
-                cluster.close()
-        rows = store.rows(set(keys))
+            where.close()
+        rows = store.rows({t.key for t in tasks})
     rows.sort(key=lambda r: r.get("candidate", 0))
     claims_report(rows, spec, out)
     return rows
@@ -363,7 +361,7 @@ def claims_report(rows: list[dict], spec: ClaimsSpec, out) -> str:
     lines = [f"# Claims study {spec.name!r}: {len(rows)} candidate arms ({len(rows) - len(ok)} errors)", "",
              "The box (a Latin hypercube in it; every other parameter is seed_params()'s):", "",
              "| unknown | low | high | scale |", "|---|---|---|---|"]
-    lines += [f"| {BOX_PARAMETERS[d.name][2]} (`{d.name}`) | {d.low:g} | {d.high:g} | {d.scale} |" for d in spec.box]
+    lines += [f"| {box_parameter(d.name).label} | {d.low:g} | {d.high:g} | {d.scale} |" for d in spec.box]
     tol = spec.tolerances
     lines += ["", f"Tolerances: crossover u1 → tip in {list(tol['crossover_u1'])} rad/s, shaped in "
                   f"{list(tol['crossover_shaped'])} rad/s, γ_min < {tol['gamma']}, {tol['points']} points.", "",

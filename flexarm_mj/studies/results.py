@@ -103,25 +103,28 @@ def _csv(rows: list[dict]) -> str:
 
 
 def _label(name: str) -> str:
-    from .spec import DIMENSIONS
+    from .parameters import PARAMETERS
 
-    return f"{DIMENSIONS[name][2]} ({name})" if name in DIMENSIONS else name
+    return PARAMETERS[name].label if name in PARAMETERS else name
+
+
+def _choices(dim: str) -> tuple | None:
+    from .parameters import PARAMETERS
+
+    return PARAMETERS[dim].choices if dim in PARAMETERS else None
 
 
 def _axis(dim: str, values) -> np.ndarray:
     """Plot coordinates of a dimension's values: the values, or a named value's index."""
-    from .spec import _CATEGORICAL
-
-    if dim in _CATEGORICAL:
-        return np.array([_CATEGORICAL[dim].index(v) for v in values], dtype=float)
+    names = _choices(dim)
+    if names is not None:
+        return np.array([names.index(v) if v in names else np.nan for v in values], dtype=float)
     return np.array(values, dtype=float)
 
 
 def _ticks(ax, dim: str, which: str = "x") -> None:
-    from .spec import _CATEGORICAL
-
-    if dim in _CATEGORICAL:
-        names = _CATEGORICAL[dim]
+    names = _choices(dim)
+    if names is not None:
         (ax.set_xticks if which == "x" else ax.set_yticks)(range(len(names)), names)
 
 

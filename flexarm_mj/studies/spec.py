@@ -25,46 +25,24 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     grid = [0.0, 0.1, 0.3]              #   a grid of values, or
     # dist = "uniform", low = .., high = ..   or   dist = "normal", mean = .., std = ..
 
-Dimensions (DIMENSIONS) and their allowed ranges are checked before any run starts.
-Perturbations apply once to the nominal parameters (seed_params()), never compounding.
+A dimension varies one study parameter (:data:`~flexarm_mj.studies.parameters.PARAMETERS`:
+every numeric arm field by its own name, ``link1.EI`` say, relative link changes such as
+``EI1_pct``, and the run's options); its values are checked against the parameter's range
+before any run starts. Perturbations apply once to the nominal parameters (seed_params()),
+never compounding.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
-from flexarm_mj.constants import DAMPING_MODELS
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.registry import load_plugins, parse_controller, parse_plant
+from flexarm_mj.studies.parameters import PARAMETERS, study_parameter
 
-__all__ = ["DIMENSIONS", "Dimension", "StudySpec", "load_spec"]
-
-#: name -> (lo, hi, meaning). Percentages are relative changes of the nominal value.
-DIMENSIONS = {
-    "EI1_pct": (-90.0, 500.0, "link 1 bending stiffness change, %"),
-    "EI2_pct": (-90.0, 500.0, "link 2 bending stiffness change, %"),
-    "rho1_pct": (-90.0, 500.0, "link 1 mass per length change, %"),
-    "rho2_pct": (-90.0, 500.0, "link 2 mass per length change, %"),
-    "payload_mass": (0.0, 5.0, "payload mass at link 2's tip, kg"),
-    "hub1_inertia": (0.0, 10.0, "hub 1 inertia, kg m²"),
-    "hub2_inertia": (0.0, 5.0, "elbow rotor/hub inertia, kg m²"),
-    "elbow_mass": (0.0, 5.0, "elbow motor mass, kg"),
-    "elbow_inertia": (0.0, 5.0, "elbow stator inertia, kg m²"),
-    "damping_ratio": (0.0, 0.5, "modal damping ratio"),
-    "segments": (2, 100, "MuJoCo segments per link (integer)"),
-    "control_rate_hz": (50.0, 10000.0, "control rate, Hz (1e4/rate must be an integer)"),
-    "delay": (0, 1, "measurement delay, samples (0 or 1)"),
-    "noise_tip_m": (0.0, 0.1, "tip measurement noise std, m"),
-    "noise_joint_rad": (0.0, 0.1, "joint angle noise std, rad"),
-    "torque_limit": (0.1, 1000.0, "torque limit on both joints, N m"),
-    "duration": (0.5, 60.0, "move duration, s"),
-    "damping_model": (None, None, "the analytic plants' damping model: modal | stiffness (a grid of names)"),
-}
-_INTEGER = {"segments", "delay"}
-#: Dimensions whose values are names, not numbers: name -> allowed values.
-_CATEGORICAL = {"damping_model": DAMPING_MODELS}
-
+__all__ = ["PARAMETERS", "Dimension", "StudySpec", "load_spec"]
 
 @dataclass(frozen=True)
 class Dimension:
@@ -80,83 +58,51 @@ class Dimension:
 
     def __post_init__(self):
         where = f"dimensions.{self.name}"
-        if self.name not in DIMENSIONS:
-            raise ParameterError(f"{where}: unknown parameter {self.name!r}; allowed: {sorted(DIMENSIONS)}")
-        lo, hi, _ = DIMENSIONS[self.name]
+        par = study_parameter(self.name)
         if (self.grid is None) == (self.dist is None):
             raise ParameterError(f"{where}: give either 'grid' or 'dist'")
         if self.grid is not None:
             if len(self.grid) == 0:
                 raise ParameterError(f"{where}.grid must not be empty")
             for v in self.grid:
-                self._check(v, lo, hi, f"{where}.grid")
-        else:
-            if self.dist == "uniform":
-                if self.low is None or self.high is None:
-                    raise ParameterError(f"{where}: uniform needs 'low' and 'high'")
-                self._check(self.low, lo, hi, f"{where}.low")
-                self._check(self.high, lo, hi, f"{where}.high")
-                if not self.low <= self.high:
-                    raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
-            elif self.dist == "normal":
-                if self.mean is None or self.std is None:
-                    raise ParameterError(f"{where}: normal needs 'mean' and 'std'")
-                self._check(self.mean, lo, hi, f"{where}.mean")
-                if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) \
-                        or not (math.isfinite(self.std) and self.std >= 0):
-                    raise ParameterError(f"{where}.std must be a finite number >= 0, got {self.std!r}")
-            else:
-                raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
-            if self.name in _INTEGER or self.name in _CATEGORICAL:
-                raise ParameterError(f"{where}: {self.name} takes a grid, not a distribution")
-
-    def _check(self, v, lo, hi, where):
-        if self.name in _CATEGORICAL:
-            if v not in _CATEGORICAL[self.name]:
-                raise ParameterError(f"{where}: {v!r} is not one of {_CATEGORICAL[self.name]}")
+                par.check(v, f"{where}.grid")
             return
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-            raise ParameterError(f"{where}: {v!r} is not a finite number")
-        if not lo <= v <= hi:
-            raise ParameterError(f"{where}: {v} is outside the allowed range [{lo}, {hi}] ({DIMENSIONS[self.name][2]})")
-        if self.name in _INTEGER and int(v) != v:
-            raise ParameterError(f"{where}: {v} must be an integer")
-        if self.name == "control_rate_hz" and abs(1e4 / v - round(1e4 / v)) > 1e-9:
-            raise ParameterError(f"{where}: {v} Hz is not an integer divisor of the 10 kHz physics rate")
+        if par.integer or par.choices is not None:
+            raise ParameterError(f"{where}: {self.name} takes a grid, not a distribution")
+        if self.dist == "uniform":
+            if self.low is None or self.high is None:
+                raise ParameterError(f"{where}: uniform needs 'low' and 'high'")
+            par.check(self.low, f"{where}.low")
+            par.check(self.high, f"{where}.high")
+            if not self.low <= self.high:
+                raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
+        elif self.dist == "normal":
+            if self.mean is None or self.std is None:
+                raise ParameterError(f"{where}: normal needs 'mean' and 'std'")
+            par.check(self.mean, f"{where}.mean")
+            if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) \
+                    or not (math.isfinite(self.std) and self.std >= 0):
+                raise ParameterError(f"{where}.std must be a finite number >= 0, got {self.std!r}")
+        else:
+            raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
+
+    @property
+    def parameter(self):
+        """The :class:`~flexarm_mj.studies.parameters.Parameter` this dimension varies."""
+        return study_parameter(self.name)
 
     def draw(self, rng):
-        lo, hi, _ = DIMENSIONS[self.name]
+        """One value: uniform on [low, high], or normal, kept inside the parameter's range."""
         if self.dist == "uniform":
             return float(rng.uniform(self.low, self.high))
+        par = self.parameter
+        lo = math.nextafter(par.low, math.inf) if par.low_open else par.low
+        hi = math.nextafter(par.high, -math.inf) if par.high_open else par.high
         return float(min(max(rng.normal(self.mean, self.std), lo), hi))
 
 
 #: Largest number of random draws of a study.
 MAX_SAMPLES = 1_000_000
-
-
-def _check_design(design: dict) -> None:
-    """The [design] table's values, checked as the command line checks --weight,
-    --outputs, --gamma (and the factor γ/γ_min)."""
-    from flexarm_mj.constants import LINEARIZATIONS, OUTPUTS, SPEED_PROFILES, WEIGHT_NAMES
-
-    for key, allowed in (("linearization", LINEARIZATIONS), ("speed_profile", SPEED_PROFILES)):
-        if key in design and design[key] not in allowed:
-            raise ParameterError(f"design.{key} must be one of {allowed}, got {design[key]!r}")
-    if "weight" in design and design["weight"] not in WEIGHT_NAMES:
-        raise ParameterError(f"design.weight must be one of {WEIGHT_NAMES}, got {design['weight']!r}")
-    if "outputs" in design and design["outputs"] not in OUTPUTS:
-        raise ParameterError(f"design.outputs must be one of {OUTPUTS}, got {design['outputs']!r}")
-    for key in ("tip_scale", "joint_scale"):
-        if key in design:
-            v = design[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 1e-6 <= v <= 1e6:
-                raise ParameterError(f"design.{key} must be a number in [1e-06, 1e+06], got {v!r}")
-    for key, what in (("gamma", "design.gamma must be a number > 1"), ("factor", "design.factor (γ/γ_min) must be > 1")):
-        if key in design:
-            v = design[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 1:
-                raise ParameterError(f"{what}, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -223,7 +169,25 @@ class StudySpec:
         unknown = set(self.design) - allowed
         if unknown:
             raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
-        _check_design(self.design)
+        bad = [k for k, v in self.design.items() if not isinstance(v, (str, int, float))]
+        if bad:
+            raise ParameterError(f"design.{bad[0]} must be a name or a number, got {self.design[bad[0]]!r}")
+        try:
+            self.design_spec()
+        except ParameterError as exc:  # the DesignSpec's own checks, named as the [design] table
+            raise ParameterError(str(exc).replace("DesignSpec.", "design.", 1).replace("TipLine.", "design.", 1)) \
+                from None
+        fields_changed = [d.parameter.field for d in self.dimensions]
+        twice = sorted({f for f in fields_changed if fields_changed.count(f) > 1})
+        if twice:  # they would compound, or the later one would undo the earlier
+            raise ParameterError(f"dimensions: more than one dimension changes {', '.join(twice)}")
+
+    def design_spec(self, duration: float | None = None):
+        """The study's DesignSpec (the [design] table; the paper's γ with the seed weight
+        unless γ is given) for a move of ``duration`` s (default: the default move)."""
+        from flexarm_mj.constants import DEFAULT_DURATION_S
+
+        return _design_spec(tuple(sorted(self.design.items())), float(duration or DEFAULT_DURATION_S))
 
     @classmethod
     def from_dict(cls, data: dict) -> "StudySpec":
@@ -275,6 +239,17 @@ class StudySpec:
         if self.feedforward_basis is not None:
             out["feedforward_basis"] = self.feedforward_basis
         return out
+
+
+@functools.lru_cache(maxsize=256)
+def _design_spec(items: tuple, duration: float):
+    from flexarm_mj.design import DesignSpec
+    from flexarm_mj.model.trajectory import TipLine
+
+    d = dict(items)
+    profile = d.pop("speed_profile", "smooth")
+    return DesignSpec.for_weight(d.pop("weight", "robust"), d.pop("gamma", None),
+                                 line=TipLine(duration=duration, speed_profile=profile), **d)
 
 
 def load_spec(path, log=None) -> StudySpec:

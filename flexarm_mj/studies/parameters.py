@@ -1,0 +1,193 @@
+"""What a study can vary: every parameter by name, with its unit, its allowed range and how
+it changes a run (``apply(RunSpec, value) -> RunSpec``).
+
+The arm's numeric fields are parameters under their own names (``payload_mass``,
+``link1.EI``, ...; unit, meaning and range come from the fields themselves,
+:func:`~flexarm_mj.model.params.field_info`): they perturb the evaluation plant only, never
+the design model, and apply to the nominal arm once. Beside them: relative changes of the
+links (``EI1_pct``: link 1's EI changed by that many %), the analytic plants' damping model,
+and the run's own options (move duration, control rate, MuJoCo segments, measurement delay
+and noise, torque limits, the design's output scales).
+
+Adding a parameter touches this file alone: a :func:`parameter` entry with its apply
+function (see CONTRIBUTING.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from flexarm_mj.constants import DAMPING_MODELS, SIM_DT
+from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.params import ArmParams, field_info, in_range, param_names, range_text
+
+__all__ = ["Parameter", "PARAMETERS", "parameter", "study_parameter", "apply_all"]
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One quantity a study can vary.
+
+    Attributes:
+        name: as studies and the command line write it.  meaning, unit: for tables and
+            axes.  low, high (with low_open, high_open): the allowed range of a number;
+            integer: whole numbers only; choices: the allowed names of a categorical one.
+        apply: (RunSpec, value) -> the RunSpec with this parameter at ``value``.
+        arm: (ArmParams, value) -> ArmParams, for a parameter of the arm itself (None
+            otherwise): a claims study varies the design model's arm with it.
+    """
+
+    name: str
+    meaning: str
+    unit: str
+    apply: Callable
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    integer: bool = False
+    choices: tuple | None = None
+    arm: Callable | None = None
+    require: Callable | None = None
+    field: str = ""
+
+    def __post_init__(self):
+        if not self.field:
+            object.__setattr__(self, "field", self.name)
+
+    @property
+    def label(self) -> str:
+        """``meaning, unit (name)``, for axes and tables."""
+        return f"{self.meaning}{', ' + self.unit if self.unit else ''} ({self.name})"
+
+    def check(self, value, where: str) -> None:
+        """ParameterError naming ``where`` unless ``value`` is allowed."""
+        if self.choices is not None:
+            if value not in self.choices:
+                raise ParameterError(f"{where}: {value!r} is not one of {self.choices}")
+            return
+        meta = {"low": self.low, "high": self.high, "low_open": self.low_open, "high_open": self.high_open}
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+            raise ParameterError(f"{where}: {value!r} is not a finite number")
+        if not in_range(meta, value):
+            raise ParameterError(f"{where}: {value} is outside the allowed range {range_text(meta)} ({self.meaning}"
+                                 f"{', ' + self.unit if self.unit else ''})")
+        if self.integer and int(value) != value:
+            raise ParameterError(f"{where}: {value} must be an integer")
+        why = self.require(value) if self.require else None
+        if why:
+            raise ParameterError(f"{where}: {why}")
+
+
+#: Every parameter a study can vary, by name.
+PARAMETERS: dict[str, Parameter] = {}
+
+
+def parameter(name: str, meaning: str, unit: str, apply: Callable, **kw) -> Parameter:
+    """Register a study parameter (a name not yet taken); returns it."""
+    if name in PARAMETERS:
+        raise ParameterError(f"study parameter {name!r} is already defined")
+    PARAMETERS[name] = Parameter(name, meaning, unit, apply, **kw)
+    return PARAMETERS[name]
+
+
+def study_parameter(name: str, where: str = "dimensions") -> Parameter:
+    """The parameter called ``name``; ParameterError listing the names."""
+    if name not in PARAMETERS:
+        raise ParameterError(f"{where}.{name}: unknown parameter {name!r}; allowed: {sorted(PARAMETERS)}")
+    return PARAMETERS[name]
+
+
+def apply_all(spec, values: dict):
+    """``spec`` with every parameter of ``values`` (name -> value) applied, in order."""
+    for name, value in values.items():
+        spec = PARAMETERS[name].apply(spec, value)
+    return spec
+
+
+# ------------------------------------------------------------------- the arm
+def _on_plant(arm: Callable) -> Callable:
+    """apply() of an arm parameter: the evaluation plant's arm changed, the design kept."""
+    def apply(spec, value):
+        return replace(spec, plant_params=arm(spec.evaluation_params, value))
+    return apply
+
+
+def _arm_field(name: str) -> Callable:
+    def arm(params: ArmParams, value) -> ArmParams:
+        return params.with_overrides({name: value})
+    return arm
+
+
+def _arm_relative(link: int, key: str) -> Callable:
+    def arm(params: ArmParams, pct) -> ArmParams:
+        base = getattr(params, f"link{link}")
+        return replace(params, **{f"link{link}": replace(base, **{key: getattr(base, key) * (1 + pct / 100)})})
+    return arm
+
+
+for _name in param_names():
+    _info = field_info(_name)
+    if _info is not None:
+        parameter(_name, _info["meaning"], _info["unit"], _on_plant(_arm_field(_name)), low=_info["low"],
+                  high=_info["high"], low_open=_info["low_open"], high_open=_info["high_open"],
+                  arm=_arm_field(_name))
+for _i in (1, 2):
+    for _key, _what in (("EI", "bending stiffness"), ("rho", "mass per length")):
+        parameter(f"{_key}{_i}_pct", f"link {_i} {_what} change", "%", _on_plant(_arm_relative(_i, _key)),
+                  low=-100.0, low_open=True, arm=_arm_relative(_i, _key), field=f"link{_i}.{_key}")
+parameter("damping_model", "the analytic plants' damping model", "", _on_plant(_arm_field("damping_model")),
+          choices=DAMPING_MODELS, arm=_arm_field("damping_model"))
+
+
+# --------------------------------------------------------------- the run's options
+def _duration(spec, value):
+    from flexarm_mj.simulation.runs import with_duration
+
+    return with_duration(spec, float(value))
+
+
+def _control_rate(spec, value):
+    return replace(spec, control_dt=1.0 / value)
+
+
+def _options(**change) -> Callable:
+    def apply(spec, value):
+        return replace(spec, options=replace(spec.options, **{k: f(spec.options, value) for k, f in change.items()}))
+    return apply
+
+
+def _noise(index: tuple) -> Callable:
+    def noise(options, value):
+        std = list(options.noise_std or (0.0,) * 6)
+        for i in index:
+            std[i] = value
+        return tuple(std)
+    return noise
+
+
+def _design(key: str) -> Callable:
+    def apply(spec, value):
+        return replace(spec, design=replace(spec.design, **{key: float(value)}))
+    return apply
+
+
+def _divides_physics(rate) -> str | None:
+    if abs(1 / (SIM_DT * rate) - round(1 / (SIM_DT * rate))) > 1e-9:
+        return f"{rate} Hz is not an integer divisor of the {1 / SIM_DT:g} Hz physics rate"
+    return None
+
+
+parameter("duration", "move duration", "s", _duration, low=0.0, low_open=True, high=3600.0)
+parameter("control_rate_hz", "control rate", "Hz", _control_rate, low=20.0, high=1e4, require=_divides_physics)
+parameter("segments", "MuJoCo segments per link", "", lambda spec, v: replace(spec, segments=int(v)), low=2, high=100,
+          integer=True)
+parameter("delay", "measurement delay", "samples", _options(delay=lambda o, v: int(v)), low=0, high=1, integer=True)
+parameter("noise_tip_m", "tip measurement noise std", "m", _options(noise_std=_noise((0, 1))), low=0.0, high=1.0)
+parameter("noise_joint_rad", "joint angle noise std", "rad", _options(noise_std=_noise((2, 3))), low=0.0, high=1.0)
+parameter("torque_limit", "torque limit on both joints", "N m", _options(torque_limit=lambda o, v: v), low=0.0,
+          low_open=True, high=1e6)
+parameter("tip_scale", "W2 per metre of tip (1: m, 1000: mm)", "", _design("tip_scale"), low=1e-6, high=1e6)
+parameter("joint_scale", "W2 per radian of joint angle", "", _design("joint_scale"), low=1e-6, high=1e6)
