@@ -53,13 +53,21 @@ DAMPING_MODELS = ("modal", "stiffness")
 MODE_BASES = ("clamped-free", "static-correction")
 #: Fewest shapes per link each basis has (the static correction replaces a mode beside another).
 MODE_BASIS_MIN_MODES = {"clamped-free": 1, "static-correction": 2}
+#: Largest number of assumed modes per link the analytic model supports.
+MAX_MODES = 4
 #: Largest tip error, m, before a run is stopped as diverged.
 MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
            "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES",
-           "DAMPING_MODELS", "MODE_BASES", "MODE_BASIS_MIN_MODES"]
+           "DAMPING_MODELS", "MODE_BASES", "MODE_BASIS_MIN_MODES", "MAX_MODES", "model_name"]
+
+
+def model_name(n_modes: int) -> str:
+    """The analytic plant's name for ``n_modes`` assumed modes per link: it counts the
+    states, 4 + 4·n_modes (``model8`` for 1 mode, ``model12`` for 2)."""
+    return f"model{4 + 4 * n_modes}"
 
 
 def worker_blas_threads() -> int:

@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
-from flexarm_mj.constants import PAPER_POINTS_DEG
+from flexarm_mj.constants import MAX_MODES, PAPER_POINTS_DEG, model_name
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["ControllerSpec", "PlantSpec", "ControllerEntry", "PlantEntry", "register_controller",
@@ -42,7 +42,6 @@ __all__ = ["ControllerSpec", "PlantSpec", "ControllerEntry", "PlantEntry", "regi
 #: gains scheduled along θ2, or brought by the user.
 CONTROLLER_ROLES = ("feedforward", "lti", "scheduled", "custom")
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_MAX_MODES = 4  # the assumed-modes model's limit (model.params.MAX_MODES)
 
 
 @dataclass(frozen=True)
@@ -187,14 +186,14 @@ class PlantSpec:
         plant_entry(self.kind)
         if self.kind == "model":
             n = self.n_modes
-            if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= _MAX_MODES:
-                raise ParameterError(f"plant model: n_modes must be an integer in 1..{_MAX_MODES} "
-                                     f"(model8 .. model{4 + 4 * _MAX_MODES}), got {n!r}")
+            if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_MODES:
+                raise ParameterError(f"plant model: n_modes must be an integer in 1..{MAX_MODES} "
+                                     f"(model8 .. {model_name(MAX_MODES)}), got {n!r}")
         elif self.n_modes is not None:
             raise ParameterError(f"plant {self.kind!r} takes no n_modes")
 
     def __str__(self) -> str:
-        return f"model{4 + 4 * self.n_modes}" if self.kind == "model" else self.kind
+        return model_name(self.n_modes) if self.kind == "model" else self.kind
 
     @property
     def entry(self) -> PlantEntry:
@@ -248,9 +247,9 @@ def parse_plant(text) -> PlantSpec:
     m = re.match(r"^model(\d+)$", name)
     if m:
         states = int(m.group(1))
-        if states % 4 or not 1 <= states // 4 - 1 <= _MAX_MODES:
-            raise ParameterError(f"plant {name!r}: modelN has N = 4 + 4·modes states with 1..{_MAX_MODES} modes "
-                                 f"per link (model8 .. model{4 + 4 * _MAX_MODES}); allowed: {', '.join(plant_names())}")
+        if states % 4 or not 1 <= states // 4 - 1 <= MAX_MODES:
+            raise ParameterError(f"plant {name!r}: modelN has N = 4 + 4·modes states with 1..{MAX_MODES} modes "
+                                 f"per link (model8 .. {model_name(MAX_MODES)}); allowed: {', '.join(plant_names())}")
         return PlantSpec("model", states // 4 - 1)
     if name == "model":
         raise ParameterError(f"plant 'model' needs its state count, e.g. model8; allowed: {', '.join(plant_names())}")

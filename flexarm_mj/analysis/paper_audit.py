@@ -14,6 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from flexarm_mj.constants import model_name
 from flexarm_mj.design import ArmDesign, DesignSpec
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.robust.norms import DISTANCES, chordal_distance, coprime_distance_response, nu_gap
@@ -136,7 +137,7 @@ def coupled_modes(params, theta2: float, n_modes: int = 2, segments: int = 10, a
     if analytic:
         for n in sorted({1, n_modes}):
             w, z = AssumedModesArm(params.with_n_modes(n)).damped_modes(th2, th1)
-            rows.append({"plant": f"model{4 + 4 * n}", "damping_model": params.damping_model,
+            rows.append({"plant": model_name(n), "damping_model": params.damping_model,
                          "omega_rad_s": w.tolist(), "damping_ratio": z.tolist()})
     if mujoco:
         k = 2 * max(n_modes, 2)

@@ -241,12 +241,12 @@ def cmd_modes(args):
     beam = beam_frequencies(p.link1, max(3, args.n_modes)).tolist()
     rows = coupled_modes(p, th, args.n_modes, args.segments, analytic=args.plant in ("all", "model"),
                          mujoco=args.plant in ("all", "mujoco"))
-    what = {f"model{4 + 4 * n}": f"assumed-modes arm, {n} mode(s) per link"
+    what = {constants.model_name(n): f"assumed-modes arm, {n} mode(s) per link"
             + (f" ({b})" if (b := p.with_n_modes(n).mode_basis) != "clamped-free" else "") + f", damping {p.damping_model}"
             for n in (1, args.n_modes)}
     what["mujoco"] = f"MuJoCo arm, {args.segments} segments per link, hinge damping (Kelvin-Voigt)"
     plants = {r["plant"]: r for r in rows}
-    main_name = "mujoco" if args.plant == "mujoco" else f"model{4 + 4 * args.n_modes}"
+    main_name = "mujoco" if args.plant == "mujoco" else constants.model_name(args.n_modes)
     data = {"beam_clamped_free_rad_s": beam, "arm_rad_s": plants[main_name]["omega_rad_s"],
             "plants": {n: {"description": what[n], "omega_rad_s": r["omega_rad_s"],
                            "damping_ratio": r["damping_ratio"]} for n, r in plants.items()},

@@ -17,8 +17,6 @@ nominal output; δu adds to the feed-forward u_n.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import scipy.linalg as sla
 from numba import njit
@@ -27,6 +25,7 @@ from flexarm_mj.constants import GAIN_TABLE_POINTS, OUTPUTS, SCHEDULE_ON
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.robust.linalg import closed_loop_matrix
 from flexarm_mj.scheduling import Scheduler
+from flexarm_mj.scheduling.domain import clamp
 
 __all__ = ["controller_state_space", "zoh", "DiscreteSchedule", "FeedForward", "FeedbackController",
            "discrete_frozen_radius"]
@@ -66,7 +65,7 @@ def controller_state_space(A, B, C, F, L, weight, W2=None):
 def _table_segment(nodes, theta2):
     """(i, w): θ2 (rad) clamped to the table's nodes lies in segment i at fraction w."""
     n = nodes.shape[0]
-    th = min(max(theta2, nodes[0]), nodes[n - 1])
+    th = clamp(theta2, nodes[0], nodes[n - 1])
     i = min(np.searchsorted(nodes, th, side="right") - 1, n - 2)
     return i, (th - nodes[i]) / (nodes[i + 1] - nodes[i])
 
@@ -282,7 +281,6 @@ class FeedbackController(FeedForward):
         self._idx = _OUT_IDX[outputs]
         self._r0 = int(self._idx[0])  # the outputs are contiguous: δy = y[r0:r0 + p] − y_n[...]
         self.z = np.zeros(schedule.n_states())
-        self.last_theta2 = math.nan
 
     def reset(self):
         """Controller state back to zero."""
@@ -298,7 +296,6 @@ class FeedbackController(FeedForward):
         """u_n(t) + δu, (2,) N m, from the sensors (6,) at time t (s)."""
         u_n, y_n, th_n = self.nominal(self.tick(t))
         theta2 = float(sensors[3]) if self.schedule_on == "measured" else float(th_n[1])
-        self.last_theta2 = theta2
         r = self.schedule.tick(theta2, self.z, sensors, y_n, self._r0)  # [Φ z + Γ δy; C_K z]
         nz = self.z.size
         self.z = r[:nz]

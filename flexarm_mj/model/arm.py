@@ -306,21 +306,6 @@ class AssumedModesArm:
         elbow = _rot(q[0]) @ np.array([m1.length, q[self.i_eta1] @ m1.tip])
         return np.array([[0.0, 0.0], elbow, self.tip_position(q)])
 
-    def link_shape(self, q, link: int, x) -> np.ndarray:
-        """Base-frame positions of points x (m, shape (k,)) along link 1 or 2, shape (k, 2)."""
-        q = np.asarray(q, dtype=float)
-        x = np.asarray(x, dtype=float)
-        m1, m2 = self.modes
-        md = self.modes[link - 1]
-        eta = q[self.i_eta1] if link == 1 else q[self.i_eta2]
-        w = eta @ md.shapes(x)
-        local = np.stack([x, w * np.ones_like(x)], axis=1)
-        if link == 1:
-            return local @ _rot(q[0]).T
-        base = self.joint_positions(q)[1]
-        psi = q[0] + q[1] + q[self.i_eta1] @ m1.tip_slope
-        return base + local @ _rot(psi).T
-
     # ------------------------------------------------------------ linear analysis at rest
     def natural_frequencies(self, theta2: float, theta1: float = 0.0) -> np.ndarray:
         """Undamped flexible natural frequencies at rest at (θ1, θ2), rad/s, shape (2n,).

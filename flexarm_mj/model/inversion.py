@@ -222,11 +222,6 @@ class FlexibleNominal:
         """First time of the nominal (−pre_s), s."""
         return float(self.t[0])
 
-    @property
-    def t_end(self) -> float:
-        """Last time of the nominal (T + post_s), s."""
-        return float(self.t[-1])
-
     @cached_property
     def _tick_u(self) -> np.ndarray:
         # Average of u over each control period [t_k, t_k + dt]: Simpson on the grid when the

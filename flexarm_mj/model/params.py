@@ -10,15 +10,11 @@ import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from flexarm_mj.constants import DAMPING_MODELS, MODE_BASES, MODE_BASIS_MIN_MODES
+from flexarm_mj.constants import DAMPING_MODELS, MAX_MODES, MODE_BASES, MODE_BASIS_MIN_MODES
 from flexarm_mj.errors import ParameterError
 
 __all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
            "field_info", "in_range", "range_text", "load_params_file", "check_feedforward_basis"]
-
-#: Largest number of assumed modes per link the model supports.
-MAX_MODES = 4
-
 
 def _field(default, unit: str, meaning: str, low: float = 0.0, high: float = math.inf, *, low_open: bool = False,
            high_open: bool = False):
@@ -207,10 +203,9 @@ class ArmParams:
 
 
 #: Scalar fields of ArmParams settable by name (the links are set as link1.NAME, link2.NAME).
-ARM_FIELDS = ("hub1_inertia", "elbow_mass", "elbow_inertia", "hub2_inertia", "payload_mass", "payload_inertia",
-              "damping_ratio", "n_modes", "damping_model", "mode_basis")
+ARM_FIELDS = tuple(f.name for f in fields(ArmParams) if f.name not in ("link1", "link2"))
 #: Fields of each LinkParams.
-LINK_FIELDS = ("length", "EI", "rho", "area")
+LINK_FIELDS = tuple(f.name for f in fields(LinkParams))
 
 
 def param_names() -> tuple[str, ...]:

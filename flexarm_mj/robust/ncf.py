@@ -302,10 +302,6 @@ class NCFSynthesis:
         return 1.0 / self.gamma_min
 
     @property
-    def epsilon(self) -> float:
-        return 1.0 / self.gamma
-
-    @property
     def observer_form(self) -> bool:
         """True when the controller is the observer of Eq. 17 (D = 0 and γ > γ_min), the
         form the scheduling laws interpolate."""

@@ -23,6 +23,7 @@ import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
 from flexarm_mj.errors import ParameterError
+from flexarm_mj.robust.linalg import spd_sqrt
 from flexarm_mj.robust.ncf import _abcd, _care, left_factor_matrices, left_ncf, right_ncf
 
 try:  # python-control's SLICOT backend (a declared dependency)
@@ -218,10 +219,10 @@ def directed_gap(P1, P2, tol: float = 1e-6) -> float:
         Rs = gam**2 * np.eye(m) - Ds.T @ Ds
         if As.shape[0]:
             X = _care(As, Bs, Cs.T @ Cs, -Rs, s=Cs.T @ Ds, name="spectral-factor")
-            Cphi = -np.linalg.solve(_sqrt(Rs), Bs.T @ X + Ds.T @ Cs)
+            Cphi = -np.linalg.solve(spd_sqrt(Rs)[0], Bs.T @ X + Ds.T @ Cs)
         else:
             Cphi = np.zeros((m, 0))
-        Dphi = _sqrt(Rs)
+        Dphi = spd_sqrt(Rs)[0]
         Di = np.linalg.inv(Dphi)
         phi_inv = (As - Bs @ Di @ Cphi, Bs @ Di, -Di @ Cphi, Di)
         Fa = _series(phi_inv, R)
@@ -242,11 +243,6 @@ def directed_gap(P1, P2, tol: float = 1e-6) -> float:
         else:
             lo = mid
     return float(min(hi, 1.0))
-
-
-def _sqrt(R):
-    w, V = np.linalg.eigh(0.5 * (R + R.T))
-    return (V * np.sqrt(w)) @ V.T
 
 
 def gap_metric(P1, P2, tol: float = 1e-6):

@@ -12,10 +12,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from flexarm_mj.errors import ParameterError
 
-__all__ = ["SchedulingDomain"]
+__all__ = ["SchedulingDomain", "clamp"]
+
+
+@njit(cache=True)
+def clamp(theta2, lo, hi):
+    """θ2 (rad) held inside [lo, hi]: the domain's clamp, compiled so that the runtime gain
+    tables' kernels call the same function."""
+    return min(max(theta2, lo), hi)
 
 
 @dataclass(frozen=True)
@@ -47,7 +55,7 @@ class SchedulingDomain:
 
     def clamp(self, theta2: float) -> float:
         """θ2 (rad) held inside [lo, hi]."""
-        return min(max(float(theta2), self.lo), self.hi)
+        return clamp(float(theta2), self.lo, self.hi)
 
     def grid(self, n: int) -> np.ndarray:
         """n ≥ 2 equally spaced θ2 (rad) from lo to hi, shape (n,). A degenerate domain
@@ -56,7 +64,3 @@ class SchedulingDomain:
             raise ParameterError(f"grid size must be an integer >= 2, got {n!r}")
         hi = self.hi if not self.degenerate else self.lo + 1e-9
         return np.linspace(self.lo, hi, int(n))
-
-    def to_deg(self) -> tuple[float, float]:
-        """(lo, hi) in degrees."""
-        return math.degrees(self.lo), math.degrees(self.hi)

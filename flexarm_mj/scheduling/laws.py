@@ -105,11 +105,6 @@ class Scheduler(ABC):
         #: θ range of the design points; every evaluation clamps θ here.
         self.domain = SchedulingDomain.of_points(th)
 
-    @property
-    def theta_range(self) -> tuple[float, float]:
-        """(lo, hi) of :attr:`domain`, rad."""
-        return self.domain.lo, self.domain.hi
-
     def locate(self, theta: float) -> tuple[int, float]:
         """(k, λ): the interval [θ_k, θ_k+1] holding θ (clamped to the domain) and λ in it."""
         th = self._theta_list
