@@ -4,12 +4,15 @@ MuJoCo as the high-fidelity evaluation plant.
 The public API is importable from the package root (``from flexarm_mj import RunSpec,
 simulate``); names load lazily (PEP 562), so importing the package, or running
 ``flexarm --help``, costs no scipy, python-control or MuJoCo import until a name that needs
-them is used. Layers, bottom up: ``model`` (parameters, beam, assumed-modes arm, reference,
-linearization), ``robust`` (NCF synthesis, norms, LPV certificates), ``design`` (the
-loop-shaping design on the arm), ``scheduling`` (the paper's law and its rivals),
-``controllers`` and ``plants`` (what the loop drives, behind ``protocols``),
-``simulation`` (the loop, runs), ``analysis``, ``output`` (plots, video), ``studies``,
-``apps`` (the command line, ``reproduce``).
+them is used. The package is built in layers (:data:`LAYERS`, bottom up; each imports
+only from itself and the layers before it, which a test checks): the foundations
+(constants, environment, errors, worker processes, progress, the registry of names, the
+protocols, the results store), ``model`` (parameters, beam, assumed-modes arm, reference,
+linearization), ``robust`` (NCF synthesis, norms, LPV certificates), ``scheduling`` (the
+paper's law and its rivals), ``design`` (the loop-shaping design on the arm),
+``controllers`` and ``plants`` (what the loop drives), ``simulation`` (the loop, runs),
+``output`` (plots, video), ``analysis``, ``studies`` (campaigns) and ``apps`` (the command
+line, ``reproduce``).
 
 Importing the package selects headless rendering (MUJOCO_GL=egl) unless the user chose a
 backend, since mujoco reads the variable when it is first imported.
@@ -23,6 +26,12 @@ import sys
 from flexarm_mj._lazy import lazy_exports
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+#: The package's layers, bottom up: the modules and sub-packages of ``flexarm_mj``, each
+#: importing only from itself and the layers before it.
+LAYERS = ("_lazy", "constants", "environ", "errors", "processes", "progress", "registry", "protocols", "storage",
+          "model", "robust", "scheduling", "design", "controllers", "plants", "simulation", "output", "analysis",
+          "studies", "apps")
 
 
 def _point_mediapy_at_ffmpeg(mediapy) -> None:

@@ -331,9 +331,12 @@ def _held_sweep(tmp_path, at: int, workers: int = 1, extra=()):
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
            "FLEXARM_TEST_GATE": str(gate), "FLEXARM_TEST_GATE_AT": str(at)}
     err = open(tmp_path / "stderr.txt", "w")
+    # SIGINT's default disposition, as a terminal's process has it: a suite started in the
+    # background by a non-interactive shell inherits SIGINT ignored, and so would the sweep.
     proc = subprocess.Popen([sys.executable, "-m", "flexarm_mj.apps.cli", "sweep", str(spec), "--out", str(out),
                              "--workers", str(workers), "--no-figures", "--quiet", *extra], env=env, stdout=subprocess.DEVNULL,
-                            stderr=err, start_new_session=True)
+                            stderr=err, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while not (gate / "held").exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.02)

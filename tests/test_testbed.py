@@ -420,9 +420,18 @@ def test_readme_python_snippets_run(tmp_path, monkeypatch):
             unregister("pd")
 
 
-def test_package_models_equal_the_repository_models():
-    for name in ("flexarm.xml", "scene.xml"):
-        assert (ROOT / "flexarm_mj" / "models" / name).read_text() == (ROOT / "models" / name).read_text()
+def test_the_models_live_once_in_the_repository():
+    """models/ is the one copy in the source tree (the wheel's is made from it at build
+    time), and a checkout's package reads it."""
+    import tomllib
+
+    from flexarm_mj.plants.mjcf import MODELS_DIR
+
+    assert not (ROOT / "flexarm_mj" / "models").exists()
+    assert MODELS_DIR == ROOT / "models" and (MODELS_DIR / "scene.xml").is_file()
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.relative_to(ROOT).parent.parts) for p in (ROOT / "flexarm_mj").rglob("__init__.py")}
+    assert listed == found | {"flexarm_mj.models"}  # every sub-package is shipped
 
 
 @pytest.mark.long
@@ -435,8 +444,10 @@ def test_wheel_ships_the_models(tmp_path):
     code = f"import importlib; importlib.import_module({backend!r}).build_wheel({str(tmp_path)!r})"
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    names = zipfile.ZipFile(next(tmp_path.glob("flexarm_mj-*.whl"))).namelist()
-    assert "flexarm_mj/models/flexarm.xml" in names and "flexarm_mj/models/scene.xml" in names
+    wheel = zipfile.ZipFile(next(tmp_path.glob("flexarm_mj-*.whl")))
+    names = wheel.namelist()
+    for name in ("flexarm.xml", "scene.xml"):  # copied from models/ by the build
+        assert wheel.read(f"flexarm_mj/models/{name}") == (ROOT / "models" / name).read_bytes()
     assert not any(n.startswith(("tests/", "scripts/")) for n in names)
 
 
@@ -469,20 +480,18 @@ def test_points_are_named_by_magnitude():
     assert controller_names(PAPER_POINTS_DEG)[1:4] == ("lti-90", "lti-65", "lti-36")
 
 
-LAYERS = ("_lazy", "constants", "environ", "errors", "processes", "progress", "registry", "protocols", "storage", "model", "robust",
-          "scheduling", "design", "controllers", "plants", "simulation", "output", "analysis", "studies", "apps")
 
 
 def test_layers_import_only_from_the_layers_before_them():
-    """The README's layout: each layer imports (at module level or inside a function) only
-    from itself and the layers listed before it."""
+    """flexarm_mj.LAYERS: each layer imports (at module level or inside a function) only
+    from itself and the layers listed before it; every module of the package is in a layer."""
     pkg = ROOT / "flexarm_mj"
     bad = []
     for f in pkg.rglob("*.py"):
         rel = f.relative_to(pkg)
         if rel.name == "__init__.py" and len(rel.parts) == 1:
             continue
-        own = LAYERS.index(rel.parts[0].removesuffix(".py"))
+        own = flexarm_mj.LAYERS.index(rel.parts[0].removesuffix(".py"))
         for node in ast.walk(ast.parse(f.read_text())):
             mods = ([a.name for a in node.names] if isinstance(node, ast.Import)
                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
@@ -490,7 +499,7 @@ def test_layers_import_only_from_the_layers_before_them():
                 parts = m.split(".")
                 if parts[0] != "flexarm_mj" or len(parts) < 2:
                     continue
-                if LAYERS.index(parts[1]) > own:
+                if flexarm_mj.LAYERS.index(parts[1]) > own:
                     bad.append(f"{rel} imports {m}")
     assert not bad, bad
 

@@ -133,26 +133,30 @@ class ControllerBank:
 
 @dataclass(frozen=True)
 class ControllerContext:
-    """What a controller factory is given.
+    """What a controller factory is given: the run it builds a controller for.
 
     Attributes:
-        controller: the typed name being built.  design: the design spec (model, loop
-            shape, points, γ, the reference line).  control_dt: s.  table: gain-table
-            points (0: exact).  schedule_on: "measured" or "nominal".  feedforward:
-            "rigid" or "flexible".  feedforward_modes: modes per link of the flexible
-            inverse's model (None: the design model's).  feedforward_basis: that model's
-            shapes ("clamped-free" or "static-correction", ArmParams.mode_basis; None: the
-            design model's).
+        run: the :class:`~flexarm_mj.RunSpec`. Its fields a controller needs are also
+            properties here: ``controller`` (the typed name being built), ``design`` (the
+            design spec: model, loop shape, points, γ, the reference line),
+            ``control_dt`` (s), ``table`` (gain-table points, 0: exact), ``schedule_on``
+            ("measured" or "nominal"), ``feedforward`` ("rigid" or "flexible"),
+            ``feedforward_modes`` and ``feedforward_basis`` (the flexible inverse's model;
+            None: the design model's).
     """
 
-    controller: ControllerSpec
-    design: DesignSpec
-    control_dt: float = CONTROL_DT
-    table: int = GAIN_TABLE_POINTS
-    schedule_on: str = "measured"
-    feedforward: str = "rigid"
-    feedforward_modes: int | None = None
-    feedforward_basis: str | None = None
+    run: object  # a RunSpec (flexarm_mj.simulation.runs, a layer above this one)
+
+    controller = property(lambda self: self.run.controller, doc="The typed controller name being built.")
+    design = property(lambda self: self.run.design, doc="The design spec (model, loop shape, points, γ, line).")
+    control_dt = property(lambda self: self.run.control_dt, doc="The control period, s.")
+    table = property(lambda self: self.run.table, doc="Gain-table points (0: exact gains every tick).")
+    schedule_on = property(lambda self: self.run.schedule_on, doc="What θ2 the gains follow: measured or nominal.")
+    feedforward = property(lambda self: self.run.feedforward, doc="The feed-forward: rigid or flexible.")
+    feedforward_modes = property(lambda self: self.run.feedforward_modes,
+                                 doc="Modes per link of the flexible inverse's model (None: the design model's).")
+    feedforward_basis = property(lambda self: self.run.feedforward_basis,
+                                 doc="That model's shapes (None: the design model's).")
 
     def arm_design(self) -> ArmDesign:
         """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""

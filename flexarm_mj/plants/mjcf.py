@@ -39,9 +39,11 @@ __all__ = ["DEFAULT_SEGMENTS", "SIM_DT", "TORQUE_LIMITS", "build_spec", "build_m
 LINK_RGBA = ([0.08, 0.16, 0.42, 1.0], [0.05, 0.38, 0.62, 1.0])
 #: Visual radius of the beam capsules, m (no collision, no mass).
 BEAM_RADIUS = 0.018
-#: The generated MJCF files shipped with the package (the repository's top-level models/
-#: holds the same files, kept equal by a test).
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+#: The generated MJCF files: the repository's top-level models/ in a source checkout (an
+#: editable install), which an installed wheel ships as flexarm_mj/models/ (pyproject.toml's
+#: package-dir); a test keeps them equal to what the generator writes.
+_PACKAGED = Path(__file__).resolve().parents[1] / "models"
+MODELS_DIR = _PACKAGED if (_PACKAGED / "scene.xml").is_file() else Path(__file__).resolve().parents[2] / "models"
 
 
 def hinge_positions(link: LinkParams, segments: int) -> np.ndarray:

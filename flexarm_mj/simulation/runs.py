@@ -185,9 +185,7 @@ def make_controller(spec: RunSpec) -> Controller:
     """The run's controller (from the registry), at the spec's control period."""
     from flexarm_mj.controllers.builtin import ControllerContext
 
-    ctx = ControllerContext(spec.controller, spec.design, spec.control_dt, spec.table, spec.schedule_on,
-                            spec.feedforward, spec.feedforward_modes, spec.feedforward_basis)
-    return resolve_factory(spec.controller.entry)(ctx)
+    return resolve_factory(spec.controller.entry)(ControllerContext(spec))
 
 
 def nominal(spec: RunSpec):
