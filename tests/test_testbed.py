@@ -340,11 +340,12 @@ def test_one_exception_hierarchy():
 
 def test_cli_keeps_the_traceback_of_a_bug(monkeypatch, capsys):
     from flexarm_mj.apps import cli
+    from flexarm_mj.apps.cli import modes
 
     def boom(args):
         raise KeyError("a bug")
 
-    monkeypatch.setattr(cli, "cmd_modes", boom)  # build_parser binds the module's function at call time
+    monkeypatch.setattr(modes, "run", boom)  # add_parser binds the module's function at call time
     with pytest.raises(KeyError):
         cli.main(["modes"])
 
