@@ -10,7 +10,7 @@ cannot go on), so ``except ValueError`` keeps working.
 from __future__ import annotations
 
 __all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "ProtocolError", "RenderError",
-           "StoreError", "ClusterError"]
+           "StoreError", "ClusterError", "require_int", "require_names"]
 
 
 class FlexarmError(Exception):
@@ -59,3 +59,24 @@ class StoreError(FlexarmError, RuntimeError):
 
 class ClusterError(FlexarmError, ConnectionError):
     """A Dask scheduler could not be reached, or a cluster could not be started."""
+
+
+def require_int(name: str, value, lo: int, hi: float = float("inf")) -> int:
+    """``value`` when it is an integer (not a bool) in [lo, hi]; else ParameterError naming
+    ``name`` and the range."""
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        rng = f"[{lo}, {hi}]" if hi != float("inf") else f">= {lo}"
+        raise ParameterError(f"{name} must be an integer {'in ' if hi != float('inf') else ''}{rng}, got {value!r}")
+    return value
+
+
+def require_names(name: str, value, allowed=None, *, distinct: bool = False, empty: bool = True) -> tuple:
+    """``value`` as a tuple when it is a list or tuple of strings (each in ``allowed`` when
+    given; distinct with ``distinct``; non-empty unless ``empty``); else ParameterError."""
+    ok = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value) and (empty or len(value) > 0)
+    ok = ok and (allowed is None or all(v in allowed for v in value)) and (not distinct or len(set(value)) == len(value))
+    if not ok:
+        what = f"{'non-empty ' if not empty else ''}list of {'distinct ' if distinct else ''}names"
+        raise ParameterError(f"{name} must be a {what}" + (f" from {tuple(allowed)}" if allowed is not None else "")
+                             + f", got {value!r}")
+    return tuple(value)

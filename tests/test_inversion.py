@@ -203,19 +203,21 @@ def test_move_too_fast_for_the_actuators_is_refused_before_running(monkeypatch):
         runs.simulate(spec)
 
 
-def test_inverse_is_shared_read_only_and_its_limits_checked_on_every_call(nominal4):
+def test_inverse_is_shared_read_only_and_its_limits_checked_on_every_call():
     """stable_inversion is computed once per process for equal arguments: a run's nominal is
     the user's (same arrays, read-only), and the torque limits of a call are checked even
-    when the unlimited inverse is already cached."""
-    assert flexible_nominal(seed_params(), TipLine()).q is nominal4.q
+    when the unlimited inverse is already cached. (Every object compared is made in this
+    test: another test may clear the process's cache, clear_inverse_cache, in between.)"""
+    mine = stable_inversion(seed_params(), TipLine(), FREE)
+    assert flexible_nominal(seed_params(), TipLine()).q is mine.q
     with pytest.raises(ValueError, match="read-only"):
-        nominal4.u_grid[0, 0] = 1.0
+        mine.u_grid[0, 0] = 1.0
     fast = TipLine(duration=0.5)
     free = stable_inversion(seed_params(), fast, FREE)  # cached without limits
     with pytest.raises(ParameterError, match=r"joint [12]"):
         stable_inversion(seed_params(), fast)  # the default limits
     limited = stable_inversion(seed_params(), TipLine(), replace(FREE, torque_limits=(50.0, 20.0)))
-    assert limited.settings.torque_limits == (50.0, 20.0) and limited.q is nominal4.q
+    assert limited.settings.torque_limits == (50.0, 20.0) and limited.q is mine.q
     assert free.settings.torque_limits is None
 
 

@@ -143,71 +143,110 @@ def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
+    for plant in spec.plants:
+        for dim in spec.dimensions:
+            _save(_error_figure(rows, spec, plant, dim), out / f"error_vs_{dim}_{plant}.png")
+        if len(spec.dimensions) >= 2:
+            _save(_stability_map(rows, spec, plant), out / f"stability_map_{plant}.png")
+
+
+def _save(fig, path: Path) -> None:
     import matplotlib.pyplot as plt
 
-    dims = list(spec.dimensions)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _curves(spec: Layout) -> tuple[list, dict, dict]:
+    """(labels, colour, line style) of a study's curves: one colour per controller, solid
+    with the rigid feed-forward and dashed with the flexible one."""
     from flexarm_mj.simulation.runs import run_label
 
-    ctrls = [run_label(c, f) for c in spec.controllers for f in spec.feedforwards]
-    # one colour per controller, solid with the rigid feed-forward and dashed with the flexible one
+    labels = [run_label(c, f) for c in spec.controllers for f in spec.feedforwards]
     color = {run_label(c, f): f"C{i % 10}" for i, c in enumerate(spec.controllers) for f in spec.feedforwards}
     dash = {run_label(c, f): ("--" if f == "flexible" else "-") for c in spec.controllers for f in spec.feedforwards}
-    for plant in spec.plants:
-        for dim in dims:
-            others = [d for d in dims if d != dim and len({r.get(d) for r in rows}) > 1]
-            fig, (ax, axs) = plt.subplots(2, 1, figsize=(6.5, 4.8), sharex=True, height_ratios=(4, 1))
-            for ci, c in enumerate(ctrls):
-                sel = [r for r in rows if r["plant"] == plant and curve(r) == c and dim in r]
-                groups = sorted({tuple(r.get(d) for d in others) for r in sel}, key=str)
-                for gi, g in enumerate(groups):
-                    grp = [r for r in sel if tuple(r.get(d) for d in others) == g]
-                    xs = _axis(dim, [r[dim] for r in grp])
-                    ys = np.array([r["rms_tip_error_m"] if r["status"] == "stable" else np.nan for r in grp], float)
-                    order = np.argsort(xs, kind="stable")
-                    tag = ", ".join(f"{d} = {v:g}" if isinstance(v, (int, float)) else f"{d} = {v}"
-                                    for d, v in zip(others, g))
-                    ax.plot(xs[order], 1000 * ys[order], "o" + dash[c] if not spec.samples else "o", ms=3,
-                            color=color[c], alpha=1.0 if len(groups) == 1 else 0.35 + 0.65 * gi / (len(groups) - 1),
-                            label=f"{c}{' (' + tag + ')' if tag else ''}")
-                    bad = np.array([r["status"] != "stable" for r in grp])
-                    if bad.any():
-                        axs.plot(xs[bad], np.full(bad.sum(), ci), "x", color=color[c])
-            ax.set_ylabel("tip RMS error, stable runs (mm)")
-            if any(r["status"] == "stable" for r in rows):
-                ax.set_yscale("log")  # rigid and flexible feed-forwards differ by decades
-            ax.set_title(f"{spec.name}: {plant}")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=6, ncol=2)
-            axs.set_yticks(range(len(ctrls)), ctrls, fontsize=7)
-            axs.set_ylim(-0.5, len(ctrls) - 0.5)
-            axs.set_ylabel("unstable", fontsize=8)
-            axs.set_xlabel(_label(dim))
-            _ticks(axs, dim)
-            fig.tight_layout()
-            with atomic_path(out / f"error_vs_{dim}_{plant}.png") as tmp:
-                fig.savefig(tmp, dpi=110, format="png")
-            plt.close(fig)
-        if len(dims) >= 2:
-            a, b = dims[:2]
-            fig, axes = plt.subplots(1, len(ctrls), figsize=(3.6 * len(ctrls), 3.4), squeeze=False)
-            for ax, c in zip(axes[0], ctrls):
-                sel = [r for r in rows if r["plant"] == plant and curve(r) == c]
-                st = np.array([r["status"] == "stable" for r in sel])
-                xa = _axis(a, [r[a] for r in sel])
-                xb = _axis(b, [r[b] for r in sel])
-                _ticks(ax, a)
-                _ticks(ax, b, "y")
-                ax.scatter(xa[st], xb[st], c="tab:green", s=30, label="stable")
-                ax.scatter(xa[~st], xb[~st], c="tab:red", marker="x", s=30, label="diverged or error")
-                ax.set_xlabel(_label(a), fontsize=8)
-                ax.set_ylabel(_label(b), fontsize=8)
-                ax.set_title(c)
-            axes[0][0].legend(fontsize=7)
-            fig.suptitle(f"{spec.name}: stability map, {plant}")
-            fig.tight_layout()
-            with atomic_path(out / f"stability_map_{plant}.png") as tmp:
-                fig.savefig(tmp, dpi=110, format="png")
-            plt.close(fig)
+    return labels, color, dash
+
+
+def _error_figure(rows: list[dict], spec: Layout, plant: str, dim: str):
+    """Tip RMS error of the stable runs against one dimension, a curve per controller and
+    per value of the other dimensions that vary; below it, which runs were not stable."""
+    import matplotlib.pyplot as plt
+
+    labels, color, dash = _curves(spec)
+    others = [d for d in spec.dimensions if d != dim and len({r.get(d) for r in rows}) > 1]
+    fig, (ax, axs) = plt.subplots(2, 1, figsize=(6.5, 4.8), sharex=True, height_ratios=(4, 1))
+    for ci, c in enumerate(labels):
+        groups = _groups([r for r in rows if r["plant"] == plant and curve(r) == c and dim in r], others)
+        for gi, (g, grp) in enumerate(groups):
+            style = {"color": color[c], "alpha": 1.0 if len(groups) == 1 else 0.35 + 0.65 * gi / (len(groups) - 1),
+                     "fmt": "o" if spec.samples else "o" + dash[c]}
+            _plot_group(ax, axs, grp, dim, ci, f"{c}{' (' + _tag(others, g) + ')' if others else ''}", style)
+    _finish_error_axes(ax, axs, labels, dim, f"{spec.name}: {plant}", log=any(r["status"] == "stable" for r in rows))
+    fig.tight_layout()
+    return fig
+
+
+def _finish_error_axes(ax, axs, labels: list, dim: str, title: str, log: bool) -> None:
+    ax.set_ylabel("tip RMS error, stable runs (mm)")
+    if log:
+        ax.set_yscale("log")  # rigid and flexible feed-forwards differ by decades
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+    axs.set_yticks(range(len(labels)), labels, fontsize=7)
+    axs.set_ylim(-0.5, len(labels) - 0.5)
+    axs.set_ylabel("unstable", fontsize=8)
+    axs.set_xlabel(_label(dim))
+    _ticks(axs, dim)
+
+
+def _groups(rows: list[dict], dims: list) -> list[tuple]:
+    """(values of ``dims``, the rows that have them), one per distinct combination, in a fixed order."""
+    keys = sorted({tuple(r.get(d) for d in dims) for r in rows}, key=str)
+    return [(k, [r for r in rows if tuple(r.get(d) for d in dims) == k]) for k in keys]
+
+
+def _tag(dims, values) -> str:
+    """``d = v, ...`` naming one group of the other dimensions."""
+    return ", ".join(f"{d} = {v:g}" if isinstance(v, (int, float)) else f"{d} = {v}" for d, v in zip(dims, values))
+
+
+def _plot_group(ax, axs, grp: list[dict], dim: str, row: int, label: str, style: dict) -> None:
+    """One curve (the stable runs' RMS error, mm) on ``ax``, and its unstable runs as
+    crosses on row ``row`` of ``axs``."""
+    xs = _axis(dim, [r[dim] for r in grp])
+    ys = np.array([r["rms_tip_error_m"] if r["status"] == "stable" else np.nan for r in grp], float)
+    order = np.argsort(xs, kind="stable")
+    ax.plot(xs[order], 1000 * ys[order], style["fmt"], ms=3, color=style["color"], alpha=style["alpha"], label=label)
+    bad = np.array([r["status"] != "stable" for r in grp])
+    if bad.any():
+        axs.plot(xs[bad], np.full(bad.sum(), row), "x", color=style["color"])
+
+
+def _stability_map(rows: list[dict], spec: Layout, plant: str):
+    """Which runs were stable over the first two dimensions, a panel per controller."""
+    import matplotlib.pyplot as plt
+
+    labels, _, _ = _curves(spec)
+    a, b = spec.dimensions[:2]
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.6 * len(labels), 3.4), squeeze=False)
+    for ax, c in zip(axes[0], labels):
+        sel = [r for r in rows if r["plant"] == plant and curve(r) == c]
+        st = np.array([r["status"] == "stable" for r in sel])
+        xa, xb = _axis(a, [r[a] for r in sel]), _axis(b, [r[b] for r in sel])
+        _ticks(ax, a)
+        _ticks(ax, b, "y")
+        ax.scatter(xa[st], xb[st], c="tab:green", s=30, label="stable")
+        ax.scatter(xa[~st], xb[~st], c="tab:red", marker="x", s=30, label="diverged or error")
+        ax.set_xlabel(_label(a), fontsize=8)
+        ax.set_ylabel(_label(b), fontsize=8)
+        ax.set_title(c)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"{spec.name}: stability map, {plant}")
+    fig.tight_layout()
+    return fig
 
 
 def regenerate(out) -> list[dict]:

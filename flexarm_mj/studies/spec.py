@@ -38,7 +38,7 @@ import functools
 import math
 from dataclasses import dataclass, field
 
-from flexarm_mj.errors import ParameterError
+from flexarm_mj.errors import ParameterError, require_int, require_names
 from flexarm_mj.registry import load_plugins, parse_controller, parse_plant
 from flexarm_mj.studies.parameters import PARAMETERS, study_parameter
 
@@ -66,25 +66,38 @@ class Dimension:
                 raise ParameterError(f"{where}.grid must not be empty")
             for v in self.grid:
                 par.check(v, f"{where}.grid")
-            return
-        if par.integer or par.choices is not None:
+        elif par.integer or par.choices is not None:
             raise ParameterError(f"{where}: {self.name} takes a grid, not a distribution")
-        if self.dist == "uniform":
-            if self.low is None or self.high is None:
-                raise ParameterError(f"{where}: uniform needs 'low' and 'high'")
-            par.check(self.low, f"{where}.low")
-            par.check(self.high, f"{where}.high")
-            if not self.low <= self.high:
-                raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
-        elif self.dist == "normal":
-            if self.mean is None or self.std is None:
-                raise ParameterError(f"{where}: normal needs 'mean' and 'std'")
-            par.check(self.mean, f"{where}.mean")
-            if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) \
-                    or not (math.isfinite(self.std) and self.std >= 0):
-                raise ParameterError(f"{where}.std must be a finite number >= 0, got {self.std!r}")
         else:
+            self._check_distribution(par, where)
+
+    def _check_distribution(self, par, where: str) -> None:
+        needs = {"uniform": ("low", "high"), "normal": ("mean", "std")}
+        if self.dist not in needs:
             raise ParameterError(f"{where}.dist must be 'uniform' or 'normal', got {self.dist!r}")
+        if any(getattr(self, k) is None for k in needs[self.dist]):
+            raise ParameterError(f"{where}: {self.dist} needs {' and '.join(repr(k) for k in needs[self.dist])}")
+        for k in ("low", "high") if self.dist == "uniform" else ("mean",):
+            par.check(getattr(self, k), f"{where}.{k}")
+        if self.dist == "uniform" and not self.low <= self.high:
+            raise ParameterError(f"{where}: negative range, low = {self.low} > high = {self.high}")
+        std = self.std
+        if self.dist == "normal" and (isinstance(std, bool) or not isinstance(std, (int, float))
+                                      or not (math.isfinite(std) and std >= 0)):
+            raise ParameterError(f"{where}.std must be a finite number >= 0, got {std!r}")
+
+    @classmethod
+    def from_table(cls, name: str, d) -> "Dimension":
+        """A Dimension from its TOML table (``grid``, or ``dist`` with its fields)."""
+        if not isinstance(d, dict):
+            raise ParameterError(f"dimensions.{name} must be a table with 'grid' or 'dist'")
+        extra = set(d) - {"grid", "dist", "low", "high", "mean", "std"}
+        if extra:
+            raise ParameterError(f"dimensions.{name}: unknown field(s) {sorted(extra)}")
+        if "grid" in d and not isinstance(d["grid"], list):
+            raise ParameterError(f"dimensions.{name}.grid must be a list of values, got {d['grid']!r}")
+        return cls(name=name, grid=tuple(d["grid"]) if "grid" in d else None,
+                   **{k: d[k] for k in ("dist", "low", "high", "mean", "std") if k in d})
 
     @property
     def parameter(self):
@@ -103,6 +116,9 @@ class Dimension:
 
 #: Largest number of random draws of a study.
 MAX_SAMPLES = 1_000_000
+#: The fields of a study's [design] table.
+DESIGN_FIELDS = frozenset({"weight", "outputs", "gamma", "factor", "linearization", "speed_profile", "tip_scale",
+                           "joint_scale"})
 
 
 @dataclass(frozen=True)
@@ -122,53 +138,51 @@ class StudySpec:
     feedforward_basis: str | None = None
 
     def __post_init__(self):
-        from flexarm_mj.constants import FEEDFORWARDS
-        from flexarm_mj.model.params import MAX_MODES, check_feedforward_basis
-
-        ff = self.feedforwards
-        if isinstance(ff, str) or not isinstance(ff, (list, tuple)) or not ff or any(f not in FEEDFORWARDS for f in ff) \
-                or len(set(ff)) != len(ff):
-            raise ParameterError(f"feedforwards must be a non-empty list of distinct names from {FEEDFORWARDS}, got {ff!r}")
-        object.__setattr__(self, "feedforwards", tuple(ff))
-        m = self.feedforward_modes
-        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_MODES):
-            raise ParameterError(f"feedforward_modes must be an integer in 1..{MAX_MODES}, got {m!r}")
-        check_feedforward_basis("", self.feedforward_basis, m)
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError("name: required, a non-empty string")
-        if isinstance(self.plugins, str) or not all(isinstance(m, str) for m in self.plugins):
-            raise ParameterError(f"plugins must be a list of module names, got {self.plugins!r}")
-        object.__setattr__(self, "plugins", tuple(self.plugins))
+        self._check_feedforward()
+        self._check_names()
+        require_int("samples", self.samples, 0, MAX_SAMPLES)
+        require_int("seed", self.seed, 0)
+        if bool(self.samples) != any(d.dist for d in self.dimensions):
+            raise ParameterError("samples > 0 needs at least one dimension with a 'dist'" if self.samples
+                                 else "a dimension with 'dist' needs samples > 0")
+        self._check_design_table()
+        fields_changed = [d.parameter.field for d in self.dimensions]
+        twice = sorted({f for f in fields_changed if fields_changed.count(f) > 1})
+        if twice:  # they would compound, or the later one would undo the earlier
+            raise ParameterError(f"dimensions: more than one dimension changes {', '.join(twice)}")
+
+    def _check_feedforward(self) -> None:
+        from flexarm_mj.constants import FEEDFORWARDS, MAX_MODES
+        from flexarm_mj.model.params import check_feedforward_basis
+
+        object.__setattr__(self, "feedforwards", require_names("feedforwards", self.feedforwards, FEEDFORWARDS,
+                                                                distinct=True, empty=False))
+        if self.feedforward_modes is not None:
+            require_int("feedforward_modes", self.feedforward_modes, 1, MAX_MODES)
+        check_feedforward_basis("", self.feedforward_basis, self.feedforward_modes)
+
+    def _check_names(self) -> None:
+        """The plugins, then (once they have registered theirs) every plant and controller
+        name, stored in their canonical spelling."""
+        object.__setattr__(self, "plugins", require_names("plugins", self.plugins))
         for what in ("plants", "controllers"):
-            v = getattr(self, what)
-            if isinstance(v, str) or not isinstance(v, (list, tuple)):
-                raise ParameterError(f"{what} must be a list of names, got {v!r}")
-        load_plugins(self.plugins)  # they register the controller and plant names checked next
-        for what, parse, items in (("plants", parse_plant, self.plants), ("controllers", parse_controller,
-                                                                          self.controllers)):
-            for x in items:
-                try:
-                    parse(x)
-                except ParameterError as exc:
-                    raise ParameterError(f"{what}: {exc}") from None
-        object.__setattr__(self, "plants", tuple(str(parse_plant(p)) for p in self.plants))
-        object.__setattr__(self, "controllers", tuple(str(parse_controller(c)) for c in self.controllers))
-        if not self.plants or not self.controllers:
-            raise ParameterError("plants and controllers must not be empty")
-        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or not 0 <= self.samples <= MAX_SAMPLES:
-            raise ParameterError(f"samples must be an integer in [0, {MAX_SAMPLES}], got {self.samples!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if self.samples and not any(d.dist for d in self.dimensions):
-            raise ParameterError("samples > 0 needs at least one dimension with a 'dist'")
-        if not self.samples and any(d.dist for d in self.dimensions):
-            raise ParameterError("a dimension with 'dist' needs samples > 0")
+            require_names(what, getattr(self, what), empty=False)
+        load_plugins(self.plugins)
+        for what, parse in (("plants", parse_plant), ("controllers", parse_controller)):
+            try:
+                object.__setattr__(self, what, tuple(str(parse(x)) for x in getattr(self, what)))
+            except ParameterError as exc:
+                raise ParameterError(f"{what}: {exc}") from None
+
+    def _check_design_table(self) -> None:
+        """The [design] table: known fields of names and numbers, as the DesignSpec checks them."""
         if not isinstance(self.design, dict):
             raise ParameterError(f"design must be a table (weight, outputs, gamma, factor), got {self.design!r}")
-        allowed = {"weight", "outputs", "gamma", "factor", "linearization", "speed_profile", "tip_scale", "joint_scale"}
-        unknown = set(self.design) - allowed
+        unknown = set(self.design) - DESIGN_FIELDS
         if unknown:
-            raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+            raise ParameterError(f"design: unknown field(s) {sorted(unknown)}; allowed: {sorted(DESIGN_FIELDS)}")
         bad = [k for k, v in self.design.items() if not isinstance(v, (str, int, float))]
         if bad:
             raise ParameterError(f"design.{bad[0]} must be a name or a number, got {self.design[bad[0]]!r}")
@@ -177,10 +191,6 @@ class StudySpec:
         except ParameterError as exc:  # the DesignSpec's own checks, named as the [design] table
             raise ParameterError(str(exc).replace("DesignSpec.", "design.", 1).replace("TipLine.", "design.", 1)) \
                 from None
-        fields_changed = [d.parameter.field for d in self.dimensions]
-        twice = sorted({f for f in fields_changed if fields_changed.count(f) > 1})
-        if twice:  # they would compound, or the later one would undo the earlier
-            raise ParameterError(f"dimensions: more than one dimension changes {', '.join(twice)}")
 
     def design_spec(self, duration: float | None = None):
         """The study's DesignSpec (the [design] table; the paper's γ with the seed weight
@@ -206,19 +216,9 @@ class StudySpec:
             raise ParameterError(f"dimensions must be a table of tables, got {data['dimensions']!r}")
         if "design" in data and not isinstance(data["design"], dict):
             raise ParameterError(f"design must be a table (weight, outputs, gamma, factor), got {data['design']!r}")
-        dims = []
-        for name, d in (data.get("dimensions") or {}).items():
-            if not isinstance(d, dict):
-                raise ParameterError(f"dimensions.{name} must be a table with 'grid' or 'dist'")
-            extra = set(d) - {"grid", "dist", "low", "high", "mean", "std"}
-            if extra:
-                raise ParameterError(f"dimensions.{name}: unknown field(s) {sorted(extra)}")
-            if "grid" in d and not isinstance(d["grid"], list):
-                raise ParameterError(f"dimensions.{name}.grid must be a list of values, got {d['grid']!r}")
-            dims.append(Dimension(name=name, grid=tuple(d["grid"]) if "grid" in d else None,
-                                  **{k: d[k] for k in ("dist", "low", "high", "mean", "std") if k in d}))
+        dims = tuple(Dimension.from_table(name, d) for name, d in (data.get("dimensions") or {}).items())
         return cls(name=data["name"], plants=tuple(data.get("plants", cls.plants)),
-                   controllers=tuple(data.get("controllers", cls.controllers)), dimensions=tuple(dims),
+                   controllers=tuple(data.get("controllers", cls.controllers)), dimensions=dims,
                    samples=data.get("samples", 0), seed=data.get("seed", 0),
                    design=data.get("design", {}), plugins=tuple(data.get("plugins", ())),
                    feedforwards=tuple(data.get("feedforwards", cls.feedforwards)),
