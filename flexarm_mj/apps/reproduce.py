@@ -24,7 +24,7 @@ from flexarm_mj import __version__, constants
 from flexarm_mj.constants import PAPER_GAMMA
 from flexarm_mj.controllers.builtin import ControllerBank, controller_bank, nominal_motion
 from flexarm_mj.design import ArmDesign, DesignSpec, paper_spec
-from flexarm_mj.errors import ParameterError
+from flexarm_mj.errors import require_int, require_names
 from flexarm_mj.model.linearize import frozen_plant
 from flexarm_mj.model.params import ArmParams, check_feedforward_basis
 from flexarm_mj.output import plots
@@ -238,7 +238,7 @@ def _csv(rows) -> str:
 def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, video: bool, quick: bool, log) -> None:
     """Every derived file from stored data: design.json, frozen.json, summary.csv/json,
     Figs. 2-7, the frozen-certificate figures, report.md, the video and its still."""
-    design, frozen, curves, specs = meta["design"], meta["frozen"], meta["frozen_curves"], meta["specs"]
+    design, frozen, specs = meta["design"], meta["frozen"], meta["specs"]
     prov = {"computed": meta.get("provenance"), "derived": provenance(), "designs": specs,
             "plant_params": meta.get("plant_params")}
     atomic_write_text(out / "provenance.json", json.dumps(prov, indent=1, allow_nan=False))
@@ -246,33 +246,9 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
     atomic_write_text(out / "frozen.json", json.dumps({**frozen, "provenance": prov}, indent=1, allow_nan=False))
     atomic_write_text(out / "summary.csv", _csv(rows))
     atomic_write_text(out / "summary.json", json.dumps(rows, indent=1, allow_nan=False))
-    lg = design["loop_gains"]
-    jobs = [(plots.fig_loop_gains, (lg, out / "fig2_loop_gains.png"), {"theta2_deg": lg["theta2_deg"]}),
-            (plots.fig_gamma_min, (design["theta2_deg"], design["gamma_min"], out / "fig3_gamma_min.png"),
-             {"gamma": PAPER_GAMMA, "extra": design["gamma_min_other_curves"]}),
-            (plots.fig_distance, (design["theta2_deg"], design["distance_from_first"], 1.0 / design["gamma_min"][0],
-                                  out / "fig4_distance.png"), {"points_deg": design["paper_points_deg"]})]
+    jobs = _design_figures(design, out)
     for tag, sp in specs.items():
-        jobs.append((plots.fig_frozen, (curves[tag], out / f"frozen_certificates_{tag}.png"),
-                     {"points_deg": design["paper_points_deg"], "title": f"{tag} design"}))
-        by_plant = {}
-        for plant, fig in _TRACKING:
-            sel = {c: histories[(tag, plant, c)] for c in figure_schemes(sp["points_deg"]) if (tag, plant, c) in histories}
-            if sel:
-                jobs.append((plots.fig_tracking, (sel, out / f"{fig}_{tag}.png"),
-                             {"title": f"{tag} design, plant {plant}"}))
-                by_plant[plant] = sel
-        if by_plant:
-            jobs.append((plots.fig_error_torque, (by_plant, out / f"error_torque_{tag}.png"),
-                         {"title": f"{tag} design: tip error and torques against time"}))
-        ff_sel = {plant: {lab: histories[(tag, plant, lab)] for c in ("ff", "scheduled")
-                          for lab in (c, run_label(c, "flexible")) if (tag, plant, lab) in histories}
-                  for plant, _ in _TRACKING}
-        ff_sel = {p: v for p, v in ff_sel.items() if any("+flexible" in k for k in v)}
-        if ff_sel:
-            jobs.append((plots.fig_error_torque, (ff_sel, out / f"feedforward_{tag}.png"),
-                         {"title": f"{tag} design: rigid and flexible feed-forward, alone and with the scheduled loop",
-                          "log_error": True}))
+        jobs += _design_tag_figures(tag, sp, design, meta["frozen_curves"][tag], histories, out)
     res = histories.get(("robust", "mujoco", "scheduled"))
     if video and res is not None and res.q is not None:
         params = ArmParams.from_dict(meta.get("plant_params") or specs["robust"]["params"])
@@ -282,6 +258,45 @@ def _write_derived(out: Path, meta: dict, rows: list[dict], histories: dict, vid
             log(msg)
     _report(out, specs, design, frozen, rows, meta.get("wall_s", 0.0), quick, meta.get("plant_params"),
             meta.get("inverse"))
+
+
+def _design_figures(design: dict, out: Path) -> list:
+    """The jobs (fn, args, kwargs) of Figs. 2-4: loop gains, γ_min and the distance curve."""
+    lg = design["loop_gains"]
+    return [(plots.fig_loop_gains, (lg, out / "fig2_loop_gains.png"), {"theta2_deg": lg["theta2_deg"]}),
+            (plots.fig_gamma_min, (design["theta2_deg"], design["gamma_min"], out / "fig3_gamma_min.png"),
+             {"gamma": PAPER_GAMMA, "extra": design["gamma_min_other_curves"]}),
+            (plots.fig_distance, (design["theta2_deg"], design["distance_from_first"], 1.0 / design["gamma_min"][0],
+                                  out / "fig4_distance.png"), {"points_deg": design["paper_points_deg"]})]
+
+
+def _design_tag_figures(tag: str, sp: dict, design: dict, curves: dict, histories: dict, out: Path) -> list:
+    """The jobs of one design's figures: its frozen certificates, Figs. 5-7 (tracking per
+    plant), tip error and torques, and the rigid against the flexible feed-forward."""
+    jobs = [(plots.fig_frozen, (curves, out / f"frozen_certificates_{tag}.png"),
+             {"points_deg": design["paper_points_deg"], "title": f"{tag} design"})]
+    by_plant = {}
+    for plant, fig in _TRACKING:
+        sel = _stored(histories, tag, plant, figure_schemes(sp["points_deg"]))
+        if sel:
+            jobs.append((plots.fig_tracking, (sel, out / f"{fig}_{tag}.png"), {"title": f"{tag} design, plant {plant}"}))
+            by_plant[plant] = sel
+    if by_plant:
+        jobs.append((plots.fig_error_torque, (by_plant, out / f"error_torque_{tag}.png"),
+                     {"title": f"{tag} design: tip error and torques against time"}))
+    labels = [lab for c in ("ff", "scheduled") for lab in (c, run_label(c, "flexible"))]
+    ff_sel = {plant: sel for plant, _ in _TRACKING
+              if (sel := _stored(histories, tag, plant, labels)) and any("+flexible" in k for k in sel)}
+    if ff_sel:
+        jobs.append((plots.fig_error_torque, (ff_sel, out / f"feedforward_{tag}.png"),
+                     {"title": f"{tag} design: rigid and flexible feed-forward, alone and with the scheduled loop",
+                      "log_error": True}))
+    return jobs
+
+
+def _stored(histories: dict, tag: str, plant: str, labels) -> dict:
+    """label -> stored history of the runs of (design, plant) among ``labels`` that have one."""
+    return {c: histories[(tag, plant, c)] for c in labels if (tag, plant, c) in histories}
 
 
 def _video(res, params, out: Path, quick: bool) -> str | None:
@@ -359,83 +374,106 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
             plant_params: dict | None = None, inverse: dict | None = None):
     """report.md: the paper's claims beside the measured numbers, every table and assumption;
     ``specs`` are the designs as plain data (RunSpec.to_dict()["design"] form)."""
-    by = {(r["design"], r["plant"], run_label(r["controller"], r.get("feedforward"))): r for r in rows}
-
-    def cell(d, p, c):
-        r = by.get((d, p, c))
-        if r is None:
-            return "–"
-        return (f"{1000 * r['rms_tip_error_m']:.2f} mm" if r["stable"]
-                else f"diverged {r['diverged_at_s']:.3g} s")
-
-    order_p = plant_names()
-    order_c = controller_names(next(iter(specs.values()))["points_deg"])
-    plants = sorted({r["plant"] for r in rows}, key=lambda p: order_p.index(p) if p in order_p else len(order_p))
-    ctrls = sorted({r["controller"] for r in rows}, key=lambda c: order_c.index(c) if c in order_c else len(order_c))
-    ffs = [f for f in constants.FEEDFORWARDS if any(r.get("feedforward", "rigid") == f for r in rows)]
-    g = design_info["gamma_min_at_paper_points"]
+    t = _RunTable(rows, next(iter(specs.values()))["points_deg"])
     lines = ["# flexarm reproduce: the seed paper's Sec. VII, measured", "",
              f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.",
              "Two designs: `paper` (W_s = (s+1e5)/(s+100) per input, γ = 4.6, Eq. 41) and `robust` (this",
-             "project's loop shape, kept beside it). Both measure tip and joint angles.", "",
-             "## Claims side by side (paper design)", "", "| paper says | measured here |", "|---|---|"]
-    lines.append(f"| γ = 4.6 > γ_min at −90°, −65°, −36° (tip outputs) | γ_min = {', '.join(f'{x:.2f}' for x in g)} "
-                 f"with `{design_info['outputs']}` outputs; "
-                 + "; ".join(f"{k}: up to {v:.1f}" for k, v in design_info["gamma_min_other_outputs"].items()) + " |")
-    pts = design_info["design_points_deg"]
-    lines.append(f"| Eq. 20 with Fig. 4 gives three design points | Eq. 20 marching from −90° selects {len(pts)}: "
-                 f"{', '.join(f'{x:.1f}°' for x in pts)} |")
-    fs = frozen["paper"]["scheduled"]
-    lines.append(f"| the scheduled law is stable at every frozen point | spectral abscissa ≤ {fs['max_abscissa']:.3f} 1/s "
-                 f"on the grid: {'holds' if fs['stable_everywhere'] else 'FAILS'} |")
-    mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen["paper"].items()}
-    lines.append("| performance at intermediate points is left open | smallest frozen NCF margin between design "
-                 "points: " + ", ".join(f"{n} {v:.3f}" for n, v in mins.items())
-                 + f" (design: 1/γ = {1 / design_info['gamma_used'][0]:.3f}) |")
-    lti = [c for c in ctrls if c.startswith("lti-")]
-    for p in plants:
-        unstable = [c for c in lti if ("paper", p, c) in by and not by[("paper", p, c)]["stable"]]
+             "project's loop shape, kept beside it). Both measure tip and joint angles.", ""]
+    lines += _claims_lines(t, design_info, frozen)
+    for tag in specs:
+        lines += _design_lines(t, tag, frozen[tag], (inverse or {}).get(tag))
+    lines += _assumption_lines(specs, plant_params)
+    atomic_write_text(out / "report.md", "\n".join(lines))
+
+
+class _RunTable:
+    """The rows by (design, plant, label), the plants and controllers in registry order,
+    and the feed-forwards that ran."""
+
+    def __init__(self, rows: list, points_deg):
+        self.by = {(r["design"], r["plant"], run_label(r["controller"], r.get("feedforward"))): r for r in rows}
+        self.plants = _in_order({r["plant"] for r in rows}, plant_names())
+        self.ctrls = _in_order({r["controller"] for r in rows}, controller_names(points_deg))
+        self.ffs = [f for f in constants.FEEDFORWARDS if any(r.get("feedforward", "rigid") == f for r in rows)]
+
+    def cell(self, design: str, plant: str, label: str) -> str:
+        """A run's tip RMS (mm), when it diverged, or "–" when it did not run."""
+        r = self.by.get((design, plant, label))
+        if r is None:
+            return "–"
+        return f"{1000 * r['rms_tip_error_m']:.2f} mm" if r["stable"] else f"diverged {r['diverged_at_s']:.3g} s"
+
+
+def _in_order(names: set, order) -> list:
+    return sorted(names, key=lambda n: order.index(n) if n in order else len(order))
+
+
+def _min_margins(frozen_design: dict) -> dict:
+    return {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen_design.items()}
+
+
+def _claims_lines(t: _RunTable, design_info: dict, frozen: dict) -> list[str]:
+    """The paper's claims beside what this run measured (paper design)."""
+    g, pts, fs = design_info["gamma_min_at_paper_points"], design_info["design_points_deg"], frozen["paper"]["scheduled"]
+    mins = _min_margins(frozen["paper"])
+    lines = ["## Claims side by side (paper design)", "", "| paper says | measured here |", "|---|---|",
+             f"| γ = 4.6 > γ_min at −90°, −65°, −36° (tip outputs) | γ_min = {', '.join(f'{x:.2f}' for x in g)} "
+             f"with `{design_info['outputs']}` outputs; "
+             + "; ".join(f"{k}: up to {v:.1f}" for k, v in design_info["gamma_min_other_outputs"].items()) + " |",
+             f"| Eq. 20 with Fig. 4 gives three design points | Eq. 20 marching from −90° selects {len(pts)}: "
+             f"{', '.join(f'{x:.1f}°' for x in pts)} |",
+             f"| the scheduled law is stable at every frozen point | spectral abscissa ≤ {fs['max_abscissa']:.3f} 1/s "
+             f"on the grid: {'holds' if fs['stable_everywhere'] else 'FAILS'} |",
+             "| performance at intermediate points is left open | smallest frozen NCF margin between design "
+             "points: " + ", ".join(f"{n} {v:.3f}" for n, v in mins.items())
+             + f" (design: 1/γ = {1 / design_info['gamma_used'][0]:.3f}) |"]
+    lti = [c for c in t.ctrls if c.startswith("lti-")]
+    for p in t.plants:
+        unstable = [c for c in lti if ("paper", p, c) in t.by and not t.by[("paper", p, c)]["stable"]]
         lines.append(f"| each single LTI controller destabilizes the time-varying loop ({p}) | "
                      f"{len(unstable)} of {len(lti)} LTI controllers diverge |")
-    lines.append(f"| the scheduled controller tracks the line (design model) | tip RMS {cell('paper', 'model8', 'scheduled')}"
-                 f" vs feed-forward alone {cell('paper', 'model8', 'ff')} |")
-    lines.append(f"| the second mode has no effect on stability (12-state model) | scheduled: "
-                 f"{cell('paper', 'model12', 'scheduled')} |")
-    for tag in specs:
-        cols = [(p, f) for p in plants for f in ffs]
-        lines += ["", f"## Tip RMS error over the move and the {constants.SETTLE_S:g} s settle, {tag} design", "",
-                  "| controller | " + " | ".join(f"{p}, {f} ff" for p, f in cols) + " |", "|---|" + "---|" * len(cols)]
-        for c in ctrls:
-            lines.append(f"| {c} | " + " | ".join(cell(tag, p, run_label(c, f)) for p, f in cols) + " |")
-        inv = (inverse or {}).get(tag)
-        if inv:
-            lines += ["", f"Flexible feed-forward ({tag}): stable inverse, method `{inv['method']}`, "
-                      f"{inv['n_modes']} mode(s) per link, {inv['iterations']} step(s)"
-                      + (f" ({inv['stopped']})" if inv.get("stopped") else "")
-                      + f", pre-/post-actuation {inv['pre_s']:.3f} / {inv['post_s']:.3f} s "
-                      f"(slowest zero {inv['zero_rate_per_s']:.1f} 1/s), residual {inv['residual']:.2g}, peak torque "
-                      f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, computed in {inv['compute_s']:.2f} s. "
-                      "Its runs start at −pre_s; the RMS covers t ≥ 0 as for the rigid one."]
-        mins = {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen[tag].items()}
-        lines += ["", "Smallest frozen NCF margin between design points: "
-                  + ", ".join(f"{n} {v:.3f}" for n, v in mins.items()) + "."]
+    return lines + [f"| the scheduled controller tracks the line (design model) | tip RMS "
+                    f"{t.cell('paper', 'model8', 'scheduled')} vs feed-forward alone {t.cell('paper', 'model8', 'ff')} |",
+                    f"| the second mode has no effect on stability (12-state model) | scheduled: "
+                    f"{t.cell('paper', 'model12', 'scheduled')} |"]
+
+
+def _design_lines(t: _RunTable, tag: str, frozen_design: dict, inv: dict | None) -> list[str]:
+    """One design's table of tip RMS errors, its flexible inverse and its frozen margins."""
+    cols = [(p, f) for p in t.plants for f in t.ffs]
+    lines = ["", f"## Tip RMS error over the move and the {constants.SETTLE_S:g} s settle, {tag} design", "",
+             "| controller | " + " | ".join(f"{p}, {f} ff" for p, f in cols) + " |", "|---|" + "---|" * len(cols)]
+    lines += [f"| {c} | " + " | ".join(t.cell(tag, p, run_label(c, f)) for p, f in cols) + " |" for c in t.ctrls]
+    if inv:
+        lines += ["", f"Flexible feed-forward ({tag}): stable inverse, method `{inv['method']}`, "
+                  f"{inv['n_modes']} mode(s) per link, {inv['iterations']} step(s)"
+                  + (f" ({inv['stopped']})" if inv.get("stopped") else "")
+                  + f", pre-/post-actuation {inv['pre_s']:.3f} / {inv['post_s']:.3f} s "
+                  f"(slowest zero {inv['zero_rate_per_s']:.1f} 1/s), residual {inv['residual']:.2g}, peak torque "
+                  f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, computed in {inv['compute_s']:.2f} s. "
+                  "Its runs start at −pre_s; the RMS covers t ≥ 0 as for the rigid one."]
+    return lines + ["", "Smallest frozen NCF margin between design points: "
+                    + ", ".join(f"{n} {v:.3f}" for n, v in _min_margins(frozen_design).items()) + "."]
+
+
+def _assumption_lines(specs: dict, plant_params: dict | None) -> list[str]:
+    """The arms, the designs and the run's conditions the numbers above assume."""
     spec = next(iter(specs.values()))
-    lines += ["", "## Assumptions", "", "Arm parameters of the design model (seed link data + this project's choices, "
-              "or --param / --params):", "", "```json", json.dumps(spec["params"], indent=1), "```", ""]
+    lines = ["", "## Assumptions", "", "Arm parameters of the design model (seed link data + this project's choices, "
+             "or --param / --params):", "", "```json", json.dumps(spec["params"], indent=1), "```", ""]
     if plant_params and plant_params != spec["params"]:
         lines += ["Evaluation plants' arm (--plant-param):", "", "```json", json.dumps(plant_params, indent=1), "```", ""]
     for tag, sp in specs.items():
         gamma = sp["gamma"] if sp["gamma"] is not None else f"{sp['factor']}·γ_min"
         lines.append(f"- {tag}: outputs `{sp['outputs']}`, weight `{sp['weight']}`, points {list(sp['points_deg'])} deg, "
                      f"γ = {gamma}")
-    lim = constants.TORQUE_LIMITS
-    line = spec["line"]
-    lines += [f"- move {line['duration_s']} s from {tuple(line['start'])} to {tuple(line['end'])}, Gaussian speed σ/T = "
-              f"{line['width']:.3f}, then {constants.SETTLE_S:g} s of settling; control every "
-              f"{constants.CONTROL_DT * 1e3:g} ms ({1 / constants.CONTROL_DT:g} Hz) with zero-order hold; MuJoCo physics "
-              f"step {constants.SIM_DT:g} s; scheduled on the measured θ2 with a {constants.GAIN_TABLE_POINTS}-point gain "
-              f"table; torque limits ±{lim[0]:g} / ±{lim[1]:g} N m on every plant; the paper's γ = {PAPER_GAMMA}.", ""]
-    atomic_write_text(out / "report.md", "\n".join(lines))
+    lim, line = constants.TORQUE_LIMITS, spec["line"]
+    return lines + [f"- move {line['duration_s']} s from {tuple(line['start'])} to {tuple(line['end'])}, Gaussian speed "
+                    f"σ/T = {line['width']:.3f}, then {constants.SETTLE_S:g} s of settling; control every "
+                    f"{constants.CONTROL_DT * 1e3:g} ms ({1 / constants.CONTROL_DT:g} Hz) with zero-order hold; MuJoCo "
+                    f"physics step {constants.SIM_DT:g} s; scheduled on the measured θ2 with a "
+                    f"{constants.GAIN_TABLE_POINTS}-point gain table; torque limits ±{lim[0]:g} / ±{lim[1]:g} N m on "
+                    f"every plant; the paper's γ = {PAPER_GAMMA}.", ""]
 
 
 def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
@@ -455,12 +493,8 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     model's).
     workers: processes the closed-loop runs are spread over (default: the machine's cores;
     1: all in this process); the results do not depend on it."""
-    feedforwards = tuple(feedforwards)
-    workers = default_workers() if workers is None else workers
-    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 256:
-        raise ParameterError(f"workers must be an integer in [1, 256], got {workers!r}")
-    if not feedforwards or any(f not in constants.FEEDFORWARDS for f in feedforwards):
-        raise ParameterError(f"feedforwards must be a non-empty subset of {constants.FEEDFORWARDS}, got {feedforwards!r}")
+    feedforwards = require_names("feedforwards", tuple(feedforwards), constants.FEEDFORWARDS, empty=False)
+    workers = require_int("workers", default_workers() if workers is None else workers, 1, 256)
     check_feedforward_basis("", feedforward_basis, feedforward_modes, params)
     inverse = {"feedforward_modes": feedforward_modes, "feedforward_basis": feedforward_basis}  # RunSpec's fields
     t0 = time.perf_counter()
@@ -469,11 +503,7 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     base = {} if params is None else {"params": params}
     specs = {"paper": paper_spec(**base), "robust": DesignSpec(**base)}
     plain = {tag: RunSpec(controller="ff", design=sp).to_dict()["design"] for tag, sp in specs.items()}
-    owner = {"kind": "reproduce", "name": "reproduce",
-             "spec": {"quick": quick, "designs": plain,
-                      "plant_params": None if plant_params is None else plant_params.to_dict(),
-                      "feedforwards": list(feedforwards), "feedforward_modes": feedforward_modes,
-                      **({} if feedforward_basis is None else {"feedforward_basis": feedforward_basis})}}
+    owner = _owner(quick, plain, plant_params, feedforwards, inverse)
     from threadpoolctl import threadpool_limits
 
     # This process shares the cores with the pool's workers and computes the designs and
@@ -491,6 +521,16 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
                                  feedforwards, inverse, video, t0)
         finally:
             where.close()
+
+
+def _owner(quick: bool, designs: dict, plant_params, feedforwards, inverse: dict) -> dict:
+    """The store's owner record of a reproduce: what its results depend on."""
+    basis = inverse["feedforward_basis"]
+    return {"kind": "reproduce", "name": "reproduce",
+            "spec": {"quick": quick, "designs": designs,
+                     "plant_params": None if plant_params is None else plant_params.to_dict(),
+                     "feedforwards": list(feedforwards), "feedforward_modes": inverse["feedforward_modes"],
+                     **({} if basis is None else {"feedforward_basis": basis})}}
 
 
 def _after_design(out, specs, plain, store, design_info, where, log, quick, plant_params, feedforwards,
