@@ -10,7 +10,7 @@ cannot go on), so ``except ValueError`` keeps working.
 from __future__ import annotations
 
 __all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "ProtocolError", "RenderError",
-           "StoreError", "ClusterError", "require_int", "require_names"]
+           "StoreError", "ClusterError", "require_int", "require_number", "require_names", "require_choice"]
 
 
 class FlexarmError(Exception):
@@ -80,3 +80,23 @@ def require_names(name: str, value, allowed=None, *, distinct: bool = False, emp
         raise ParameterError(f"{name} must be a {what}" + (f" from {tuple(allowed)}" if allowed is not None else "")
                              + f", got {value!r}")
     return tuple(value)
+
+
+def require_number(name: str, value, lo: float = float("-inf"), hi: float = float("inf"), *, lo_open: bool = False,
+                   unit: str = "") -> float:
+    """``value`` as a float when it is a finite number (not a bool) in [lo, hi] ((lo, hi]
+    with ``lo_open``); else ParameterError naming ``name``, the range and ``unit``."""
+    import math
+
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not (ok and (lo < value if lo_open else lo <= value) and value <= hi):
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi == float('inf') else ']'}"
+        raise ParameterError(f"{name} must be a number in {rng}{' ' + unit if unit else ''}, got {value!r}")
+    return float(value)
+
+
+def require_choice(name: str, value, allowed):
+    """``value`` when it is one of ``allowed``; else ParameterError naming ``name`` and the choices."""
+    if value not in allowed:
+        raise ParameterError(f"{name} must be one of {tuple(allowed)}, got {value!r}")
+    return value

@@ -612,8 +612,11 @@ def test_fuzzed_command_lines_are_refused_in_one_line_or_reach_their_work(tmp_pa
     """Every generated command line either passes its validation (its work is stubbed
     here) or exits with status 2 and one line on stderr, with no traceback and no folder."""
     import contextlib
+    import importlib
     from unittest import mock
 
+    for target in _WORK:  # imported before any patch: a module imported under one would keep the stub
+        importlib.import_module(target.rsplit(".", 1)[0])
     before = set(tmp_path.iterdir())
     with contextlib.ExitStack() as stack:
         for target in _WORK:

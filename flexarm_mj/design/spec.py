@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from flexarm_mj.constants import LINEARIZATIONS, OUTPUTS, PAPER_GAMMA, PAPER_POINTS_DEG, WEIGHT_NAMES
-from flexarm_mj.errors import ParameterError
+from flexarm_mj.errors import ParameterError, require_choice, require_number
 from flexarm_mj.model.params import ArmParams, seed_params
 from flexarm_mj.model.trajectory import TipLine
 
@@ -60,14 +60,9 @@ class DesignSpec:
 
     def __post_init__(self):
         for name in ("tip_scale", "joint_scale"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not OUTPUT_SCALE_RANGE[0] <= v <= OUTPUT_SCALE_RANGE[1]:
-                raise ParameterError(f"DesignSpec.{name} must be a number in [{OUTPUT_SCALE_RANGE[0]:g}, "
-                                     f"{OUTPUT_SCALE_RANGE[1]:g}] (W2 per unit of output), got {v!r}")
-            object.__setattr__(self, name, float(v))
-        if self.linearization not in LINEARIZATIONS:
-            raise ParameterError(f"DesignSpec.linearization must be one of {LINEARIZATIONS}, "
-                                 f"got {self.linearization!r}")
+            object.__setattr__(self, name, require_number(f"DesignSpec.{name}", getattr(self, name), *OUTPUT_SCALE_RANGE,
+                                                          unit="(W2 per unit of output)"))
+        require_choice("DesignSpec.linearization", self.linearization, LINEARIZATIONS)
         try:  # a tuple of floats, so that equal specs hash alike (designs are cached by spec)
             object.__setattr__(self, "points_deg", tuple(float(p) for p in self.points_deg))
         except (TypeError, ValueError):
@@ -80,10 +75,8 @@ class DesignSpec:
                                  f"got {self.gamma!r}")
         if not _finite_above_one(self.factor):
             raise ParameterError(f"DesignSpec.factor (γ/γ_min) must be a finite number > 1, got {self.factor!r}")
-        if self.outputs not in OUTPUTS:
-            raise ParameterError(f"DesignSpec.outputs must be one of {OUTPUTS}, got {self.outputs!r}")
-        if self.weight not in WEIGHT_NAMES:
-            raise ParameterError(f"DesignSpec.weight must be one of {WEIGHT_NAMES}, got {self.weight!r}")
+        require_choice("DesignSpec.outputs", self.outputs, OUTPUTS)
+        require_choice("DesignSpec.weight", self.weight, WEIGHT_NAMES)
         if len(self.points_deg) < 1 or any(np.diff(self.points_deg) <= 0):
             raise ParameterError(f"DesignSpec.points_deg must be increasing, got {self.points_deg!r}")
 

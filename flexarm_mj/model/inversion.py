@@ -89,7 +89,7 @@ import scipy.linalg as sla
 from numba import njit
 
 from flexarm_mj.constants import CONTROL_DT, TORQUE_LIMITS
-from flexarm_mj.errors import NumericalError, ParameterError
+from flexarm_mj.errors import NumericalError, ParameterError, require_int, require_number
 from flexarm_mj.model.arm import AssumedModesArm
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
@@ -135,20 +135,18 @@ class InversionSettings:
     def __post_init__(self):
         if self.method not in METHODS:
             raise ParameterError(f"InversionSettings.method must be one of {METHODS}, got {self.method!r}")
-        if not (isinstance(self.control_dt, (int, float)) and 1e-5 <= self.control_dt <= 0.05):
-            raise ParameterError(f"InversionSettings.control_dt must be in [1e-5, 0.05] s, got {self.control_dt!r}")
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not 1 <= self.substeps <= 16:
-            raise ParameterError(f"InversionSettings.substeps must be an integer in 1..16, got {self.substeps!r}")
-        if not (isinstance(self.decay, (int, float)) and 0 < self.decay <= 0.1):
-            raise ParameterError(f"InversionSettings.decay must be in (0, 0.1], got {self.decay!r}")
-        if self.window_s is not None and not (isinstance(self.window_s, (int, float)) and 0 < self.window_s <= 60):
-            raise ParameterError(f"InversionSettings.window_s must be in (0, 60] s or None, got {self.window_s!r}")
-        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
-            raise ParameterError(f"InversionSettings.tol must be > 0, got {self.tol!r}")
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
-            raise ParameterError(f"InversionSettings.max_iter must be an integer >= 1, got {self.max_iter!r}")
+        require_number("InversionSettings.control_dt", self.control_dt, 1e-5, 0.05, unit="s")
+        require_int("InversionSettings.substeps", self.substeps, 1, 16)
+        require_number("InversionSettings.decay", self.decay, 0.0, 0.1, lo_open=True)
+        if self.window_s is not None:
+            require_number("InversionSettings.window_s", self.window_s, 0.0, 60.0, lo_open=True, unit="s (or None)")
+        require_number("InversionSettings.tol", self.tol, 0.0, lo_open=True)
+        require_int("InversionSettings.max_iter", self.max_iter, 1)
         if self.torque_limits is not None:
-            lim = tuple(float(v) for v in self.torque_limits)
+            try:
+                lim = tuple(float(v) for v in self.torque_limits)
+            except (TypeError, ValueError):
+                lim = ()
             if len(lim) != 2 or not all(v > 0 for v in lim):
                 raise ParameterError(f"InversionSettings.torque_limits must be two numbers > 0 N m or None, "
                                      f"got {self.torque_limits!r}")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -27,7 +26,7 @@ from flexarm_mj.constants import (
     TORQUE_LIMITS,
 )
 from flexarm_mj.design import DesignSpec
-from flexarm_mj.errors import ParameterError
+from flexarm_mj.errors import ParameterError, require_choice, require_int, require_number
 from flexarm_mj.model.params import MAX_MODES, ArmParams, check_feedforward_basis
 from flexarm_mj.protocols import Controller, Plant
 from flexarm_mj.registry import ControllerSpec, PlantSpec, parse_controller, parse_plant, resolve_factory
@@ -37,12 +36,9 @@ __all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "
            "initial_q", "simulate", "with_duration", "design_dict"]
 
 
-def _number(name: str, value, lo: float, hi: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"RunSpec.{name} must be a finite number, got {value!r}")
-    if not lo <= value <= hi:
-        raise ParameterError(f"RunSpec.{name} must be in [{lo:g}, {hi:g}], got {value!r}")
-    return float(value)
+def _table_size(t) -> bool:
+    """Whether ``t`` is a gain-table size: 0 (exact gains) or an integer in [2, 100000]."""
+    return isinstance(t, int) and not isinstance(t, bool) and (t == 0 or 2 <= t <= 100_000)
 
 
 @dataclass(frozen=True)
@@ -87,34 +83,26 @@ class RunSpec:
     feedforward_basis: str | None = None
 
     def __post_init__(self):
-        if self.feedforward not in FEEDFORWARDS:
-            raise ParameterError(f"RunSpec.feedforward must be one of {FEEDFORWARDS}, got {self.feedforward!r}")
-        m = self.feedforward_modes
-        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or not 1 <= m <= MAX_MODES):
-            raise ParameterError(f"RunSpec.feedforward_modes must be None or an integer in 1..{MAX_MODES}, got {m!r}")
+        require_choice("RunSpec.feedforward", self.feedforward, FEEDFORWARDS)
+        if self.feedforward_modes is not None:
+            require_int("RunSpec.feedforward_modes", self.feedforward_modes, 1, MAX_MODES)
         object.__setattr__(self, "plant", parse_plant(self.plant))
         object.__setattr__(self, "controller", parse_controller(self.controller))
-        if not isinstance(self.design, DesignSpec):
-            raise ParameterError(f"RunSpec.design must be a DesignSpec, got {type(self.design).__name__}")
-        check_feedforward_basis("RunSpec.", self.feedforward_basis, m, self.design.params)
-        if self.plant_params is not None and not isinstance(self.plant_params, ArmParams):
-            raise ParameterError(f"RunSpec.plant_params must be an ArmParams or None, "
-                                 f"got {type(self.plant_params).__name__}")
-        if self.plant.kind == "model" and self.plant.n_modes < MODE_BASIS_MIN_MODES[self.evaluation_params.mode_basis]:
+        for name, cls in (("design", DesignSpec), ("options", LoopOptions), ("plant_params", (ArmParams, type(None)))):
+            if not isinstance(getattr(self, name), cls):
+                raise ParameterError(f"RunSpec.{name} must be a {cls.__name__ if isinstance(cls, type) else 'ArmParams or None'}"
+                                     f", got {type(getattr(self, name)).__name__}")
+        check_feedforward_basis("RunSpec.", self.feedforward_basis, self.feedforward_modes, self.design.params)
+        basis = self.evaluation_params.mode_basis
+        if self.plant.kind == "model" and self.plant.n_modes < MODE_BASIS_MIN_MODES[basis]:
             raise ParameterError(f"RunSpec.plant {self.plant} has 1 mode per link; the evaluation arm's mode_basis "
-                                 f"{self.evaluation_params.mode_basis!r} needs 2 or more (model12, model16, model20)")
-        _number("control_dt", self.control_dt, 1e-5, 0.05)
-        _number("settle", self.settle, 0.0, 3600.0)
-        if self.schedule_on not in SCHEDULE_ON:
-            raise ParameterError(f"RunSpec.schedule_on must be one of {SCHEDULE_ON}, got {self.schedule_on!r}")
-        t = self.table
-        if isinstance(t, bool) or not isinstance(t, int) or (t != 0 and not 2 <= t <= 100_000):
-            raise ParameterError(f"RunSpec.table must be 0 (exact gains) or an integer in [2, 100000], got {t!r}")
-        s = self.segments
-        if isinstance(s, bool) or not isinstance(s, int) or not 2 <= s <= 100:
-            raise ParameterError(f"RunSpec.segments must be an integer in [2, 100], got {s!r}")
-        if not isinstance(self.options, LoopOptions):
-            raise ParameterError(f"RunSpec.options must be a LoopOptions, got {type(self.options).__name__}")
+                                 f"{basis!r} needs 2 or more (model12, model16, model20)")
+        require_number("RunSpec.control_dt", self.control_dt, 1e-5, 0.05, unit="s")
+        require_number("RunSpec.settle", self.settle, 0.0, 3600.0, unit="s")
+        require_choice("RunSpec.schedule_on", self.schedule_on, SCHEDULE_ON)
+        if not _table_size(self.table):
+            raise ParameterError(f"RunSpec.table must be 0 (exact gains) or an integer in [2, 100000], got {self.table!r}")
+        require_int("RunSpec.segments", self.segments, 2, 100)
         if self.controller.kind == "lti":
             self.controller.point_index(self.design.points_deg)  # refuse a point the design lacks, now
 

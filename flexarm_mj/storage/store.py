@@ -155,26 +155,33 @@ def _validate(con, path: Path) -> bool:
         names = [n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
         if not names:
             return False
-        foreign = sorted(set(names) - set(_TABLES))
-        if foreign or not {"meta", "runs"} <= set(names):
-            raise StoreError(f"{path} is not a flexarm_mj results store (tables: {', '.join(sorted(names))}); "
-                             "it was left untouched: choose another --out")
-        for name in names:
-            cols = tuple(r[1] for r in con.execute(f"PRAGMA table_info({name})"))
-            if cols != _TABLES[name]:
-                raise StoreError(f"{path}: table {name} has columns ({', '.join(cols)}), not this store's "
-                                 f"({', '.join(_TABLES[name])}); it was left untouched")
-        meta = {k: _strict_json(v, f"{path}: meta value {k!r}") for k, v in con.execute("SELECT key, value FROM meta")}
-        _check_meta(meta, path)
+        _check_tables(con, names, path)
+        _check_meta({k: _strict_json(v, f"{path}: meta value {k!r}") for k, v in con.execute("SELECT key, value FROM meta")},
+                    path)
         for key, status, row in con.execute("SELECT key, status, row FROM runs"):
-            if not (isinstance(key, str) and len(key) == 64 and all(c in "0123456789abcdef" for c in key)):
-                raise StoreError(f"{path}: a run's key {str(key)[:80]!r} is not a content hash")
-            if status not in ("stable", "diverged", "error") or not isinstance(
-                    _strict_json(row, f"{path}: the row of run {key[:12]}"), dict):
-                raise StoreError(f"{path}: the row of run {key[:12]} is not a JSON object with a known status")
+            _check_row(key, status, row, path)
     except sqlite3.DatabaseError as exc:
         raise StoreError(f"{path} is not a readable results store ({exc})") from None
     return True
+
+
+def _check_tables(con, names: list, path: Path) -> None:
+    if set(names) - set(_TABLES) or not {"meta", "runs"} <= set(names):
+        raise StoreError(f"{path} is not a flexarm_mj results store (tables: {', '.join(sorted(names))}); "
+                         "it was left untouched: choose another --out")
+    for name in names:
+        cols = tuple(r[1] for r in con.execute(f"PRAGMA table_info({name})"))
+        if cols != _TABLES[name]:
+            raise StoreError(f"{path}: table {name} has columns ({', '.join(cols)}), not this store's "
+                             f"({', '.join(_TABLES[name])}); it was left untouched")
+
+
+def _check_row(key, status, row, path: Path) -> None:
+    if not (isinstance(key, str) and len(key) == 64 and all(c in "0123456789abcdef" for c in key)):
+        raise StoreError(f"{path}: a run's key {str(key)[:80]!r} is not a content hash")
+    if status not in ("stable", "diverged", "error") or not isinstance(
+            _strict_json(row, f"{path}: the row of run {key[:12]}"), dict):
+        raise StoreError(f"{path}: the row of run {key[:12]} is not a JSON object with a known status")
 
 
 def _check_meta(meta: dict, path: Path) -> None:

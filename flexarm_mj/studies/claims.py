@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexarm_mj.errors import ParameterError
+from flexarm_mj.errors import ParameterError, require_int
 
 __all__ = ["BOX_EXTRAS", "box_parameter", "STATEMENTS", "CLAIM_TOLERANCES", "BoxDimension", "ClaimsSpec", "load_claims_spec",
            "candidates", "evaluate_candidate", "claims_sweep", "claims_report", "regenerate"]
@@ -52,6 +52,23 @@ __all__ = ["BOX_EXTRAS", "box_parameter", "STATEMENTS", "CLAIM_TOLERANCES", "Box
 #: that changes the arm: :data:`~flexarm_mj.studies.parameters.PARAMETERS`): W2's tip scale and
 #: the move's duration.
 BOX_EXTRAS = ("tip_scale", "duration")
+
+
+def _tolerances(given: dict) -> dict:
+    """CLAIM_TOLERANCES with ``given`` (a claims spec's [tolerances]) over them, checked."""
+    unknown = set(given) - set(CLAIM_TOLERANCES)
+    if unknown:
+        raise ParameterError(f"tolerances: unknown field(s) {sorted(unknown)}; allowed: {sorted(CLAIM_TOLERANCES)}")
+    tol = {**CLAIM_TOLERANCES, **given}
+    for key in ("crossover_u1", "crossover_shaped"):
+        v = tol[key]
+        if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v)
+                and 0 < v[0] < v[1]):
+            raise ParameterError(f"tolerances.{key} must be [low, high] rad/s with 0 < low < high, got {v!r}")
+    if not (isinstance(tol["gamma"], (int, float)) and tol["gamma"] > 1):
+        raise ParameterError(f"tolerances.gamma must be a number > 1, got {tol['gamma']!r}")
+    require_int("tolerances.points", tol["points"], 1)
+    return {k: (tuple(v) if isinstance(v, list) else v) for k, v in tol.items()}
 
 
 def box_parameter(name: str):
@@ -128,25 +145,10 @@ class ClaimsSpec:
             raise ParameterError("box: at least one [box.NAME] table is needed")
         for key, lo, hi in (("samples", 1, 100_000), ("quick_samples", 1, 100_000), ("seed", 0, 2**31 - 1),
                             ("theta2_points", 3, 1000), ("selection_points", 3, 1000)):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ParameterError(f"{key} must be an integer in [{lo}, {hi}], got {v!r}")
+            require_int(key, getattr(self, key), lo, hi)
         if not isinstance(self.simulate, bool):
             raise ParameterError(f"simulate must be true or false, got {self.simulate!r}")
-        unknown = set(self.tolerances) - set(CLAIM_TOLERANCES)
-        if unknown:
-            raise ParameterError(f"tolerances: unknown field(s) {sorted(unknown)}; allowed: {sorted(CLAIM_TOLERANCES)}")
-        tol = {**CLAIM_TOLERANCES, **self.tolerances}
-        for key in ("crossover_u1", "crossover_shaped"):
-            v = tol[key]
-            if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v)
-                    and 0 < v[0] < v[1]):
-                raise ParameterError(f"tolerances.{key} must be [low, high] rad/s with 0 < low < high, got {v!r}")
-        if not (isinstance(tol["gamma"], (int, float)) and tol["gamma"] > 1):
-            raise ParameterError(f"tolerances.gamma must be a number > 1, got {tol['gamma']!r}")
-        if isinstance(tol["points"], bool) or not isinstance(tol["points"], int) or tol["points"] < 1:
-            raise ParameterError(f"tolerances.points must be an integer >= 1, got {tol['points']!r}")
-        object.__setattr__(self, "tolerances", {k: (tuple(v) if isinstance(v, list) else v) for k, v in tol.items()})
+        object.__setattr__(self, "tolerances", _tolerances(self.tolerances))
 
     @classmethod
     def from_dict(cls, data: dict) -> "ClaimsSpec":
@@ -342,21 +344,10 @@ def _fmt(v) -> str:
 def claims_report(rows: list[dict], spec: ClaimsSpec, out) -> str:
     """Write claims.csv (one row per candidate) and report.md (the box, how often each
     statement holds, the best candidates with what holds and fails); returns the report."""
-    import csv
-    import io
-
     from flexarm_mj.storage import atomic_write_text
 
     out = Path(out)
-    cols = ["candidate"] + [d.name for d in spec.box] + [
-        "crossover_u1_rad_s", "crossover_shaped_rad_s", "gamma_min_max", "eq20_points", "frozen_abscissa_12_max",
-        "sim_12_stable", "n_hold"] + [f"holds_{k}" for k in STATEMENTS] + ["law_error", "exception"]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for r in rows:
-        w.writerow([_fmt(r.get(c)) for c in cols])
-    atomic_write_text(out / "claims.csv", buf.getvalue())
+    atomic_write_text(out / "claims.csv", _claims_csv(rows, spec))
     ok = [r for r in rows if not r.get("exception")]
     lines = [f"# Claims study {spec.name!r}: {len(rows)} candidate arms ({len(rows) - len(ok)} errors)", "",
              "The box (a Latin hypercube in it; every other parameter is seed_params()'s):", "",
@@ -366,24 +357,43 @@ def claims_report(rows: list[dict], spec: ClaimsSpec, out) -> str:
     lines += ["", f"Tolerances: crossover u1 → tip in {list(tol['crossover_u1'])} rad/s, shaped in "
                   f"{list(tol['crossover_shaped'])} rad/s, γ_min < {tol['gamma']}, {tol['points']} points.", "",
               "| statement | holds for |", "|---|---|"]
-    for k, what in STATEMENTS.items():
-        lines.append(f"| {what} | {sum(bool(r.get(f'holds_{k}')) for r in ok)} of {len(ok)} |")
+    lines += [f"| {what} | {sum(bool(r.get(f'holds_{k}')) for r in ok)} of {len(ok)} |" for k, what in STATEMENTS.items()]
     n_all = sum(r.get("n_hold") == len(STATEMENTS) for r in ok)
     lines += ["", f"**All {len(STATEMENTS)} statements hold together for {n_all} of {len(ok)} candidates.**", ""]
+    text = "\n".join(lines + _best_candidates(ok, spec)) + "\n"
+    atomic_write_text(out / "report.md", text)
+    return text
+
+
+def _claims_csv(rows: list[dict], spec: ClaimsSpec) -> str:
+    import csv
+    import io
+
+    cols = ["candidate"] + [d.name for d in spec.box] + [
+        "crossover_u1_rad_s", "crossover_shaped_rad_s", "gamma_min_max", "eq20_points", "frozen_abscissa_12_max",
+        "sim_12_stable", "n_hold"] + [f"holds_{k}" for k in STATEMENTS] + ["law_error", "exception"]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_fmt(r.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def _best_candidates(ok: list[dict], spec: ClaimsSpec) -> list[str]:
+    """The table of the eight candidates with most statements holding, then lowest γ_min."""
     best = sorted(ok, key=lambda r: (-r["n_hold"], r.get("gamma_min_max", math.inf)))[:8]
     head = [d.name for d in spec.box]
-    lines += ["Best candidates (most statements holding, then lowest γ_min on the path):", "",
-              "| # | " + " | ".join(head) + " | holds | fails | γ_min max | Eq. 20 points | crossovers u1 / shaped, rad/s |",
-              "|" + "---|" * (len(head) + 6)]
+    lines = ["Best candidates (most statements holding, then lowest γ_min on the path):", "",
+             "| # | " + " | ".join(head) + " | holds | fails | γ_min max | Eq. 20 points | crossovers u1 / shaped, rad/s |",
+             "|" + "---|" * (len(head) + 6)]
     for r in best:
         holds = ", ".join(k for k in STATEMENTS if r.get(f"holds_{k}")) or "–"
         fails = ", ".join(k for k in STATEMENTS if not r.get(f"holds_{k}")) or "–"
         lines.append(f"| {r['candidate']} | " + " | ".join(_fmt(r[h]) for h in head)
                      + f" | {holds} | {fails} | {_fmt(r['gamma_min_max'])} | {r['eq20_points']} | "
                        f"{_fmt(r['crossover_u1_rad_s'])} / {_fmt(r['crossover_shaped_rad_s'])} |")
-    text = "\n".join(lines) + "\n"
-    atomic_write_text(out / "report.md", text)
-    return text
+    return lines
 
 
 def regenerate(out) -> list[dict]:
