@@ -153,100 +153,144 @@ def run_loop(plant: Plant, controller: Controller, t_final: float, *, reference=
         A non-finite torque or tip sensor ends the run as diverged.
     """
     _check_protocols(plant, controller)
+    dt = plant.control_dt
+    k0, n = _tick_range(t_start, t_final, dt)
+    opts = options or LoopOptions()
+    times = (k0 + np.arange(n + 1)) * dt
+    tip_ref, theta_ref = _reference(reference, times)
+    S, U, Q = np.empty((n + 1, 6)), np.empty((n + 1, 2)), np.empty((n + 1, np.asarray(plant.q).size))
+    sat = _Saturation(opts, dt)
+    controller.reset()
+    T, diverged_at, reason = _ticks(plant, controller, opts, tip_ref if reference is not None else None, sat,
+                                    (S, U, Q), times, raise_on_divergence)
+    meta = {"saturated_ticks": sat.count, "plant": getattr(plant, "name", type(plant).__name__)}
+    meta.update(controller.metadata() or {})
+    cut = (lambda a: a) if T == n + 1 else (lambda a: a[:T].copy())  # a diverged run keeps what it logged
+    return LoopResult(t=times[:T], sensors=cut(S), torque=cut(U), tip_ref=tip_ref[:T], theta_ref=theta_ref[:T],
+                      q=cut(Q) if T else None, diverged_at=diverged_at, reason=reason, meta=meta)
+
+
+def _tick_range(t_start, t_final, dt: float) -> tuple[int, int]:
+    """(index of the first tick, number of periods) of a run; ParameterError for bad times."""
     if not (isinstance(t_final, (int, float)) and math.isfinite(t_final) and t_final > 0):
         raise ParameterError(f"t_final must be a finite number > 0 s, got {t_final!r}")
-    dt = plant.control_dt
     if not (isinstance(t_start, (int, float)) and math.isfinite(t_start) and t_start <= 0
             and abs(t_start / dt - round(t_start / dt)) < 1e-6):
         raise ParameterError(f"t_start must be <= 0 s and a multiple of the control period {dt:g} s, got {t_start!r}")
-    opts = options or LoopOptions()
     k0 = int(round(t_start / dt))
-    n = int(round(t_final / dt)) - k0
+    return k0, int(round(t_final / dt)) - k0
+
+
+def _reference(reference, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(tip (T, 2) m, joint angles (T, 2) rad) of the reference at the ticks; zeros without one."""
+    if reference is None:
+        zeros = np.zeros((times.size, 2))
+        return zeros, zeros
+    ref = reference.sample(times)
+    return np.asarray(ref["tip"], float), np.asarray(ref["theta"], float)
+
+
+class _Saturation:
+    """The actuator limits: clips each torque, counts the saturated ticks, and ends a run
+    whose torque saturates in more than 80 % of the ticks of a max_saturation_s window."""
+
+    def __init__(self, opts: LoopOptions, dt: float):
+        lim = opts.torque_limits
+        self.limits = None if lim is None else (float(lim[0]), float(lim[1]))
+        self.window = max(1, int(round(opts.max_saturation_s / dt)))
+        self.span = opts.max_saturation_s
+        self.flags = [False] * self.window  # saturation of the last `window` ticks, and their count
+        self.in_window = 0
+        self.count = 0
+
+    def clip(self, k: int, u0: float, u1: float):
+        """(u0, u1 clipped, the divergence reason or ""); as given without limits."""
+        if self.limits is None:
+            return u0, u1, ""
+        l1, l2 = self.limits
+        is_sat = abs(u0) > l1 or abs(u1) > l2
+        self.count += is_sat
+        self.in_window += is_sat - self.flags[k % self.window]
+        self.flags[k % self.window] = is_sat
+        if is_sat:
+            u0, u1 = min(max(u0, -l1), l1), min(max(u1, -l2), l2)
+        if k >= self.window and self.in_window > 0.8 * self.window:
+            return u0, u1, (f"torque saturated in {100 * self.in_window / self.window:.0f} % of the last "
+                            f"{self.span} s (limit cycle at the actuator limits)")
+        return u0, u1, ""
+
+
+def _tip_divergence(s, rx: float | None, ry: float | None, max_err: float) -> str:
+    """Why the run must stop at these sensors (the tip error above its limit, or tip sensors
+    that are no longer numbers), or ""."""
+    if rx is None:
+        return "" if math.isfinite(s[0]) and math.isfinite(s[1]) else \
+            f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})"
+    e = math.hypot(s[0] - rx, s[1] - ry)
+    if e <= max_err:
+        return ""
+    return (f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m" if e == e
+            else f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})")
+
+
+def _observer(opts: LoopOptions):
+    """What the controller sees of the sensors (6,): noise and a sample of delay, as one
+    function of the true readings; None when the sensors are seen as they are."""
+    if opts.noise_std is None and not opts.delay:
+        return None
     rng = np.random.default_rng(opts.seed)
     noise = None if opts.noise_std is None else np.asarray(opts.noise_std, dtype=float)
-    times = (k0 + np.arange(n + 1)) * dt
-    if reference is not None:
-        ref = reference.sample(times)
-        tip_ref, theta_ref = np.asarray(ref["tip"], float), np.asarray(ref["theta"], float)
-        rx, ry = tip_ref[:, 0].tolist(), tip_ref[:, 1].tolist()
-    else:
-        tip_ref = theta_ref = np.zeros((n + 1, 2))
-        rx = ry = None
-    lim = opts.torque_limits
-    sat = 0
-    window = max(1, int(round(opts.max_saturation_s / dt)))
-    flags = [False] * window  # saturation of the last `window` ticks, and their count
-    n_flag = 0
-    l1, l2 = (None, None) if lim is None else (float(lim[0]), float(lim[1]))
-    max_err = opts.max_tip_error
-    # Logs preallocated (no per-tick allocation); rows past a divergence are cut off below.
-    S = np.empty((n + 1, 6))
-    U = np.empty((n + 1, 2))
-    Q = np.empty((n + 1, np.asarray(plant.q).size))
-    isfinite, ndarray, f64 = math.isfinite, np.ndarray, np.dtype(float)
-    prev = None
-    diverged_at, reason = None, ""
-    T = 0
-    controller.reset()
-    read, step, delay = plant.sensors, plant.step, opts.delay  # bound once: the loop runs every tick
-    q_view = getattr(plant, "q_view", None)
-    for k in range(n + 1):
-        t = (k0 + k) * dt
-        s = read()
+    held = []
+
+    def observe(s):
         seen = s if noise is None else s + noise * rng.standard_normal(6)
-        if delay:
-            seen, prev = (seen if prev is None else prev), seen
-        u = controller(t, seen)
-        if type(u) is not ndarray or u.dtype is not f64 or u.shape != (2,):
+        if not opts.delay:
+            return seen
+        held.append(seen)
+        return held.pop(0) if len(held) > 1 else seen
+
+    return observe
+
+
+def _tip_lists(tip_ref, size: int) -> tuple[list, list]:
+    """The reference tip's x and y at the ticks as lists (m), or lists of None without one."""
+    if tip_ref is None:
+        return [None] * size, [None] * size
+    return tip_ref[:, 0].tolist(), tip_ref[:, 1].tolist()
+
+
+def _ticks(plant, controller, opts: LoopOptions, tip_ref, sat: _Saturation, logs, times, raise_on_divergence: bool):
+    """The ticks of a run, logged into ``logs`` (S, U, Q); returns (ticks logged, time of
+    the divergence or None, its reason)."""
+    S, U, Q = logs
+    n = times.size - 1
+    tt, (rx, ry) = times.tolist(), _tip_lists(tip_ref, n + 1)
+    isfinite, ndarray, max_err, observe, clip = math.isfinite, np.ndarray, opts.max_tip_error, _observer(opts), sat.clip
+    read, step, q_view = plant.sensors, plant.step, getattr(plant, "q_view", None)  # bound once: every tick
+    for k in range(n + 1):
+        t = tt[k]
+        s = read()
+        u = controller(t, s if observe is None else observe(s))
+        if type(u) is not ndarray or u.shape != (2,) or u.dtype.kind != "f":
             u = _torque(u, controller, t)
         u0, u1 = u.tolist()
-        if not (isfinite(u0) and isfinite(u1)):
-            diverged_at = t
-            reason = "controller returned a non-finite torque"
-            break
-        if lim is not None:
-            is_sat = abs(u0) > l1 or abs(u1) > l2
-            sat += is_sat
-            n_flag += is_sat - flags[k % window]
-            flags[k % window] = is_sat
-            if is_sat:
-                u0, u1 = min(max(u0, -l1), l1), min(max(u1, -l2), l2)
-            if k >= window and n_flag > 0.8 * window:
-                diverged_at = t
-                reason = (f"torque saturated in {100 * n_flag / window:.0f} % of the last "
-                          f"{opts.max_saturation_s} s (limit cycle at the actuator limits)")
-                break
-        if rx is not None:
-            e = math.hypot(s[0] - rx[k], s[1] - ry[k])
-            if not e <= max_err:  # NaN too: a plant whose sensors are no longer numbers has diverged
-                diverged_at = t
-                reason = (f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m" if e == e
-                          else f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})")
-                break
-        elif not (isfinite(s[0]) and isfinite(s[1])):
-            diverged_at = t
-            reason = f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})"
-            break
-        S[k] = s
-        Ur = U[k]
-        Ur[0], Ur[1] = u0, u1
+        why = "" if isfinite(u0 + u1) else "controller returned a non-finite torque"
+        if not why:
+            u0, u1, why = clip(k, u0, u1)
+        why = why or _tip_divergence(s, rx[k], ry[k], max_err)
+        if why:
+            return k, t, why
+        S[k], U[k, 0], U[k, 1] = s, u0, u1
         Q[k] = plant.q if q_view is None else q_view
-        T = k + 1
         if k == n:
             break
         try:
-            step(Ur)
+            step(U[k])
         except SimulationDiverged as exc:
             if raise_on_divergence:
                 raise
-            diverged_at, reason = exc.time, exc.reason
-            break
-    meta = {"saturated_ticks": sat, "plant": getattr(plant, "name", type(plant).__name__)}
-    meta.update(controller.metadata() or {})
-    cut = (lambda a: a) if T == n + 1 else (lambda a: a[:T].copy())  # a diverged run keeps what it logged
-    return LoopResult(t=times[:T], sensors=cut(S), torque=cut(U),
-                      tip_ref=tip_ref[:T], theta_ref=theta_ref[:T], q=cut(Q) if T else None,
-                      diverged_at=diverged_at, reason=reason, meta=meta)
+            return k + 1, exc.time, exc.reason
+    return n + 1, None, ""
 
 
 def _torque(u, controller, t: float) -> np.ndarray:
