@@ -530,3 +530,21 @@ def test_an_installed_packages_entry_point_plugin_is_loaded_once(tmp_path):
                        env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(tmp_path)})
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["['ep_plugin']", "[]", "True", "1"]
+
+
+def test_every_function_is_short_and_simple_enough_to_read_at_once():
+    """No function of the package is longer than 60 lines or of cyclomatic complexity above
+    15 (radon's count: branches, loops, boolean operators, comprehensions)."""
+    from radon.complexity import cc_visit
+
+    too_long, too_complex = [], []
+    for f in sorted((ROOT / "flexarm_mj").rglob("*.py")):
+        src = f.read_text()
+        for node in ast.walk(ast.parse(src)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 60:
+                too_long.append(f"{f.relative_to(ROOT)}:{node.lineno} {node.name}")
+        for block in cc_visit(src):
+            for fn in [block, *getattr(block, "methods", [])]:
+                if type(fn).__name__ == "Function" and fn.complexity > 15:
+                    too_complex.append(f"{f.relative_to(ROOT)}:{fn.lineno} {fn.name} ({fn.complexity})")
+    assert not too_long and not too_complex, (too_long, too_complex)

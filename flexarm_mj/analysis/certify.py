@@ -116,52 +116,25 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
     rates of the 2, 4, 8, 16 s moves, and the gain-rate profile. Writes certify.json and
     gain_rates.png into ``out`` when given. method: "lyapunov" (fixed P, fast) or "sdp"
     (P optimised by an SDP with Clarabel, tighter: the observer-based schemes split, tens of seconds each)."""
-    import json
-
     from flexarm_mj.controllers.builtin import controller_bank
-    from flexarm_mj.errors import ParameterError
-    from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+    from flexarm_mj.errors import ParameterError, require_choice, require_int
     from flexarm_mj.registry import parse_controller
 
-    if method not in CERTIFY_METHODS:
-        raise ParameterError(f"method must be one of {CERTIFY_METHODS}, got {method!r}")
-    if isinstance(grid_points, bool) or not isinstance(grid_points, int) or grid_points < 2:
-        raise ParameterError(f"grid_points must be an integer >= 2, got {grid_points!r}")
+    require_choice("method", method, CERTIFY_METHODS)
+    require_int("grid_points", grid_points, 2)
     schemes = tuple(str(parse_controller(s)) for s in schemes)
     if not schemes:
         raise ParameterError("schemes must name at least one feedback scheme, e.g. ('scheduled',)")
     bank = controller_bank(spec)
-    d = bank.design
     for name in schemes:
         bank.scheduler(name)  # every scheme exists on this design, before any work
-    lo, hi = d.domain.lo, d.domain.hi
+    d = bank.design
     grid = certify_grid(d, grid_points)
     res = {"design": {"weight": spec.weight, "outputs": spec.outputs, "gamma": spec.gamma}, "schemes": {},
-           "move_rates_rad_s": {}}
-    for T in (2.0, 4.0, 8.0, 16.0):
-        ref = ReferenceMotion(spec.params, TipLine(duration=T))
-        res["move_rates_rad_s"][f"{T:g}s"] = float(np.abs(ref.sample(np.linspace(0, T, 2001))["theta_d"][:, 1]).max())
+           "move_rates_rad_s": _move_rates(spec)}
     for name in progress(schemes, "rate certificates", unit="scheme"):
-        a_of = loop_family(d, bank.scheduler(name))
-        frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
-        if not frozen_ok:
-            cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
-        else:
-            if method == "sdp":
-                sep = separated_family(d, bank.scheduler(name), grid)
-                cert = (rate_certificate(sep[0], grid, name, nu_max=nu_max, split=sep[1]) if sep
-                        else rate_certificate(a_of, grid, name, nu_max=nu_max))
-            else:
-                cert = lyapunov_rate_certificate(a_of, np.unique(np.concatenate([grid, np.linspace(lo, hi, 33)])), name)
-        res["schemes"][name] = {**cert.to_dict(), "frozen_stable": frozen_ok}
-        if log:
-            rate = "any rate (quadratic)" if cert.quadratic else f"{cert.max_rate_rad_s:.3g} rad/s"
-            undecided = (f"; undecided at {', '.join(f'{r:.3g}' for r in cert.undecided_rad_s)} rad/s"
-                         if cert.undecided_rad_s else "")
-            log(f"{name:10s} frozen-stable {frozen_ok}; certified |dθ2/dt| ≤ {rate} "
-                f"(dense check {cert.dense_check:.3g}, {cert.wall_s:.0f} s, {cert.solves} solves of "
-                f"{' + '.join(map(str, cert.blocks))} states, {cert.solver}{undecided})")
-    prof = schedule_profile(bank, np.linspace(lo, hi, 271))
+        res["schemes"][name] = _scheme_certificate(d, bank.scheduler(name), name, grid, nu_max, method, log)
+    prof = schedule_profile(bank, np.linspace(d.domain.lo, d.domain.hi, 271))
     res["profile"] = {k: {kk: vv for kk, vv in v.items() if not isinstance(vv, list)} for k, v in prof.items()}
     if log:
         log("move θ2 rates: " + ", ".join(f"{k} {v:.3f} rad/s" for k, v in res["move_rates_rad_s"].items()))
@@ -169,16 +142,56 @@ def certify_design(spec, schemes=("scheduled", "naive"), grid_points: int = 3,
             log(f"{k:10s} max ‖dF/dθ2‖ {v['max_dF_per_rad']:.3g} /rad, max ‖dL/dθ2‖ {v['max_dL_per_rad']:.3g} /rad")
     res["max_rate_rad_s"] = {k: v["max_rate_rad_s"] for k, v in res["schemes"].items()}
     if out is not None:
-        from pathlib import Path
-
-        from flexarm_mj.output.plots import fig_gain_rates
-        from flexarm_mj.storage import atomic_write_text
-        from flexarm_mj.storage.store import jsonable
-
-        out = Path(out)  # JSON has no NaN or infinity: null (a quadratically stable block's rate is inf)
-        atomic_write_text(out / "certify.json", json.dumps(jsonable(res), indent=1, allow_nan=False))
-        fig_gain_rates(prof, out / "gain_rates.png")
+        _write_certificates(res, prof, out)
     return res
+
+
+def _move_rates(spec) -> dict:
+    """The largest |dθ2/dt| (rad/s) of the 2, 4, 8 and 16 s moves of the design's line."""
+    from flexarm_mj.model.trajectory import ReferenceMotion, TipLine
+
+    rates = {}
+    for T in (2.0, 4.0, 8.0, 16.0):
+        ref = ReferenceMotion(spec.params, TipLine(duration=T))
+        rates[f"{T:g}s"] = float(np.abs(ref.sample(np.linspace(0, T, 2001))["theta_d"][:, 1]).max())
+    return rates
+
+
+def _scheme_certificate(d, scheduler, name: str, grid, nu_max: float, method: str, log) -> dict:
+    """One scheme's rate certificate (none when a frozen point is unstable), as plain data."""
+    lo, hi = d.domain.lo, d.domain.hi
+    a_of = loop_family(d, scheduler)
+    frozen_ok = all(np.max(np.linalg.eigvals(a_of(t)).real) < 0 for t in np.linspace(lo, hi, 41))
+    if not frozen_ok:
+        cert = RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), 0.0, "none")
+    elif method == "sdp":
+        sep = separated_family(d, scheduler, grid)
+        cert = (rate_certificate(sep[0], grid, name, nu_max=nu_max, split=sep[1]) if sep
+                else rate_certificate(a_of, grid, name, nu_max=nu_max))
+    else:
+        cert = lyapunov_rate_certificate(a_of, np.unique(np.concatenate([grid, np.linspace(lo, hi, 33)])), name)
+    if log:
+        rate = "any rate (quadratic)" if cert.quadratic else f"{cert.max_rate_rad_s:.3g} rad/s"
+        undecided = (f"; undecided at {', '.join(f'{r:.3g}' for r in cert.undecided_rad_s)} rad/s"
+                     if cert.undecided_rad_s else "")
+        log(f"{name:10s} frozen-stable {frozen_ok}; certified |dθ2/dt| ≤ {rate} "
+            f"(dense check {cert.dense_check:.3g}, {cert.wall_s:.0f} s, {cert.solves} solves of "
+            f"{' + '.join(map(str, cert.blocks))} states, {cert.solver}{undecided})")
+    return {**cert.to_dict(), "frozen_stable": frozen_ok}
+
+
+def _write_certificates(res: dict, prof: dict, out) -> None:
+    """certify.json (JSON has no NaN or infinity: null; a quadratically stable block's rate
+    is inf) and gain_rates.png into ``out``."""
+    import json
+    from pathlib import Path
+
+    from flexarm_mj.output.plots import fig_gain_rates
+    from flexarm_mj.storage import atomic_write_text
+    from flexarm_mj.storage.store import jsonable
+
+    atomic_write_text(Path(out) / "certify.json", json.dumps(jsonable(res), indent=1, allow_nan=False))
+    fig_gain_rates(prof, Path(out) / "gain_rates.png")
 
 
 def lpv_response(spec, scheme: str, rates, duration: float = 30.0, grid_points: int = 401,

@@ -37,6 +37,35 @@ class DesignPointSelection:
     metric: str = "ncf"
 
 
+def _checked_grid(grid, delta_n, safety: float, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """(the grid, ‖Δ_N‖∞ at each of its values) of :func:`select_design_points`, checked."""
+    grid = np.asarray(grid, dtype=float)
+    if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
+        raise ParameterError("grid must be a strictly increasing 1-D sequence of at least 2 values")
+    dn = np.broadcast_to(np.asarray(delta_n, dtype=float), grid.shape) if np.ndim(delta_n) == 0 \
+        else np.asarray(delta_n, dtype=float)
+    if dn.shape != grid.shape:
+        raise ParameterError(f"delta_n must be one number or one per grid value ({grid.size}), got {dn.shape[0]}")
+    if not np.all(dn >= 0):
+        raise ParameterError(f"delta_n must be >= 0, got {delta_n!r}")
+    if not 0 < safety <= 1:
+        raise ParameterError(f"safety must be in (0, 1], got {safety!r}")
+    if metric not in DISTANCES:
+        raise ParameterError(f"metric must be one of {DISTANCES}, got {metric!r}")
+    return grid, dn
+
+
+def _next_point(plants: list, k: int, allowed: float, metric: str, dist: np.ndarray) -> int | None:
+    """The index of the next design point after ``k``: the last grid value before the
+    first whose plant is ``allowed`` or farther from ``plants[k]`` (``dist`` records each
+    distance measured), or None when every later plant is closer."""
+    for i in range(k + 1, len(plants)):
+        dist[i] = plant_distance(plants[k], plants[i], metric)
+        if dist[i] >= allowed:
+            return max(i - 1, k + 1)
+    return None
+
+
 def select_design_points(shaped_plant: Callable[[float], object], grid: Sequence[float],
                          delta_n=0.0, safety: float = 1.0, metric: str = "ncf") -> DesignPointSelection:
     """March along ``grid`` from its first value; place the next design point at the last
@@ -57,19 +86,7 @@ def select_design_points(shaped_plant: Callable[[float], object], grid: Sequence
         ParameterError: when ‖Δ_N‖∞ ≥ ε_k,max at a design point (no neighbourhood is
             covered: Eq. 25 admits no design there), or for bad arguments.
     """
-    grid = np.asarray(grid, dtype=float)
-    if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
-        raise ParameterError("grid must be a strictly increasing 1-D sequence of at least 2 values")
-    dn = np.broadcast_to(np.asarray(delta_n, dtype=float), grid.shape) if np.ndim(delta_n) == 0 \
-        else np.asarray(delta_n, dtype=float)
-    if dn.shape != grid.shape:
-        raise ParameterError(f"delta_n must be one number or one per grid value ({grid.size}), got {dn.shape[0]}")
-    if not np.all(dn >= 0):
-        raise ParameterError(f"delta_n must be >= 0, got {delta_n!r}")
-    if not 0 < safety <= 1:
-        raise ParameterError(f"safety must be in (0, 1], got {safety!r}")
-    if metric not in DISTANCES:
-        raise ParameterError(f"metric must be one of {DISTANCES}, got {metric!r}")
+    grid, dn = _checked_grid(grid, delta_n, safety, metric)
     plants = [shaped_plant(float(g)) for g in grid]
     points, eps, used = [float(grid[0])], [], []
     dist = np.zeros(grid.size)
@@ -83,13 +100,7 @@ def select_design_points(shaped_plant: Callable[[float], object], grid: Sequence
             raise ParameterError(
                 f"at the design point {grid[k]:.6g} the unmodelled-dynamics bound ||Delta_N|| = "
                 f"{dn[k]:.4g} is not below epsilon_max = {e:.4g}: no neighbourhood is covered")
-        nxt = None
-        for i in range(k + 1, grid.size):
-            d = plant_distance(plants[k], plants[i], metric)
-            dist[i] = d
-            if d >= allowed:
-                nxt = max(i - 1, k + 1)
-                break
+        nxt = _next_point(plants, k, allowed, metric, dist)
         if nxt is None:
             break
         # Grid points past nxt are re-measured from the new design point.

@@ -140,6 +140,31 @@ def frozen_decay(a_of_theta, grid) -> float:
     return min(-np.max(np.linalg.eigvals(a_of_theta(t)).real) for t in grid)
 
 
+def _lyapunov_operator(n: int, rows, cols, w, U, alpha: float):
+    """A -> K with svec(AᵀP + PA + 2αP) = K svec(P), (m, m), m = n(n+1)/2."""
+    eye_m = np.eye(rows.size)
+
+    def lyap(A):
+        At = A.T
+        L = np.kron(np.eye(n), At) + np.kron(At, np.eye(n))
+        return (L @ U)[rows + n * cols] * w[:, None] + 2 * alpha * eye_m
+
+    return lyap
+
+
+def _blocks(a_of_theta, grid, n: int, split: int | None) -> list[slice]:
+    """The diagonal blocks a rate certificate treats on their own: the whole (n, n) A, or
+    with ``split`` its two blocks, once A(θ) is checked block upper-triangular on the grid."""
+    if split is None:
+        return [slice(0, n)]
+    if isinstance(split, bool) or not isinstance(split, int) or not 0 < split < n:
+        raise ParameterError(f"split must be an integer in 1..{n - 1}, got {split!r}")
+    if not block_triangular(a_of_theta, grid, split):
+        raise ParameterError(f"split = {split}: A(θ)[{split}:, :{split}] does not vanish on the grid "
+                             "(A(θ) is not block upper-triangular)")
+    return [slice(0, split), slice(split, n)]
+
+
 def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol: float = 0.02,
                      decay: float = 0.2, max_nodes: int = 64, periodic: bool = False,
                      split: int | None = None, nu_min: float = 0.0) -> RateCertificate:
@@ -176,14 +201,7 @@ def rate_certificate(a_of_theta, grid, name: str = "", nu_max: float = 50.0, tol
     if not 0.0 <= nu_min < nu_max:
         raise ParameterError(f"need 0 <= nu_min < nu_max (rad/s), got nu_min = {nu_min!r}, nu_max = {nu_max!r}")
     n = np.asarray(a_of_theta(grid[0])).shape[0]
-    parts = [slice(0, n)]
-    if split is not None:
-        if isinstance(split, bool) or not isinstance(split, int) or not 0 < split < n:
-            raise ParameterError(f"split must be an integer in 1..{n - 1}, got {split!r}")
-        if not block_triangular(a_of_theta, grid, split):
-            raise ParameterError(f"split = {split}: A(θ)[{split}:, :{split}] does not vanish on the grid "
-                                 "(A(θ) is not block upper-triangular)")
-        parts = [slice(0, split), slice(split, n)]
+    parts = _blocks(a_of_theta, grid, n, split)
     alpha = decay * frozen_decay(a_of_theta, grid)
     if not alpha > 0:
         return RateCertificate(name, 0.0, False, tuple(np.degrees(grid)), float("nan"), time.perf_counter() - t0,
@@ -242,42 +260,8 @@ class RateLMI:
         m = rows.size
         self._n, self._m, self._nv, self._rows, self._cols, self._w = n, m, nv, rows, cols, w
         nx = nv * m + 1  # ..., s
-        eye_m = np.eye(m)
         I_svec = (rows == cols).astype(float)  # svec(I)
-
-        def lyap(A):  # svec(AᵀP + PA + 2αP) = K svec(P)
-            At = A.T
-            L = np.kron(np.eye(n), At) + np.kron(At, np.eye(n))
-            return (L @ U)[rows + n * cols] * w[:, None] + 2 * self.alpha * eye_m
-
-        # Per segment: A at the left end, the middle and the right end, each from inside.
-        delta = 1e-9 * max(1.0, float(np.ptp(g)))
-        h = np.diff(g)
-        blocks0, blocks1 = [], []  # per PSD cone: (rows m, nx) dense at ν = 0, and its ν-coefficient
-        for k in range(nv):  # P_k − s I ⪰ 0:  z = svec(P_k) − s svec(I) = −A x
-            b0 = np.zeros((m, nx))
-            b0[:, k * m:(k + 1) * m] = -eye_m
-            b0[:, -1] = I_svec
-            blocks0.append(b0)
-            blocks1.append(None)
-        for i in range(G - 1):
-            vl, vr = self._var[i], self._var[i + 1]
-            for th, wl in ((g[i] + delta, 1.0), (0.5 * (g[i] + g[i + 1]), 0.5), (g[i + 1] - delta, 0.0)):
-                K = lyap(self.Si @ a_of_theta(th) @ self.S)
-                b0 = np.zeros((m, nx))  # LMI(P) + s I ⪯ 0:  z = −svec(LMI + s I) = −A x
-                b0[:, vl * m:(vl + 1) * m] += wl * K
-                b0[:, vr * m:(vr + 1) * m] += (1.0 - wl) * K
-                b0[:, -1] = I_svec
-                if constant:
-                    blocks0.append(b0)
-                    blocks1.append(None)
-                    continue
-                b1 = np.zeros((m, nx))  # ± ν D, D = (P_{i+1} − P_i)/h
-                b1[:, vr * m:(vr + 1) * m] += eye_m / h[i]
-                b1[:, vl * m:(vl + 1) * m] -= eye_m / h[i]
-                for sgn in (1.0, -1.0):
-                    blocks0.append(b0)
-                    blocks1.append(sgn * b1)
+        blocks0, blocks1 = self._cones_of(_lyapunov_operator(n, rows, cols, w, U, self.alpha), nx, I_svec)
         trace = np.zeros((1, nx))  # Σ over the G nodes of tr P = G n (the zero cone)
         for k in self._var:
             trace[0, k * m:(k + 1) * m] += I_svec
@@ -290,6 +274,41 @@ class RateLMI:
         self._q[-1] = -1.0
         self._Pq = sp.csc_matrix((nx, nx))
         self._cones = len(blocks0)
+
+    def _cones_of(self, lyap, nx: int, I_svec: np.ndarray) -> tuple[list, list]:
+        """Per PSD cone: its (m, nx) rows at ν = 0 and their ν-coefficient (None: none).
+        P_k − s I ⪰ 0 for each variable block; then per segment, at its left end, middle
+        and right end (each from inside), LMI(P) + s I ⪯ 0 with ±ν D, D = (P_{i+1} − P_i)/h."""
+        g, m = self.grid, self._m
+        eye_m = np.eye(m)
+        blocks0, blocks1 = [], []
+        for k in range(self._nv):  # z = svec(P_k) − s svec(I) = −A x
+            b0 = np.zeros((m, nx))
+            b0[:, k * m:(k + 1) * m] = -eye_m
+            b0[:, -1] = I_svec
+            blocks0.append(b0)
+            blocks1.append(None)
+        delta = 1e-9 * max(1.0, float(np.ptp(g)))
+        h = np.diff(g)
+        for i in range(g.size - 1):
+            vl, vr = self._var[i], self._var[i + 1]
+            for th, wl in ((g[i] + delta, 1.0), (0.5 * (g[i] + g[i + 1]), 0.5), (g[i + 1] - delta, 0.0)):
+                K = lyap(self.Si @ self.a_of_theta(th) @ self.S)
+                b0 = np.zeros((m, nx))  # z = −svec(LMI + s I) = −A x
+                b0[:, vl * m:(vl + 1) * m] += wl * K
+                b0[:, vr * m:(vr + 1) * m] += (1.0 - wl) * K
+                b0[:, -1] = I_svec
+                if self.constant:
+                    blocks0.append(b0)
+                    blocks1.append(None)
+                    continue
+                b1 = np.zeros((m, nx))
+                b1[:, vr * m:(vr + 1) * m] += eye_m / h[i]
+                b1[:, vl * m:(vl + 1) * m] -= eye_m / h[i]
+                for sgn in (1.0, -1.0):
+                    blocks0.append(b0)
+                    blocks1.append(sgn * b1)
+        return blocks0, blocks1
 
     def margin(self, nu: float):
         """(status, s*, P) at rate ν (rad/s): the solver's status ("optimal",
