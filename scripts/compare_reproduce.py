@@ -6,7 +6,7 @@
 Prints, for each group of runs, the largest relative difference of the RMS tip error and the
 run it belongs to, and whether the folder's arithmetic (``provenance.arithmetic``: machine,
 CPU, BLAS kernels, library versions) is the recording's. Under the same arithmetic every run
-agrees to 1e-9 (tests/test_loop_controller.py); on another machine the runs that rounding
+agrees to 1e-9 (tests/simulation/test_loop_controller.py); on another machine the runs that rounding
 decides (README, "How much rounding decides") move, and this says by how much.
 """
 

@@ -9,7 +9,7 @@ distance, the gap and the ν-gap, the frequency content of those distances, and 
 coupled-arm damping of every plant; keeps the numbers in scripts/readme/paper_audit.json,
 draws scripts/readme/{output_scaling,distance_spectra,delta_n}.png and, with --readme,
 rewrites the README blocks output-scaling, eq24, selection, distance-spectra and
-damping-modes from the JSON (tests/test_readme.py renders them again and compares).
+damping-modes from the JSON (tests/project/test_readme.py renders them again and compares).
 """
 
 from __future__ import annotations

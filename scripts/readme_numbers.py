@@ -8,7 +8,7 @@ Without --certify the certificate's numbers already in scripts/readme/reproduce.
 Reads the run's results store (summary, design curves, frozen certificates, wall time),
 keeps the numbers the README quotes in scripts/readme/reproduce.json, rewrites the README's
 generated blocks (``<!-- bench:KEY -->`` ... ``<!-- /bench:KEY -->``) from that file, and
-copies the figures the README shows into scripts/readme/. tests/test_readme.py renders the
+copies the figures the README shows into scripts/readme/. tests/project/test_readme.py renders the
 blocks from scripts/readme/reproduce.json again and fails when the README disagrees.
 """
 

@@ -1,4 +1,5 @@
-"""Test-session settings. The suite runs on two pytest-xdist workers (pyproject's addopts);
+"""Test-session settings. The tests mirror the package: tests/LAYER/ holds the tests of
+flexarm_mj/LAYER (tests/project/: the package as a whole, the README). The suite runs on two pytest-xdist workers (pyproject's addopts);
 each pins BLAS to one thread, since the package's matrices are small (4-24 states) and two
 workers each spawning BLAS threads on two cores only oversubscribe them. MUJOCO_GL is set
 here as the package sets it on import: some test modules import mujoco first, and mujoco
@@ -6,6 +7,12 @@ picks its GL backend then, for the whole worker (test_render.py checks what happ
 user who does that)."""
 
 import os
+import sys
+from pathlib import Path
+
+# The suite mirrors the package (tests/model/, tests/storage/, ...); the helpers every folder
+# uses (cli_runner.py, gate.py) sit here at its top.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")

@@ -4,7 +4,7 @@ Each link of length l is cut into N segments, dl = l/N, in the midpoint ("rigid 
 element") layout: a rigid half-segment dl/2 fixed at the root, N bending hinges at
 x_i = (i + ½) dl, each with stiffness k = EI/dl, N − 1 full segments between them and a
 last half-segment dl/2 that carries the tip. The clamped beam's frequencies come out
-+0.23 %, +0.80 %, +1.30 % high at N = 10, second order in 1/N (tests/test_mujoco_plant.py).
++0.23 %, +0.80 %, +1.30 % high at N = 10, second order in 1/N (tests/plants/test_mujoco_plant.py).
 
 Damping: stiffness-proportional, c = β k with β = 2ζ/ω1 (ω1 the link's clamped-free first
 frequency): classical damping in hinge coordinates, so the first mode gets exactly ζ

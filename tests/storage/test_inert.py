@@ -319,10 +319,10 @@ def test_a_refused_command_creates_no_output_folder(tmp_path):
 # --------------------------------------------------------------------- faults
 def _held_sweep(tmp_path, at: int, workers: int = 1, extra=()):
     """A CLI sweep in its own session, held at its ``at``-th run by the gate plugin of
-    tests/test_store.py; returns (process, out, gate folder) once it is held."""
-    from test_store import _write_gate_plugin
+    tests/gate.py; returns (process, out, gate folder) once it is held."""
+    from gate import write_gate_plugin
 
-    _write_gate_plugin(tmp_path)
+    write_gate_plugin(tmp_path)
     gate = tmp_path / "gate"
     gate.mkdir()
     spec = spec_file(tmp_path, 'plugins = ["gate_plugin"]\n' + SPEC_TOML.replace('["ff"]', '["gated"]')

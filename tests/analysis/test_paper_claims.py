@@ -156,7 +156,7 @@ def test_unknown_arm_study_runs_quick_and_names_what_holds_for_each_candidate(tm
 
     from flexarm_mj.studies.claims import STATEMENTS, claims_sweep, load_claims_spec
 
-    spec = load_claims_spec(Path(__file__).resolve().parents[1] / "scripts" / "studies" / "unknown_arm.toml")
+    spec = load_claims_spec(Path(__file__).resolve().parents[2] / "scripts" / "studies" / "unknown_arm.toml")
     rows = claims_sweep(spec, tmp_path, quick=True, workers=1, progress=False)
     assert len(rows) == spec.quick_samples and not any(r.get("exception") for r in rows)
     report = (tmp_path / "report.md").read_text()
@@ -200,4 +200,4 @@ def test_sweep_points_a_claims_spec_to_its_command():
     from flexarm_mj.studies import load_spec
 
     with pytest.raises(ParameterError, match="is a claims study.*flexarm claims"):
-        load_spec(Path(__file__).resolve().parents[1] / "scripts" / "studies" / "unknown_arm.toml")
+        load_spec(Path(__file__).resolve().parents[2] / "scripts" / "studies" / "unknown_arm.toml")

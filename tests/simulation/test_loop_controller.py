@@ -177,7 +177,7 @@ def test_runs_agree_with_the_recorded_reproduce_numbers(key):
 
     from flexarm_mj.storage.provenance import arithmetic
 
-    rec = json.loads((Path(__file__).resolve().parents[1] / "scripts" / "readme" / "reproduce.json").read_text())
+    rec = json.loads((Path(__file__).resolve().parents[2] / "scripts" / "readme" / "reproduce.json").read_text())
     design, plant, label = key.split("/")
     ctrl, _, ff = label.partition("+")
     spec = RunSpec(plant=plant, controller=ctrl, design=DesignSpec() if design == "robust" else paper_spec(),

@@ -7,7 +7,7 @@ import json
 import re
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _script():
@@ -94,3 +94,29 @@ def test_compare_reproduce_groups_the_differences_and_knows_the_arithmetic():
     now["arithmetic"] = {**rec["arithmetic"], "cpu": "another"}
     assert mod.compare(rec, now)["same_arithmetic"] is False
     assert mod.compare({k: v for k, v in rec.items() if k != "arithmetic"}, now)["same_arithmetic"] is None
+
+
+def test_the_layout_block_is_the_trees():
+    spec = importlib.util.spec_from_file_location("readme_layout", ROOT / "scripts" / "readme_layout.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert _blocks((ROOT / "README.md").read_text()).get("layout") == mod.block().strip(), \
+        "README block 'layout' differs from the tree: rerun python scripts/readme_layout.py --readme"
+
+
+def test_the_contributing_guides_worked_example_runs(tmp_path):
+    """docs/contributing.md adds a study dimension in one entry; its example, run as written,
+    sweeps over it (and the entry is removed again)."""
+    from flexarm_mj.studies.parameters import PARAMETERS
+
+    text = (ROOT / "docs" / "contributing.md").read_text()
+    (code,) = re.findall(r"```python\n(.*?)```", text, re.S)
+    ns = {"OUT": tmp_path / "out"}
+    try:
+        exec(compile(code, "docs/contributing.md", "exec"), ns)  # noqa: S102
+    finally:
+        PARAMETERS.pop("payload_pct", None)
+    rows = ns["rows"]
+    masses = sorted(r["payload_pct"] for r in rows)
+    assert masses == [-50.0, 100.0] and all(r["status"] == "stable" for r in rows)
+    assert rows[0]["rms_tip_error_m"] != rows[1]["rms_tip_error_m"]  # the dimension changed the plant

@@ -423,7 +423,7 @@ def _feedforward_benchmark():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / "bench_feedforward.py"
+    path = Path(__file__).resolve().parents[2] / "scripts" / "bench_feedforward.py"
     spec = importlib.util.spec_from_file_location("bench_feedforward", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)

@@ -153,7 +153,7 @@ def test_json_outputs_carry_version_parameters_and_command():
 
 def test_the_arithmetic_recorded_is_the_machines_whatever_the_process_imported():
     """provenance's ``arithmetic`` decides whether recorded numbers must agree bit for bit
-    (tests/test_loop_controller.py). Its first version listed the BLAS builds loaded so far:
+    (tests/simulation/test_loop_controller.py). Its first version listed the BLAS builds loaded so far:
     a reproduce process, which had imported slycot (and its own OpenBLAS), listed three, a
     test process two. Its second listed the kernels of every build loaded: after a test had
     imported cvxpy, SCS's OpenBLAS 0.3.15 added a kernel name of its own ("Zen" beside the

@@ -18,13 +18,14 @@ from pathlib import Path
 
 import pytest
 from cli_runner import flexarm
+from gate import write_gate_plugin
 
 from flexarm_mj.errors import StoreError
 from flexarm_mj.storage import ResultStore, atomic_write_text, read_owner, run_key
 from flexarm_mj.studies import StudySpec, sweep
 from flexarm_mj.studies.runner import expand_runs
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def small(grid=(0.1, 0.2), name="tiny", controllers=("ff",)) -> StudySpec:
@@ -109,43 +110,6 @@ def test_another_study_or_reproduce_cannot_take_a_study_folder(tmp_path):
     assert read_owner(tmp_path)["finished_runs"] == 2
 
 
-_GATE_PLUGIN = """
-import os, time
-from flexarm_mj import BaseController, register_controller
-
-
-class Gated(BaseController):
-    \"\"\"The rigid feed-forward. With FLEXARM_TEST_GATE=DIR and FLEXARM_TEST_GATE_AT=N set,
-    its N-th construction writes DIR/held and waits (600 s at most) for DIR/go.\"\"\"
-
-    def __init__(self, ctx):
-        super().__init__(ctx.control_dt)
-        self.ref = ctx.reference
-        gate = os.environ.get("FLEXARM_TEST_GATE")
-        if gate:
-            built = os.path.join(gate, "built")
-            with open(built, "a") as f:
-                f.write("x")
-            if os.path.getsize(built) == int(os.environ["FLEXARM_TEST_GATE_AT"]):
-                open(os.path.join(gate, "held"), "w").close()
-                deadline = time.time() + 600
-                while not os.path.exists(os.path.join(gate, "go")) and time.time() < deadline:
-                    time.sleep(0.01)
-
-    def __call__(self, t, s):
-        return self.ref.sample([t])["u"][0]
-
-
-register_controller("gated", Gated)
-"""
-
-
-def _write_gate_plugin(folder: Path) -> None:
-    """gate_plugin.py in ``folder``: a controller "gated" that holds a study at one of its
-    runs (the writer and kill tests, in real processes)."""
-    (folder / "gate_plugin.py").write_text(_GATE_PLUGIN)
-
-
 # --------------------------------------------------------------- a second writer
 def test_second_writer_is_refused_while_the_first_runs_and_not_after_it_dies(tmp_path):
     owner = {"kind": "study", "name": "tiny", "spec": small().to_dict()}
@@ -174,7 +138,7 @@ def test_two_cli_sweeps_at_once_one_refused_the_other_complete(tmp_path):
     is held inside its second (a plugin controller waits for a file) while the second
     process starts: it must be refused, and, released, the first's rows must all be there,
     once."""
-    _write_gate_plugin(tmp_path)
+    write_gate_plugin(tmp_path)
     spec = tmp_path / "s.toml"
     spec.write_text('name = "race"\nplugins = ["gate_plugin"]\nplants = ["model8"]\ncontrollers = ["gated"]\n'
                     '[dimensions.payload_mass]\ngrid = [0.1, 0.2]\n[dimensions.duration]\ngrid = [0.5]\n')
@@ -230,7 +194,7 @@ def test_sigkill_mid_study_then_resume_loses_redoes_and_duplicates_nothing(tmp_p
     holds the study at its fourth run until the kill."""
     from flexarm_mj.registry import load_plugins, unregister
 
-    _write_gate_plugin(tmp_path)
+    write_gate_plugin(tmp_path)
     spec = tmp_path / "s.toml"
     spec.write_text('name = "kill"\nplants = ["model8"]\ncontrollers = ["gated"]\n'
                     '[dimensions.payload_mass]\ngrid = [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14, 0.16]\n'
