@@ -11,8 +11,8 @@ protocols, the results store), ``model`` (parameters, beam, assumed-modes arm, r
 linearization), ``robust`` (NCF synthesis, norms, LPV certificates), ``scheduling`` (the
 paper's law and its rivals), ``design`` (the loop-shaping design on the arm),
 ``controllers`` and ``plants`` (what the loop drives), ``simulation`` (the loop, runs),
-``output`` (plots, video), ``analysis``, ``studies`` (campaigns) and ``apps`` (the command
-line, ``reproduce``).
+``output`` (plots, video), ``analysis``, ``studies`` (campaigns), ``bench`` (the benchmarks)
+and ``apps`` (the command line, ``reproduce``).
 
 Importing the package selects headless rendering (MUJOCO_GL=egl) unless the user chose a
 backend, since mujoco reads the variable when it is first imported.
@@ -31,7 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 #: importing only from itself and the layers before it.
 LAYERS = ("_lazy", "constants", "environ", "errors", "processes", "progress", "registry", "protocols", "storage",
           "model", "robust", "scheduling", "design", "controllers", "plants", "simulation", "output", "analysis",
-          "studies", "apps")
+          "studies", "bench", "apps")
 
 
 def _point_mediapy_at_ffmpeg(mediapy) -> None:

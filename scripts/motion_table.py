@@ -14,8 +14,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _bench import update_readme  # noqa: E402
-
+from flexarm_mj.bench._common import update_readme  # noqa: E402
 from flexarm_mj.registry import plant_names  # noqa: E402
 from flexarm_mj.storage import load  # noqa: E402
 from flexarm_mj.studies.results import curve  # noqa: E402

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _bench import update_readme  # noqa: E402
+from flexarm_mj.bench._common import update_readme  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 NUMBERS = HERE / "readme" / "paper_audit.json"

@@ -47,7 +47,8 @@ def render() -> str:
             if sub.name != "__init__.py":
                 lines.append(_entry(f"    {sub.relative_to(pkg / layer)}", first_sentence(sub)))
     lines += [_entry("models/", "the MJCF models (open scene.xml in MuJoCo's viewer), shipped as flexarm_mj/models/"),
-              _entry("scripts/", "benchmarks (bench_*.py), studies/*.toml, the README's numbers and figures"),
+              _entry("scripts/", "developer scripts: the test suite's timing (bench_tests.py), the README's numbers, "
+                     "figures and tables from runs, studies/*.toml"),
               _entry("tests/", "one folder per layer (tests/model/, tests/storage/, ...); tests/project/: the package")]
     return "\n".join(lines)
 

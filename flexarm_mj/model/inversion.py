@@ -38,7 +38,7 @@ Three methods (``InversionSettings.method``):
   smallest residual (semi-convergence, as an iterative regularisation: the kept iterate is
   the one with the smallest residual of the full model). For the default 4 s move: 5 steps,
   0.5 s, and the torque applied open loop to the model keeps the tip within about 0.01 mm
-  RMS of the line, against 3.1 mm for one step (README, ``scripts/bench_feedforward.py``).
+  RMS of the line, against 3.1 mm for one step (README, ``scripts/bench_feedforward.py`` with :mod:`flexarm_mj.analysis.feedforward`).
   That iterate is not converged, and rounding decides part of it: moving the line's start
   by 1e-15 m changes its torque by up to 0.3 % of the peak, almost all at the grid scale
   (above 100 Hz on the 0.5 ms grid), and its open-loop residual between 0.009 and 0.014 mm;

@@ -39,14 +39,19 @@ def in_range(m: dict, value) -> bool:
     return above and below
 
 
+@functools.cache
+def _numeric_fields(cls) -> tuple:
+    """(name, metadata) of each numeric field of a parameter class, read once per class."""
+    return tuple((f.name, f.metadata) for f in fields(cls) if "low" in f.metadata)
+
+
 def _check_numbers(obj) -> None:
     """Refuse any numeric field of ``obj`` outside its declared range (ParameterError naming it)."""
-    for f in fields(obj):
-        if "low" in f.metadata:
-            value = getattr(obj, f.name)
-            if not in_range(f.metadata, value):
-                raise ParameterError(f"{type(obj).__name__}.{f.name} must be a finite number in "
-                                     f"{range_text(f.metadata)} ({f.metadata['unit']}), got {value!r}")
+    for name, meta in _numeric_fields(type(obj)):
+        value = getattr(obj, name)
+        if not in_range(meta, value):
+            raise ParameterError(f"{type(obj).__name__}.{name} must be a finite number in "
+                                 f"{range_text(meta)} ({meta['unit']}), got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -238,7 +238,7 @@ class RateLMI:
     solver = "CLARABEL"
     #: Clarabel's threads (its max_threads; 0: every core). None: one thread for families of
     #: up to SERIAL_STATES states, every core above. Measured side by side by
-    #: scripts/bench_certify.py: on the arm's 12-state blocks every core factorises no faster
+    #: ``flexarm bench certify``: on the arm's 12-state blocks every core factorises no faster
     #: (and a second process, a sweep's or a test's worker, keeps its core); on the whole
     #: 24-state loop every core is faster.
     threads: int | None = None

@@ -158,8 +158,7 @@ def _validate(con, path: Path) -> bool:
         _check_tables(con, names, path)
         _check_meta({k: _strict_json(v, f"{path}: meta value {k!r}") for k, v in con.execute("SELECT key, value FROM meta")},
                     path)
-        for key, status, row in con.execute("SELECT key, status, row FROM runs"):
-            _check_row(key, status, row, path)
+        _check_rows(con, path)
     except sqlite3.DatabaseError as exc:
         raise StoreError(f"{path} is not a readable results store ({exc})") from None
     return True
@@ -174,6 +173,25 @@ def _check_tables(con, names: list, path: Path) -> None:
         if cols != _TABLES[name]:
             raise StoreError(f"{path}: table {name} has columns ({', '.join(cols)}), not this store's "
                              f"({', '.join(_TABLES[name])}); it was left untouched")
+
+
+#: The first run whose key is not a content hash, whose status is unknown, or whose row is
+#: not a JSON object (SQLite's JSON1 and GLOB: the whole table in C).
+_BAD_ROW = ("SELECT key, status, row FROM runs WHERE typeof(key) != 'text' OR length(key) != 64 "
+            "OR key GLOB '*[^0-9a-f]*' OR status NOT IN ('stable', 'diverged', 'error') OR NOT json_valid(row) "
+            "OR json_type(row) != 'object' LIMIT 1")
+
+
+def _check_rows(con, path: Path) -> None:
+    try:
+        bad = con.execute(_BAD_ROW).fetchone()
+    except sqlite3.OperationalError:  # an SQLite without JSON1: row by row in Python
+        for key, status, row in con.execute("SELECT key, status, row FROM runs"):
+            _check_row(key, status, row, path)
+        return
+    if bad is not None:
+        _check_row(*bad, path)
+        raise StoreError(f"{path}: the row of run {str(bad[0])[:12]} is not a JSON object of this package")
 
 
 def _check_row(key, status, row, path: Path) -> None:

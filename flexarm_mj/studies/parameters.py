@@ -101,10 +101,16 @@ def study_parameter(name: str, where: str = "dimensions") -> Parameter:
 
 
 def apply_all(spec, values: dict):
-    """``spec`` with every parameter of ``values`` (name -> value) applied, in order."""
+    """``spec`` with every parameter of ``values`` (name -> value) applied, in order; the
+    arm's parameters together on the evaluation plant's arm (one RunSpec built for them)."""
+    arm = None
     for name, value in values.items():
-        spec = PARAMETERS[name].apply(spec, value)
-    return spec
+        par = PARAMETERS[name]
+        if par.arm is not None:
+            arm = par.arm(spec.evaluation_params if arm is None else arm, value)
+        else:
+            spec = par.apply(spec, value)
+    return spec if arm is None else replace(spec, plant_params=arm)
 
 
 # ------------------------------------------------------------------- the arm
@@ -116,8 +122,12 @@ def _on_plant(arm: Callable) -> Callable:
 
 
 def _arm_field(name: str) -> Callable:
+    link, _, key = name.rpartition(".")
+
     def arm(params: ArmParams, value) -> ArmParams:
-        return params.with_overrides({name: value})
+        if link:
+            return replace(params, **{link: replace(getattr(params, link), **{key: value})})
+        return replace(params, **{key: value})
     return arm
 
 

@@ -425,9 +425,9 @@ def _feedforward_benchmark():
 
     path = Path(__file__).resolve().parents[2] / "scripts" / "bench_feedforward.py"
     spec = importlib.util.spec_from_file_location("bench_feedforward", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    return bench
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def test_the_feedforward_benchmark_times_computed_inverses_not_the_cache():
@@ -446,7 +446,9 @@ def test_the_mujoco_chains_decoupling_matrix_is_singular_like_the_continuous_bea
     are added, has a tip that does not respond at once to the torques in one direction:
     σ_min(J M⁻¹ B) at rest is 3.3e-5 with 2 segments per link and rounding-level (4e-16)
     with the default 10."""
-    sv = _feedforward_benchmark().chain_decoupling_sv(seed_params(), segments=(2, 10))
+    from flexarm_mj.analysis.feedforward import chain_decoupling_sv
+
+    sv = chain_decoupling_sv(seed_params(), segments=(2, 10))
     assert sv[2] > 1e-6 and sv[10] < 1e-12
 
 

@@ -43,7 +43,7 @@ def test_the_tip_rms_table_rounds_the_stored_errors():
 def test_every_benchmark_block_is_filled():
     blocks = _blocks((ROOT / "README.md").read_text())
     for key in ("model", "design", "mujoco", "render", "sweep", "scheduling", "cli", "store", "reproduce"):
-        assert blocks.get(key), f"README block {key!r} is empty: run python scripts/bench_{key}.py --readme"
+        assert blocks.get(key), f"README block {key!r} is empty: run flexarm bench {key} --readme"
     for key in ("flexible-ff", "flexible-ff-loop", "flexible-ff-design"):
         assert blocks.get(key), f"README block {key!r} is empty: run python scripts/bench_feedforward.py --readme"
     for key, dim in (("motion", "duration"), ("ff-payload", "payload_mass"), ("ff-stiffness", "EI1_pct")):

@@ -1,46 +1,34 @@
-"""``flexarm bench``."""
+"""``flexarm bench``: a benchmark of the package (:mod:`flexarm_mj.bench`), numbers and ratios."""
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-from flexarm_mj.apps.cli.options import (
-    UsageError,
-    add_json,
-)
-
-
-def _scripts_dir() -> Path | None:
-    """scripts/ of the source checkout: beside the package (editable install) or in the
-    current folder."""
-    for cand in (Path(__file__).resolve().parents[2] / "scripts", Path.cwd() / "scripts"):
-        if any(cand.glob("bench_*.py")):
-            return cand
-    return None
+from flexarm_mj.apps.cli.options import UsageError, add_json
 
 
 def run(args):
-    import runpy
+    import importlib
 
-    scripts = _scripts_dir()
-    if scripts is None:
-        raise UsageError("flexarm bench runs the benchmark scripts of a source checkout (scripts/bench_*.py); "
-                         "run it from the repository's top folder")
-    allowed = sorted(p.stem[len("bench_"):] for p in scripts.glob("bench_*.py"))
-    script = scripts / f"bench_{args.what}.py"
-    if not script.exists():
-        raise UsageError(f"no benchmark {args.what!r}; allowed: {', '.join(allowed)}")
-    sys.argv = [str(script)] + [f"--{k}" for k in ("json", "readme", "full") if getattr(args, k, False)]
-    runpy.run_path(str(script), run_name="__main__")
+    from flexarm_mj import bench
+    from flexarm_mj.bench import _common
+
+    if args.what not in bench.BENCHMARKS:
+        raise UsageError(f"no benchmark {args.what!r}; allowed: {', '.join(bench.BENCHMARKS)}")
+    module = importlib.import_module(f"flexarm_mj.bench.{args.what}")
+    _common.CURRENT = args.what
+    sys.argv = [f"flexarm bench {args.what}"] + [f"--{k}" for k in ("json", "readme", "full") if getattr(args, k, False)]
+    module.main()
 
 
 def add_parser(sub) -> None:
     """Add the ``bench`` subcommand to ``sub``."""
-    sp = sub.add_parser("bench", help="run a benchmark script of the source checkout (numbers and ratios)")
-    sp.add_argument("what", help="limits (every figure of the speed targets, as ratios) | tick | model | design | "
-                                 "scheduling | mujoco | render | sweep | certify | cli | ... (scripts/bench_WHAT.py)")
-    sp.add_argument("--readme", action="store_true", help="write the numbers into the README's block")
+    from flexarm_mj.bench import BENCHMARKS
+
+    sp = sub.add_parser("bench", help="a benchmark of the package: numbers and ratios measured side by side")
+    sp.add_argument("what", help="limits (every figure of the speed targets, as ratios) | " + " | ".join(BENCHMARKS[1:]))
+    sp.add_argument("--readme", action="store_true", help="write the numbers into the README's block (a source "
+                                                          "checkout)")
     sp.add_argument("--full", action="store_true", help="limits: also the full reproduce, the tests and BLAS pairs; "
                     "certify: also one 24-state solve against the split ones")
     add_json(sp)

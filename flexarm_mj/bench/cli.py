@@ -4,7 +4,7 @@ kernels' first use on a machine (numba compiles them once and caches them on dis
 worker preload, which calls every kernel a run calls, with an empty NUMBA_CACHE_DIR against
 the same with the cache it left.
 
-    python scripts/bench_cli.py [--json] [--readme]
+    flexarm bench cli [--json] [--readme]
 """
 
 import os
@@ -13,10 +13,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, update_readme  # noqa: E402
+from flexarm_mj.bench._common import report, update_readme
 
 
 def wall(cmd, repeat=7, env=None):

@@ -1,6 +1,6 @@
 """Benchmark: the control tick on MuJoCo against the physics alone, side by side in one run.
 
-    python scripts/bench_tick.py [--readme] [--json]
+    flexarm bench tick [--readme] [--json]
 
 A 5 s closed loop at 1 kHz on the N = 10 chain (50 000 physics steps) with the trivial (zero)
 controller, the feed-forward alone and the scheduled controller (gain table), each against
@@ -11,18 +11,14 @@ raw replay), controller (the same controller replaying the run's sensor readings
 the loop) and the loop's own share (the rest).
 """
 
-import sys
 import time
-from pathlib import Path
 
+import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-import mujoco  # noqa: E402
-from _bench import Zero, report  # noqa: E402
-
-from flexarm_mj.simulation.loop import run_loop  # noqa: E402
-from flexarm_mj.simulation.runs import RunSpec, make_controller, make_plant  # noqa: E402
+from flexarm_mj.bench._common import Zero, report
+from flexarm_mj.simulation.loop import run_loop
+from flexarm_mj.simulation.runs import RunSpec, make_controller, make_plant
 
 SECONDS, REPEAT = 5.0, 3
 Q0 = np.array([0.0, -1.2, 0.0, 0.0])

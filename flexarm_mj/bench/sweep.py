@@ -4,15 +4,11 @@ the package's LocalCluster start, first in a process (it starts the forkserver t
 are forked from) and later (forked from that server); a flexible inverse in a worker
 against the same in this process."""
 
-import sys
 import tempfile
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report  # noqa: E402
-
-from flexarm_mj.studies import StudySpec, sweep  # noqa: E402
+from flexarm_mj.bench._common import report
+from flexarm_mj.studies import StudySpec, sweep
 
 SPEC = StudySpec.from_dict({
     "name": "bench_mujoco", "plants": ["mujoco"], "controllers": ["scheduled"],
@@ -31,9 +27,9 @@ def timed(workers, serial=False):
 
 def _dask(tmp, workers):
     # A LocalCluster even for one worker, so 1 vs 2 workers compares like with like.
-    from flexarm_mj.studies.runner import _local_cluster
+    from flexarm_mj.processes import local_cluster
 
-    cluster = _local_cluster(workers)
+    cluster = local_cluster(workers)
     try:
         return sweep(SPEC, tmp, scheduler=cluster.scheduler_address, progress=False)
     finally:
@@ -45,12 +41,12 @@ def cluster_starts(workers: int = 2) -> tuple[float, float]:
     also starts the forkserver its workers are forked from (which imports the run layer
     once: what every `flexarm sweep` process pays), a later one only forks from it. Call it
     before any other cluster of the process."""
-    from flexarm_mj.studies.runner import _local_cluster
+    from flexarm_mj.processes import local_cluster
 
     out = []
     for _ in range(2):
         t0 = time.perf_counter()
-        cluster = _local_cluster(workers)
+        cluster = local_cluster(workers)
         out.append(time.perf_counter() - t0)
         cluster.close()
     return out[0], out[1]
@@ -61,10 +57,10 @@ def reused(workers) -> tuple[float, float, float]:
     `flexarm sweep --scheduler ADDRESS` uses it: the first sweep's workers build the design
     (about 1 s each, once per worker process), the second, into another folder, runs the
     same 24 runs again on workers that already hold it."""
-    from flexarm_mj.studies.runner import _local_cluster
+    from flexarm_mj.processes import local_cluster
 
     t0 = time.perf_counter()
-    cluster = _local_cluster(workers)
+    cluster = local_cluster(workers)
     start = time.perf_counter() - t0
     try:
         times = []
@@ -99,9 +95,9 @@ def inverse_in_worker() -> tuple[float, float]:
     MALLOC_TRIM_THRESHOLD_=65536, made this 1.7 times slower)."""
     from dask.distributed import Client
 
-    from flexarm_mj.studies.runner import _local_cluster
+    from flexarm_mj.processes import local_cluster
 
-    cluster = _local_cluster(1)
+    cluster = local_cluster(1)
     try:
         with Client(cluster) as client:
             (worker,) = client.run(_inverse_time).values()

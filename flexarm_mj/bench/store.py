@@ -3,22 +3,19 @@ transaction each, WAL) against the time of the run it records, and the start-up 
 resumed study whose store holds 10 000 finished runs (spec expanded, every run's key
 computed, the store's keys read, its tables written, nothing left to run).
 
-    python scripts/bench_store.py [--json] [--readme]
+    flexarm bench store [--json] [--readme]
 """
 
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, update_readme  # noqa: E402
-
-import flexarm_mj.studies.runner as runner  # noqa: E402
-from flexarm_mj.storage import ResultStore  # noqa: E402
-from flexarm_mj.studies import StudySpec, sweep  # noqa: E402
-from flexarm_mj.studies.runner import expand_jobs, job_key  # noqa: E402
+import flexarm_mj.studies.runner as runner
+from flexarm_mj.bench._common import report, update_readme
+from flexarm_mj.storage import ResultStore
+from flexarm_mj.studies import StudySpec, sweep
+from flexarm_mj.studies.runner import expand_runs
 
 N = 10_000
 
@@ -30,10 +27,10 @@ def main():
     work = Path(tempfile.mkdtemp())
     try:
         owner = {"kind": "study", "name": spec.name, "spec": spec.to_dict()}
-        jobs = expand_jobs(spec)
+        jobs = expand_runs(spec)
         assert len(jobs) == N
         t0 = time.perf_counter()
-        keys = [job_key(j) for j in jobs]
+        keys = [j.key for j in jobs]
         t_keys = time.perf_counter() - t0
         row = {"id": "x", "plant": "model8", "controller": "ff", "seed": 0, "payload_mass": 0.1, "stable": True,
                "rms_tip_error_m": 0.05, "max_tip_error_m": 0.09, "reason": None, "wall_s": 1.0}
@@ -44,14 +41,14 @@ def main():
             t_add = (time.perf_counter() - t0) / N
         # A real sweep into a folder, its runs replaced by a stub so that 10 000 finish at
         # once: the store as a finished study leaves it.
-        real = runner.run_job
-        runner.run_job = lambda j: {**row, "id": j.id}
+        real = runner.run_study_run
+        runner.run_study_run = lambda j: {**row, "id": j.id}
         try:
             t0 = time.perf_counter()
             sweep(spec, work, workers=1, progress=False, yes=True, figures=False)
             t_fill = time.perf_counter() - t0
         finally:
-            runner.run_job = real
+            runner.run_study_run = real
         # Resume start-up: what sweep() does before its first run, with all 10 000 finished.
         t0 = time.perf_counter()
         rows = sweep(spec, work, workers=1, progress=False, intent="resume", yes=True, figures=False)
@@ -63,7 +60,7 @@ def main():
     report("results store (SQLite, WAL, one transaction per run)", [
         ("insert + commit of one finished run", t_add * 1e3, "ms"),
         (f"resume start-up, {N} finished runs (expand, keys, store read, tables)", t_resume, "s"),
-        (f"computing the {N} content-hash keys (a first run, or another version)", t_keys, "s"),
+        (f"computing the {N} content-hash keys (every start: completeness is read from the rows)", t_keys, "s"),
         (f"a whole sweep of {N} stub runs (keys, {N} commits)", t_fill, "s"),
     ], [("insert + commit / 5 ms target", t_add / 5e-3), ("resume start-up / 2 s target", t_resume / 2.0),
         ("insert + commit / a 0.5 s MuJoCo run", t_add / run_s)], readme=False)
@@ -71,8 +68,9 @@ def main():
         "| what | measured | target |", "|---|---|---|",
         f"| store: insert + commit of one finished run | {t_add * 1e3:.2f} ms ({100 * t_add / run_s:.2f} % of a "
         f"0.5 s MuJoCo run) | ≤ 5 ms |",
-        f"| resume start-up with {N:,} finished runs (expand the spec, read its keys and the store, write the tables) | {t_resume:.2f} s "
-        f"(the keys are computed once, {t_keys:.2f} s, and kept in the store) | ≤ 2 s |"]))
+        f"| resume start-up with {N:,} finished runs (expand the spec into its runs, hash each, read the store, "
+        f"write the tables) | {t_resume:.2f} s (of which the {N:,} keys {t_keys:.2f} s: a resume trusts no key "
+        f"list it stored earlier) | ≤ 2 s |"]))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Benchmark: the rate certificate (issue: the certificate in a minute), the default design.
 
-    python scripts/bench_certify.py [--full] [--readme] [--json]
+    flexarm bench certify [--full] [--readme] [--json]
     flexarm bench certify [--full] [--readme]
 
 Default: `certify_design` for the paper's law and naive interpolation (what `flexarm
@@ -18,10 +18,8 @@ the two 24-state solves.
 import functools
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import update_readme  # noqa: E402
+from flexarm_mj.bench._common import update_readme
 
 RECORDED = {"scheduled": 7.81, "naive": 7.97}  # rad/s: the 24-state SDP on the default grid
 

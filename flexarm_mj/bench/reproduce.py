@@ -1,7 +1,7 @@
 """Benchmark: `flexarm reproduce --quick` as whole processes, with and without its video
 (median of 3 runs each, alternating).
 
-    python scripts/bench_reproduce.py [--json] [--readme]
+    flexarm bench reproduce [--json] [--readme]
 """
 
 import statistics
@@ -9,10 +9,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, update_readme  # noqa: E402
+from flexarm_mj.bench._common import report, update_readme
 
 
 def main():
@@ -29,7 +27,7 @@ def main():
         ("with its video", med["video"], "s"), ("--no-video", med["no-video"], "s")],
         [("video / no video", med["video"] / med["no-video"])], readme=False)
     update_readme("reproduce", f"on this machine {med['video']:.0f} s with its video and {med['no-video']:.0f} s "
-                               "with `--no-video` (medians of 3, `python scripts/bench_reproduce.py`).")
+                               "with `--no-video` (medians of 3, `flexarm bench reproduce`).")
 
 
 if __name__ == "__main__":

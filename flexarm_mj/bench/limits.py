@@ -1,7 +1,7 @@
 """Benchmark: every speed figure of issue 18, each as a ratio against its reference measured
 in the same run, with the target beside it.
 
-    python scripts/bench_limits.py [--full] [--readme] [--json]
+    flexarm bench limits [--full] [--readme] [--json]
     flexarm bench limits [--full] [--readme]
 
 Default: the control tick (three controllers against the raw MuJoCo loop), the renderer
@@ -20,12 +20,11 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import update_readme  # noqa: E402
-
 import flexarm_mj  # noqa: E402,F401  (selects headless rendering before any module loads mujoco)
+from flexarm_mj.bench._common import update_readme
 
-ROOT = Path(__file__).resolve().parents[1]
+#: The source checkout the test-suite row runs in (an installed package has no tests).
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _wall(cmd, env=None, cwd=None) -> float:
@@ -41,7 +40,7 @@ def _reproduce(args=(), env=None) -> float:
 
 
 def tick_rows():
-    import bench_tick as bt
+    import flexarm_mj.bench.tick as bt
 
     rows = []
     for label, name, target in (("trivial controller", None, 1.1), ("feed-forward only", "ff", 1.15),
@@ -54,7 +53,7 @@ def tick_rows():
 
 
 def render_rows():
-    import bench_render as br
+    import flexarm_mj.bench.render as br
 
     _, frames, t_r, raw = br.project_and_raw()
     fps = len(frames) / t_r
@@ -80,8 +79,8 @@ def curve_rows():
 
 def plant_rows():
     import numpy as np
-    from _bench import timeit
 
+    from flexarm_mj.bench._common import timeit
     from flexarm_mj.model.arm import AssumedModesArm
     from flexarm_mj.model.params import seed_params
 
@@ -94,7 +93,7 @@ def plant_rows():
 
 
 def sweep_rows():
-    import bench_sweep as bs
+    import flexarm_mj.bench.sweep as bs
 
     first, later = bs.cluster_starts(2)  # the first cluster of this process starts the forkserver
     (t1, n), (t2, _) = bs.paired(bs.timed)  # best of bs.REPEATS each, 1 and 2 workers in turn
@@ -112,7 +111,7 @@ def sweep_rows():
 
 
 def certify_rows():
-    import bench_certify as bc
+    import flexarm_mj.bench.certify as bc
 
     return [(f"rate certificate (SDP, default grid), {name} ÷ 60 s; bound {c['max_rate_rad_s']:.3g} rad/s "
              f"(24-state SDP: {bc.RECORDED[name]:.3g})", f"{c['wall_s']:.1f} s", c["wall_s"] / 60.0, "≤ 1, bound within 2 %")
@@ -130,8 +129,9 @@ def reproduce_rows(full: bool):
         pinned = _reproduce(["--quick"], env={"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
         rows.append(("flexarm reproduce --quick, default BLAS threads ÷ OPENBLAS_NUM_THREADS=1", f"{q2:.0f} s ÷ "
                      f"{pinned:.0f} s", q2 / pinned, "1.0"))
-        tp = _wall([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=ROOT)
-        rows.append(("python -m pytest (default selection) ÷ 45 s", f"{tp:.0f} s", tp / 45.0, "≤ 1"))
+        if (ROOT / "tests").is_dir():
+            tp = _wall([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"], cwd=ROOT)
+            rows.append(("python -m pytest (default selection) ÷ 45 s", f"{tp:.0f} s", tp / 45.0, "≤ 1"))
     return rows
 
 

@@ -1,4 +1,5 @@
-"""Shared helpers of the benchmark scripts: timing and printing side by side."""
+"""Shared helpers of the benchmarks: timing, printing side by side, and the README block a
+benchmark writes with --readme (in a source checkout)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,9 @@ import time
 import numpy as np
 
 from flexarm_mj.protocols import BaseController
+
+#: The benchmark `flexarm bench` is running (its README block's key), set before its main().
+CURRENT: str | None = None
 
 
 class Zero(BaseController):
@@ -50,7 +54,7 @@ def report(title: str, rows: list[tuple[str, float, str]], ratios: list[tuple[st
     lines = [f"*{title}*", "", "| what | measured |", "|---|---|"]
     lines += [f"| {n} | {v:.4g} {u} |" for n, v, u in rows]
     lines += [f"| ratio: {n} | {v:.3g} |" for n, v in ratios]
-    update_readme(Path(sys.argv[0]).stem.removeprefix("bench_"), "\n".join(lines))
+    update_readme(CURRENT or Path(sys.argv[0]).stem, "\n".join(lines))
 
 
 def update_readme(key: str, markdown: str) -> None:
@@ -60,7 +64,9 @@ def update_readme(key: str, markdown: str) -> None:
         return
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "README.md"
+    path = Path(__file__).resolve().parents[2] / "README.md"
+    if not path.is_file():
+        raise SystemExit("--readme writes the README of a source checkout; this installed package has none")
     text = path.read_text()
     start, end = f"<!-- bench:{key} -->", f"<!-- /bench:{key} -->"
     if start not in text or end not in text:

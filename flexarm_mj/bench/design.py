@@ -1,16 +1,12 @@
 """Benchmark: NCF synthesis and the Fig. 3 + Fig. 4 curves (200 θ2 points), for the default
 (robust) design and the paper's; best of 3. Target (issue 18): both curves in 1 s."""
 
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, timeit  # noqa: E402
-
-from flexarm_mj.design import ArmDesign, paper_spec  # noqa: E402
+from flexarm_mj.bench._common import report, timeit
+from flexarm_mj.design import ArmDesign, paper_spec
 from flexarm_mj.progress import quiet  # noqa: E402, F401  (FLEXARM_QUIET silences the bars)
-from flexarm_mj.robust import ncf_synthesis  # noqa: E402
+from flexarm_mj.robust import ncf_synthesis
 
 
 def best(fn, repeat=3):

@@ -4,17 +4,13 @@ how much of the law is LAPACK's own time: its three real Schur forms (dgees) by 
 compiled core (flexarm_mj.scheduling._kernel) and through SciPy's Python wrapper, on the
 same 12 × 12 matrices."""
 
-import sys
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, timeit, update_readme  # noqa: E402
-
-from flexarm_mj.controllers import controller_bank  # noqa: E402
-from flexarm_mj.design import DesignSpec  # noqa: E402
+from flexarm_mj.bench._common import report, timeit, update_readme
+from flexarm_mj.controllers import controller_bank
+from flexarm_mj.design import DesignSpec
 
 
 def main():

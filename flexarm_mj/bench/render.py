@@ -1,16 +1,13 @@
 """Benchmark: offscreen rendering speed at 640x480."""
 
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report  # noqa: E402
-
 import flexarm_mj  # noqa: E402,F401
-from flexarm_mj.output.render import render_frames, write_video  # noqa: E402
-from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
+from flexarm_mj.bench._common import report
+from flexarm_mj.output.render import render_frames, write_video
+from flexarm_mj.simulation.runs import RunSpec, simulate
 
 
 def _raw_seconds(result, times, size) -> float:

@@ -1,21 +1,17 @@
 """Benchmark: MuJoCo physics real-time factor, loop overhead, controller cost."""
 
-import sys
 import time
-from pathlib import Path
 
+import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-import mujoco  # noqa: E402
-from _bench import Zero, report  # noqa: E402
-
-from flexarm_mj.controllers import controller_bank  # noqa: E402
-from flexarm_mj.design import DesignSpec  # noqa: E402
-from flexarm_mj.model.params import seed_params  # noqa: E402
-from flexarm_mj.plants.mujoco import MujocoPlant  # noqa: E402
-from flexarm_mj.simulation.loop import run_loop  # noqa: E402
-from flexarm_mj.simulation.runs import RunSpec, simulate  # noqa: E402
+from flexarm_mj.bench._common import Zero, report
+from flexarm_mj.controllers import controller_bank
+from flexarm_mj.design import DesignSpec
+from flexarm_mj.model.params import seed_params
+from flexarm_mj.plants.mujoco import MujocoPlant
+from flexarm_mj.simulation.loop import run_loop
+from flexarm_mj.simulation.runs import RunSpec, simulate
 
 
 def physics_rtf(segments, seconds=5.0, repeat=3):

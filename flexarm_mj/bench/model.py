@@ -1,19 +1,15 @@
 """Benchmark: forward dynamics, 5 s simulations, frozen-plant construction."""
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _bench import report, timeit  # noqa: E402
-
-from flexarm_mj.model.arm import AssumedModesArm  # noqa: E402
-from flexarm_mj.model.linearize import frozen_plant  # noqa: E402
-from flexarm_mj.model.params import seed_params  # noqa: E402
-from flexarm_mj.model.simulate_open import simulate_open_loop  # noqa: E402
-from flexarm_mj.model.trajectory import ReferenceMotion  # noqa: E402
+from flexarm_mj.bench._common import report, timeit
+from flexarm_mj.model.arm import AssumedModesArm
+from flexarm_mj.model.linearize import frozen_plant
+from flexarm_mj.model.params import seed_params
+from flexarm_mj.model.simulate_open import simulate_open_loop
+from flexarm_mj.model.trajectory import ReferenceMotion
 
 
 def main():
