@@ -21,6 +21,8 @@ import signal
 import sys
 import threading
 
+from flexarm_mj.errors import ClusterError, ProtocolError
+
 __all__ = ["default_workers", "die_with_parent", "child_init", "fork_pool", "exit_guard", "LOCAL_WORKER_ENV",
            "WORKER_PRELOAD", "local_cluster", "dask_client", "Serial", "ForkPool", "DaskCluster", "backend"]
 
@@ -78,8 +80,6 @@ def exit_guard(what: str):
     controller or plant ending the process in the middle of a run) raises ProtocolError
     naming ``what`` instead, so the study records the run as an error and goes on. Other
     threads, and processes forked inside the block, exit as usual."""
-    from flexarm_mj.errors import ProtocolError
-
     real, pid, me = os._exit, os.getpid(), threading.get_ident()
 
     def guarded(code):
@@ -190,8 +190,6 @@ def dask_client(scheduler: str | None, workers: int):
         _probe(scheduler)
         return Client(scheduler, timeout=5), None
     except (OSError, TimeoutError, ValueError) as exc:
-        from flexarm_mj.errors import ClusterError
-
         raise ClusterError(f"cannot reach the Dask scheduler at {scheduler!r} within 5 s "
                            f"({type(exc).__name__}); is `dask scheduler` running there?") from None
 
