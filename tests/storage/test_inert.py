@@ -511,7 +511,7 @@ def test_a_local_cluster_listens_on_loopback_only():
 
 
 # ------------------------------------------------------------------------ fuzz
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 _SPEC_KEYS = ["name", "plants", "controllers", "dimensions", "samples", "seed", "design", "plugins", "feedforwards",
@@ -576,7 +576,7 @@ _WORK = ("flexarm_mj.analysis.paper_audit.coupled_modes", "flexarm_mj.model.line
          "flexarm_mj.apps.reproduce.reproduce", "flexarm_mj.studies.runner.sweep",
          "flexarm_mj.studies.claims.claims_sweep", "flexarm_mj.analysis.certify.certify_design",
          "flexarm_mj.studies.results.regenerate", "flexarm_mj.apps.reproduce.regenerate",
-         "flexarm_mj.studies.claims.regenerate", "runpy.run_path")
+         "flexarm_mj.studies.claims.regenerate", "flexarm_mj.bench.run")
 
 
 def _options():
@@ -608,6 +608,7 @@ def _argv(draw):
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(argv=_argv())
+@example(argv=["bench", "mujoco"])  # a valid benchmark ran for real: its stub named a function no longer called
 def test_fuzzed_command_lines_are_refused_in_one_line_or_reach_their_work(tmp_path, argv):
     """Every generated command line either passes its validation (its work is stubbed
     here) or exits with status 2 and one line on stderr, with no traceback and no folder."""

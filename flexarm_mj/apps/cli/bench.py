@@ -2,23 +2,15 @@
 
 from __future__ import annotations
 
-import sys
-
 from flexarm_mj.apps.cli.options import UsageError, add_json
 
 
 def run(args):
-    import importlib
-
     from flexarm_mj import bench
-    from flexarm_mj.bench import _common
 
     if args.what not in bench.BENCHMARKS:
         raise UsageError(f"no benchmark {args.what!r}; allowed: {', '.join(bench.BENCHMARKS)}")
-    module = importlib.import_module(f"flexarm_mj.bench.{args.what}")
-    _common.CURRENT = args.what
-    sys.argv = [f"flexarm bench {args.what}"] + [f"--{k}" for k in ("json", "readme", "full") if getattr(args, k, False)]
-    module.main()
+    bench.run(args.what, [f"--{k}" for k in ("json", "readme", "full") if getattr(args, k, False)])
 
 
 def add_parser(sub) -> None:
