@@ -10,7 +10,8 @@ cannot go on), so ``except ValueError`` keeps working.
 from __future__ import annotations
 
 __all__ = ["FlexarmError", "ParameterError", "NumericalError", "SimulationDiverged", "ProtocolError", "RenderError",
-           "StoreError", "ClusterError", "require_int", "require_number", "require_names", "require_choice"]
+           "StoreError", "ClusterError", "require_int", "require_number", "require_names", "require_choice", "in_range",
+           "range_text"]
 
 
 class FlexarmError(Exception):
@@ -82,16 +83,28 @@ def require_names(name: str, value, allowed=None, *, distinct: bool = False, emp
     return tuple(value)
 
 
+def in_range(value, low: float, high: float, low_open: bool = False, high_open: bool = False) -> bool:
+    """Whether ``value`` is a finite number (not a bool) in the interval from low to high
+    (each end open or closed)."""
+    import math
+
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        return False
+    return (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+
+
+def range_text(low: float, high: float, low_open: bool = False, high_open: bool = False) -> str:
+    """The interval as text: ``[0, inf)``, ``(0, 1)``, ``[1e-06, 1e+06]``."""
+    return f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open or high == float('inf') else ']'}"
+
+
 def require_number(name: str, value, lo: float = float("-inf"), hi: float = float("inf"), *, lo_open: bool = False,
                    unit: str = "") -> float:
     """``value`` as a float when it is a finite number (not a bool) in [lo, hi] ((lo, hi]
     with ``lo_open``); else ParameterError naming ``name``, the range and ``unit``."""
-    import math
-
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not (ok and (lo < value if lo_open else lo <= value) and value <= hi):
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi == float('inf') else ']'}"
-        raise ParameterError(f"{name} must be a number in {rng}{' ' + unit if unit else ''}, got {value!r}")
+    if not in_range(value, lo, hi, lo_open):
+        raise ParameterError(f"{name} must be a number in {range_text(lo, hi, lo_open)}{' ' + unit if unit else ''}, "
+                             f"got {value!r}")
     return float(value)
 
 

@@ -218,7 +218,7 @@ class Serial:
         return fut
 
     def close(self) -> None:
-        pass
+        """Nothing to release: the tasks ran in this process."""
 
 
 class ForkPool:

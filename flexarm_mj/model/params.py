@@ -11,10 +11,10 @@ import math
 from dataclasses import dataclass, field, fields, replace
 
 from flexarm_mj.constants import DAMPING_MODELS, MAX_MODES, MODE_BASES, MODE_BASIS_MIN_MODES
-from flexarm_mj.errors import ParameterError
+from flexarm_mj.errors import ParameterError, in_range, range_text
 
 __all__ = ["LinkParams", "ArmParams", "seed_params", "MAX_MODES", "ARM_FIELDS", "LINK_FIELDS", "param_names",
-           "field_info", "in_range", "range_text", "load_params_file", "check_feedforward_basis"]
+           "field_info", "load_params_file", "check_feedforward_basis"]
 
 def _field(default, unit: str, meaning: str, low: float = 0.0, high: float = math.inf, *, low_open: bool = False,
            high_open: bool = False):
@@ -24,34 +24,24 @@ def _field(default, unit: str, meaning: str, low: float = 0.0, high: float = mat
                                             "low_open": low_open, "high_open": high_open})
 
 
-def range_text(m: dict) -> str:
-    """The range of field metadata ``m`` as an interval: ``[0, inf)``, ``(0, 1)``."""
-    high_open = m["high_open"] or m["high"] == math.inf
-    return f"{'(' if m['low_open'] else '['}{m['low']:g}, {m['high']:g}{')' if high_open else ']'}"
-
-
-def in_range(m: dict, value) -> bool:
-    """Whether ``value`` is a finite number inside the range of field metadata ``m``."""
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-        return False
-    above = value > m["low"] if m["low_open"] else value >= m["low"]
-    below = value < m["high"] if m["high_open"] else value <= m["high"]
-    return above and below
-
-
 @functools.cache
 def _numeric_fields(cls) -> tuple:
-    """(name, metadata) of each numeric field of a parameter class, read once per class."""
-    return tuple((f.name, f.metadata) for f in fields(cls) if "low" in f.metadata)
+    """(name, metadata, (low, high, low_open, high_open)) of each numeric field of a
+    parameter class, read once per class."""
+    return tuple((f.name, f.metadata, _bounds(f.metadata)) for f in fields(cls) if "low" in f.metadata)
+
+
+def _bounds(meta: dict) -> tuple:
+    return meta["low"], meta["high"], meta["low_open"], meta["high_open"]
 
 
 def _check_numbers(obj) -> None:
     """Refuse any numeric field of ``obj`` outside its declared range (ParameterError naming it)."""
-    for name, meta in _numeric_fields(type(obj)):
+    for name, meta, bounds in _numeric_fields(type(obj)):
         value = getattr(obj, name)
-        if not in_range(meta, value):
+        if not in_range(value, *bounds):
             raise ParameterError(f"{type(obj).__name__}.{name} must be a finite number in "
-                                 f"{range_text(meta)} ({meta['unit']}), got {value!r}")
+                                 f"{range_text(*bounds)} ({meta['unit']}), got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -223,14 +223,16 @@ class _Saturation:
 def _tip_divergence(s, rx: float | None, ry: float | None, max_err: float) -> str:
     """Why the run must stop at these sensors (the tip error above its limit, or tip sensors
     that are no longer numbers), or ""."""
-    if rx is None:
-        return "" if math.isfinite(s[0]) and math.isfinite(s[1]) else \
-            f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})"
+    if rx is None:  # no reference: no tip-error limit
+        return "" if math.isfinite(s[0]) and math.isfinite(s[1]) else _not_finite(s)
     e = math.hypot(s[0] - rx, s[1] - ry)
     if e <= max_err:
         return ""
-    return (f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m" if e == e
-            else f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})")
+    return f"tip error {e:.3g} m exceeds max_tip_error = {max_err} m" if e == e else _not_finite(s)
+
+
+def _not_finite(s) -> str:
+    return f"the plant's tip sensors are not finite ({s[0]!r}, {s[1]!r})"
 
 
 def _observer(opts: LoopOptions):

@@ -6,8 +6,7 @@ from flexarm_mj._lazy import lazy_exports
 #: module -> the public names it defines
 _API = {
     "flexarm_mj.storage.store": (
-        "ResultStore", "INTENTS", "run_key", "canonical_json", "jsonable", "spec_diff", "read_owner", "read_meta",
-        "read_histories", "load"
+        "ResultStore", "INTENTS", "run_key", "canonical_json", "jsonable", "spec_diff", "read_owner", "read_histories", "load"
     ),
     "flexarm_mj.storage.atomic": ("atomic_path", "atomic_write_bytes", "atomic_write_text"),
 }

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Task", "Outcome", "execute"]
+__all__ = ["Task", "Outcome", "execute", "failure"]
 
 
 @dataclass(frozen=True)
@@ -67,3 +67,11 @@ def execute(store, tasks: list[Task], fn, backend, *, desc: str, unit: str = "ru
     if lost and log:
         log(f"{lost} {unit}s were lost with failed workers and not recorded; a resume runs them")
     return Outcome(len(tasks), len(tasks) - len(todo), len(todo) - lost, lost, counts["errors"], counts["diverged"])
+
+
+def failure(exc: BaseException) -> dict:
+    """The fields a task's row records when it raised (call inside the ``except``): the
+    exception in one line and a short traceback. The store files such a row as "error"."""
+    import traceback
+
+    return {"exception": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3)}

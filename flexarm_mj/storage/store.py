@@ -34,12 +34,23 @@ from flexarm_mj.storage.atomic import remove_temporaries
 from flexarm_mj.storage.files import open_regular, regular_or_absent
 
 __all__ = ["ResultStore", "run_key", "canonical_json", "jsonable", "INTENTS", "DB_NAME", "spec_diff", "read_owner",
-           "read_meta", "read_histories", "load", "check_owner", "check_unlocked", "folder_lock"]
+           "read_histories", "row_status", "STATUSES", "load", "check_owner", "check_unlocked", "folder_lock"]
 
 DB_NAME = "results.sqlite"
 LOCK_NAME = ".lock"
 #: How a writer opens a folder (see the module docstring).
 INTENTS = ("new", "resume", "extend", "replace")
+#: What a stored run ended as.
+STATUSES = ("stable", "diverged", "error")
+_STATUS_SQL = ", ".join(f"'{x}'" for x in STATUSES)
+
+
+def row_status(row: dict) -> str:
+    """A finished run's status: "error" when its row records an exception, else "stable"
+    or "diverged" by its ``stable`` field."""
+    if row.get("exception"):
+        return "error"
+    return "stable" if row.get("stable") else "diverged"
 _SCHEMA = 1
 
 
@@ -178,7 +189,7 @@ def _check_tables(con, names: list, path: Path) -> None:
 #: The first run whose key is not a content hash, whose status is unknown, or whose row is
 #: not a JSON object (SQLite's JSON1 and GLOB: the whole table in C).
 _BAD_ROW = ("SELECT key, status, row FROM runs WHERE typeof(key) != 'text' OR length(key) != 64 "
-            "OR key GLOB '*[^0-9a-f]*' OR status NOT IN ('stable', 'diverged', 'error') OR NOT json_valid(row) "
+            f"OR key GLOB '*[^0-9a-f]*' OR status NOT IN ({_STATUS_SQL}) OR NOT json_valid(row) "
             "OR json_type(row) != 'object' LIMIT 1")
 
 
@@ -197,7 +208,7 @@ def _check_rows(con, path: Path) -> None:
 def _check_row(key, status, row, path: Path) -> None:
     if not (isinstance(key, str) and len(key) == 64 and all(c in "0123456789abcdef" for c in key)):
         raise StoreError(f"{path}: a run's key {str(key)[:80]!r} is not a content hash")
-    if status not in ("stable", "diverged", "error") or not isinstance(
+    if status not in STATUSES or not isinstance(
             _strict_json(row, f"{path}: the row of run {key[:12]}"), dict):
         raise StoreError(f"{path}: the row of run {key[:12]} is not a JSON object with a known status")
 
@@ -232,13 +243,6 @@ def _read_only(folder, what):
         raise StoreError(f"could not read {path} ({exc})") from None
     finally:
         con.close()
-
-
-def read_meta(folder, key: str, default=None):
-    """A stored meta value of a folder's store, read-only; ``default`` when the folder has
-    no store or the store no such value. StoreError for a store it cannot trust."""
-    found = _read_only(folder, lambda con: (_meta(con, key, default),))
-    return default if found is None else found[0]
 
 
 def read_histories(folder, keys) -> dict[str, bytes]:
@@ -289,7 +293,6 @@ class ResultStore:
         self.folder.mkdir(parents=True, exist_ok=True)
         self._lock = _acquire_lock(self.folder)
         try:
-            remove_temporaries(self.folder)  # no other writer can be writing them now
             check_owner(self.folder, self.owner, intent, unlocked=False)  # again, now that no one else can write
             if intent == "replace" and self.path.exists():
                 self._set_aside()
@@ -319,7 +322,7 @@ class ResultStore:
                 self.con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
                 self.con.execute(
                     "CREATE TABLE IF NOT EXISTS runs (key TEXT PRIMARY KEY, seq INTEGER NOT NULL, run_id TEXT, "
-                    "status TEXT NOT NULL CHECK (status IN ('stable', 'diverged', 'error')), row TEXT NOT NULL, "
+                    f"status TEXT NOT NULL CHECK (status IN ({_STATUS_SQL})), row TEXT NOT NULL, "
                     "history BLOB, finished REAL NOT NULL)")
                 self.con.execute("CREATE TABLE IF NOT EXISTS specs (hash TEXT PRIMARY KEY, spec TEXT NOT NULL, "
                                  "added REAL NOT NULL)")
@@ -343,7 +346,7 @@ class ResultStore:
         """Commit one finished run (one transaction); False if its key was already there.
         The row's status is "error" when it records an exception, "diverged" when it is
         not stable, else "stable"."""
-        status = "error" if row.get("exception") else ("stable" if row.get("stable") else "diverged")
+        status = row_status(row)
         try:
             with self.con:
                 cur = self.con.execute(
@@ -484,10 +487,13 @@ def check_unlocked(folder) -> None:
 
 
 def _acquire_lock(folder: Path) -> int:
+    """Take the folder's writer lock (its descriptor), then clear the temporaries that killed
+    writes left: no other writer can be writing them now."""
     fd = open_regular(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT)
     _lock_or_refuse(folder, fd)
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"flexarm pid {os.getpid()} since {time.strftime('%Y-%m-%d %H:%M:%S')}".encode(), 0)
+    remove_temporaries(folder)
     return fd
 
 
@@ -496,10 +502,8 @@ def folder_lock(folder):
     """Hold a results folder's writer lock (StoreError naming the holder when another
     process has it): what rewrites a folder's derived files without opening its store
     (``flexarm report``) takes it too, and clears what killed writes left behind."""
-    folder = Path(folder)
-    fd = _acquire_lock(folder)
+    fd = _acquire_lock(Path(folder))
     try:
-        remove_temporaries(folder)
         yield
     finally:
         os.close(fd)

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 import time
-import traceback
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -278,8 +277,9 @@ def _run_candidate(job: tuple) -> dict:
     try:
         row = evaluate_candidate(inputs, tol, n1, n2, simulate)
     except Exception as exc:  # recorded, never fatal for the study
-        row = {**inputs, "exception": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=3),
-               "n_hold": 0}
+        from flexarm_mj.storage.executor import failure
+
+        row = {**inputs, **failure(exc), "n_hold": 0}
     row.update(candidate=i, wall_s=time.perf_counter() - t0)
     return row
 

@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from flexarm_mj.constants import DAMPING_MODELS, SIM_DT
-from flexarm_mj.errors import ParameterError
-from flexarm_mj.model.params import ArmParams, field_info, in_range, param_names, range_text
+from flexarm_mj.errors import ParameterError, in_range, range_text
+from flexarm_mj.model.params import ArmParams, field_info, param_names
 
 __all__ = ["Parameter", "PARAMETERS", "parameter", "study_parameter", "apply_all"]
 
@@ -68,11 +68,11 @@ class Parameter:
             if value not in self.choices:
                 raise ParameterError(f"{where}: {value!r} is not one of {self.choices}")
             return
-        meta = {"low": self.low, "high": self.high, "low_open": self.low_open, "high_open": self.high_open}
+        bounds = (self.low, self.high, self.low_open, self.high_open)
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
             raise ParameterError(f"{where}: {value!r} is not a finite number")
-        if not in_range(meta, value):
-            raise ParameterError(f"{where}: {value} is outside the allowed range {range_text(meta)} ({self.meaning}"
+        if not in_range(value, *bounds):
+            raise ParameterError(f"{where}: {value} is outside the allowed range {range_text(*bounds)} ({self.meaning}"
                                  f"{', ' + self.unit if self.unit else ''})")
         if self.integer and int(value) != value:
             raise ParameterError(f"{where}: {value} must be an integer")
@@ -85,10 +85,14 @@ class Parameter:
 PARAMETERS: dict[str, Parameter] = {}
 
 
-def parameter(name: str, meaning: str, unit: str, apply: Callable, **kw) -> Parameter:
-    """Register a study parameter (a name not yet taken); returns it."""
+def parameter(name: str, meaning: str, unit: str, apply: Callable | None = None, **kw) -> Parameter:
+    """Register a study parameter (a name not yet taken); returns it. A parameter of the arm
+    gives ``arm`` (ArmParams, value) -> ArmParams; its ``apply`` then changes the evaluation
+    plant's arm with it, the design kept."""
     if name in PARAMETERS:
         raise ParameterError(f"study parameter {name!r} is already defined")
+    if apply is None:
+        apply = _on_plant(kw["arm"])
     PARAMETERS[name] = Parameter(name, meaning, unit, apply, **kw)
     return PARAMETERS[name]
 
@@ -122,12 +126,8 @@ def _on_plant(arm: Callable) -> Callable:
 
 
 def _arm_field(name: str) -> Callable:
-    link, _, key = name.rpartition(".")
-
     def arm(params: ArmParams, value) -> ArmParams:
-        if link:
-            return replace(params, **{link: replace(getattr(params, link), **{key: value})})
-        return replace(params, **{key: value})
+        return params.with_overrides({name: value})
     return arm
 
 
@@ -141,15 +141,14 @@ def _arm_relative(link: int, key: str) -> Callable:
 for _name in param_names():
     _info = field_info(_name)
     if _info is not None:
-        parameter(_name, _info["meaning"], _info["unit"], _on_plant(_arm_field(_name)), low=_info["low"],
-                  high=_info["high"], low_open=_info["low_open"], high_open=_info["high_open"],
-                  arm=_arm_field(_name))
+        parameter(_name, _info["meaning"], _info["unit"], low=_info["low"], high=_info["high"],
+                  low_open=_info["low_open"], high_open=_info["high_open"], arm=_arm_field(_name))
 for _i in (1, 2):
     for _key, _what in (("EI", "bending stiffness"), ("rho", "mass per length")):
-        parameter(f"{_key}{_i}_pct", f"link {_i} {_what} change", "%", _on_plant(_arm_relative(_i, _key)),
-                  low=-100.0, low_open=True, arm=_arm_relative(_i, _key), field=f"link{_i}.{_key}")
-parameter("damping_model", "the analytic plants' damping model", "", _on_plant(_arm_field("damping_model")),
-          choices=DAMPING_MODELS, arm=_arm_field("damping_model"))
+        parameter(f"{_key}{_i}_pct", f"link {_i} {_what} change", "%", low=-100.0, low_open=True,
+                  arm=_arm_relative(_i, _key), field=f"link{_i}.{_key}")
+parameter("damping_model", "the analytic plants' damping model", "", choices=DAMPING_MODELS,
+          arm=_arm_field("damping_model"))
 
 
 # --------------------------------------------------------------- the run's options

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from flexarm_mj.storage import atomic_path, atomic_write_text
+from flexarm_mj.storage.store import row_status
 
 __all__ = ["write_outputs", "summarize", "regenerate", "curve", "Layout"]
 
@@ -57,12 +58,6 @@ class Layout:
                    tuple(str(d) for d in dims), samples)
 
 
-def _status(r: dict) -> str:
-    if r.get("exception"):
-        return "error"
-    return "stable" if r.get("stable") else "diverged"
-
-
 def curve(r: dict) -> str:
     """The label a row is grouped under: its controller, with "+flexible" when it ran with
     the flexible feed-forward (:func:`~flexarm_mj.simulation.runs.run_label`)."""
@@ -78,7 +73,7 @@ def summarize(rows: list[dict]) -> list[dict]:
     out = []
     for plant, ctrl in sorted({(r["plant"], curve(r)) for r in rows}):
         sel = [r for r in rows if r["plant"] == plant and curve(r) == ctrl]
-        st = [_status(r) for r in sel]
+        st = [row_status(r) for r in sel]
         ok = [r["rms_tip_error_m"] for r, s in zip(sel, st) if s == "stable" and r.get("rms_tip_error_m") is not None]
         out.append({"plant": plant, "controller": ctrl, "runs": len(sel), "stable": st.count("stable"),
                     "diverged": st.count("diverged"), "errors": st.count("error"),
@@ -133,7 +128,7 @@ def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
     the figures unless ``figures`` is False. ``spec``: a StudySpec or its :class:`Layout`."""
     out = Path(out)
     spec = spec if isinstance(spec, Layout) else Layout.of(spec)
-    rows = [{**r, "status": _status(r)} for r in rows]
+    rows = [{**r, "status": row_status(r)} for r in rows]
     atomic_write_text(out / "runs.csv", _csv(rows))
     summ = summarize(rows)
     atomic_write_text(out / "summary.csv", _csv(summ))

@@ -16,7 +16,6 @@ from __future__ import annotations
 import itertools
 import math
 import time
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -125,6 +124,7 @@ def run_study_run(job: StudyRun) -> dict:
     from flexarm_mj.processes import exit_guard
     from flexarm_mj.registry import load_plugins
     from flexarm_mj.simulation.runs import simulate
+    from flexarm_mj.storage.executor import failure
 
     t0 = time.perf_counter()
     run = job.run
@@ -137,8 +137,7 @@ def run_study_run(job: StudyRun) -> dict:
         row.update(res.metrics())
         row["reason"] = res.reason or None
     except Exception as exc:  # recorded, never fatal for the sweep
-        row.update({"stable": False, "exception": f"{type(exc).__name__}: {exc}",
-                    "traceback": traceback.format_exc(limit=3)})
+        row.update({"stable": False, **failure(exc)})
     row["wall_s"] = time.perf_counter() - t0
     return row
 

@@ -40,9 +40,9 @@ from dataclasses import dataclass, field
 
 from flexarm_mj.errors import ParameterError, require_int, require_names
 from flexarm_mj.registry import load_plugins, parse_controller, parse_plant
-from flexarm_mj.studies.parameters import PARAMETERS, study_parameter
+from flexarm_mj.studies.parameters import study_parameter
 
-__all__ = ["PARAMETERS", "Dimension", "StudySpec", "load_spec"]
+__all__ = ["Dimension", "StudySpec", "load_spec"]
 
 @dataclass(frozen=True)
 class Dimension:
@@ -192,12 +192,11 @@ class StudySpec:
             raise ParameterError(str(exc).replace("DesignSpec.", "design.", 1).replace("TipLine.", "design.", 1)) \
                 from None
 
-    def design_spec(self, duration: float | None = None):
-        """The study's DesignSpec (the [design] table; the paper's γ with the seed weight
-        unless γ is given) for a move of ``duration`` s (default: the default move)."""
-        from flexarm_mj.constants import DEFAULT_DURATION_S
-
-        return _design_spec(tuple(sorted(self.design.items())), float(duration or DEFAULT_DURATION_S))
+    def design_spec(self):
+        """The study's DesignSpec: its [design] table on the default move (the paper's γ
+        with the seed weight unless γ is given); a ``duration`` dimension changes the move
+        of each run."""
+        return _design_spec(tuple(sorted(self.design.items())))
 
     @classmethod
     def from_dict(cls, data: dict) -> "StudySpec":
@@ -242,14 +241,14 @@ class StudySpec:
 
 
 @functools.lru_cache(maxsize=256)
-def _design_spec(items: tuple, duration: float):
+def _design_spec(items: tuple):
+    from flexarm_mj.constants import DEFAULT_DURATION_S
     from flexarm_mj.design import DesignSpec
     from flexarm_mj.model.trajectory import TipLine
 
     d = dict(items)
-    profile = d.pop("speed_profile", "smooth")
-    return DesignSpec.for_weight(d.pop("weight", "robust"), d.pop("gamma", None),
-                                 line=TipLine(duration=duration, speed_profile=profile), **d)
+    line = TipLine(duration=DEFAULT_DURATION_S, speed_profile=d.pop("speed_profile", "smooth"))
+    return DesignSpec.for_weight(d.pop("weight", "robust"), d.pop("gamma", None), line=line, **d)
 
 
 def load_spec(path, log=None) -> StudySpec:

@@ -449,7 +449,7 @@ class _Returns:
         self.control_dt, self.value = 1e-3, value
 
     def reset(self):
-        pass
+        """No state to reset: it returns the same value at every tick."""
 
     def metadata(self):
         return {}

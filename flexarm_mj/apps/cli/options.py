@@ -14,7 +14,7 @@ from pathlib import Path
 
 from flexarm_mj import constants
 from flexarm_mj.errors import ParameterError
-from flexarm_mj.registry import controller_names, feedback_names, plant_names
+from flexarm_mj.registry import controller_names, feedback_names, parse_controller, parse_plant, plant_names
 
 
 class UsageError(ParameterError):
@@ -48,20 +48,23 @@ def number(name, lo=-math.inf, hi=math.inf, *, lo_open=False, integer=False):
     return conv
 
 
-def controller_name(s):
-    from flexarm_mj.registry import parse_controller
+def _registry_name(parse):
+    """An argparse type: a registered name parsed into its typed spec by ``parse``."""
+    def conv(s):
+        try:
+            return parse(s)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return conv
 
-    try:
-        return parse_controller(s)
-    except ParameterError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+
+controller_name = _registry_name(parse_controller)
+plant_name = _registry_name(parse_plant)
 
 
 def scheme_names(s):
     """--schemes: a non-empty comma-separated list of feedback schemes (a scheme of the
     design's bank: the paper's law, its rivals, an LTI controller), each checked here."""
-    from flexarm_mj.registry import parse_controller
-
     names = [x.strip() for x in s.split(",")]
     if not s.strip() or any(not x for x in names):
         raise argparse.ArgumentTypeError(f"must be a comma-separated list of feedback schemes, got {s!r}")
@@ -74,15 +77,6 @@ def scheme_names(s):
             raise argparse.ArgumentTypeError(f"{x!r} is not a feedback scheme; allowed: "
                                              f"{', '.join(feedback_names())} or lti-DEG")
     return tuple(names)
-
-
-def plant_name(s):
-    from flexarm_mj.registry import parse_plant
-
-    try:
-        return parse_plant(s)
-    except ParameterError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def assignment(s):
