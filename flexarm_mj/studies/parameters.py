@@ -126,8 +126,14 @@ def _on_plant(arm: Callable) -> Callable:
 
 
 def _arm_field(name: str) -> Callable:
+    # replace() on the field directly, not ArmParams.with_overrides: the name is known valid
+    # here, and with_overrides' name handling cost 6-9 % of expanding a 10 000-run study.
+    link, _, key = name.rpartition(".")
+
     def arm(params: ArmParams, value) -> ArmParams:
-        return params.with_overrides({name: value})
+        if link:
+            return replace(params, **{link: replace(getattr(params, link), **{key: value})})
+        return replace(params, **{key: value})
     return arm
 
 
