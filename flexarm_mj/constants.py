@@ -44,6 +44,9 @@ SPEED_PROFILES = ("smooth", "truncated")
 #: Feed-forwards a run can use: the rigid arm's inverse dynamics along the line, or the
 #: flexible arm's stable (noncausal) inverse with pre- and post-actuation.
 FEEDFORWARDS = ("rigid", "flexible")
+#: What a run may identify on its plant before it starts (RunSpec.adapt): the payload mass,
+#: from a probing motion, with the flexible inverse recomputed for it.
+ADAPTATIONS = ("payload",)
 #: How the design's frozen plants are linearised: at rest at each θ2 (the paper's family),
 #: or along the flexible nominal motion (Eq. 3 with its velocity and deflection terms).
 LINEARIZATIONS = ("rest", "motion")
@@ -60,7 +63,7 @@ MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
-           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "LINEARIZATIONS", "SPEED_PROFILES",
+           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "ADAPTATIONS", "LINEARIZATIONS", "SPEED_PROFILES",
            "DAMPING_MODELS", "MODE_BASES", "MODE_BASIS_MIN_MODES", "MAX_MODES", "model_name"]
 
 

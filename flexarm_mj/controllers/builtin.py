@@ -56,7 +56,7 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
 
 
 def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
-                   control_dt: float = CONTROL_DT, basis: str | None = None):
+                   control_dt: float = CONTROL_DT, basis: str | None = None, payload: float | None = None):
     """The nominal motion a feed-forward follows (each built once per process and shared).
 
     Args:
@@ -70,6 +70,8 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
             "clamped-free", or "static-correction" (the last mode replaced by the static
             correction for a tip moment: link 1's tip slope under the elbow torque as the
             beam's, l/EI).
+        payload: kg, the payload mass of that model (None: the design model's), e.g. one
+            identified on the plant (:mod:`flexarm_mj.simulation.adaptive`).
     """
     from dataclasses import replace
 
@@ -79,7 +81,7 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
         return reference_motion(design.params, design.line)
     from flexarm_mj.model.inversion import flexible_nominal
 
-    changes = {k: v for k, v in (("n_modes", modes), ("mode_basis", basis)) if v is not None}
+    changes = {k: v for k, v in (("n_modes", modes), ("mode_basis", basis), ("payload_mass", payload)) if v is not None}
     params = replace(design.params, **changes) if changes else design.params
     return flexible_nominal(params, design.line, float(control_dt))
 
@@ -157,6 +159,8 @@ class ControllerContext:
                                  doc="Modes per link of the flexible inverse's model (None: the design model's).")
     feedforward_basis = property(lambda self: self.run.feedforward_basis,
                                  doc="That model's shapes (None: the design model's).")
+    feedforward_payload = property(lambda self: self.run.feedforward_payload,
+                                   doc="That model's payload mass, kg (None: the design model's).")
 
     def arm_design(self) -> ArmDesign:
         """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""
@@ -174,7 +178,7 @@ class ControllerContext:
         (T, 2) N m at times t (T,) s: the rigid arm's, or the flexible inverse's (whose
         joint angles are those of the bent arm)."""
         return nominal_motion(self.design, self.feedforward, self.feedforward_modes, self.control_dt,
-                              self.feedforward_basis)
+                              self.feedforward_basis, self.feedforward_payload)
 
 
 def make_feedforward(ctx: ControllerContext) -> FeedForward:

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from flexarm_mj.constants import (
+    ADAPTATIONS,
     CONTROL_DT,
     DEFAULT_SEGMENTS,
     FEEDFORWARDS,
@@ -30,10 +31,14 @@ from flexarm_mj.errors import ParameterError, require_choice, require_int, requi
 from flexarm_mj.model.params import MAX_MODES, ArmParams, check_feedforward_basis
 from flexarm_mj.protocols import Controller, Plant
 from flexarm_mj.registry import ControllerSpec, PlantSpec, parse_controller, parse_plant, resolve_factory
+from flexarm_mj.simulation.ilc import ILCSettings
 from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
 
 __all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "start_time",
-           "initial_q", "simulate", "with_duration", "design_dict"]
+           "initial_q", "simulate", "run_once", "with_duration", "design_dict", "MAX_ILC_TRIALS"]
+
+#: The most learning trials one run may ask for (RunSpec.ilc_trials).
+MAX_ILC_TRIALS = 100
 
 
 def _table_size(t) -> bool:
@@ -66,6 +71,15 @@ class RunSpec:
         feedforward_basis: that model's shapes (constants.MODE_BASES, ArmParams.mode_basis):
             "clamped-free" or "static-correction" (which needs 2 or more modes); None: the
             design model's.
+        feedforward_payload: that model's payload mass, kg, in [0, 10] (None: the design
+            model's); only with the flexible feed-forward.
+        adapt: None, or "payload": the payload mass identified on the plant from a probing
+            motion before the run (:mod:`flexarm_mj.simulation.adaptive`) and the flexible
+            inverse recomputed for it (sets feedforward_payload; flexible feed-forward only).
+        ilc_trials: iterative learning trials on the plant before the run (0: none): the
+            run is trial ``ilc_trials`` of :func:`~flexarm_mj.simulation.ilc.learn`, with the
+            torque correction learned over the trials before it; 0..MAX_ILC_TRIALS.
+        ilc: how the correction is learned (:class:`~flexarm_mj.simulation.ilc.ILCSettings`).
     """
 
     plant: PlantSpec | str = "model8"
@@ -81,14 +95,27 @@ class RunSpec:
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
     feedforward_basis: str | None = None
+    feedforward_payload: float | None = None
+    adapt: str | None = None
+    ilc_trials: int = 0
+    ilc: ILCSettings = field(default_factory=ILCSettings)
 
     def __post_init__(self):
         require_choice("RunSpec.feedforward", self.feedforward, FEEDFORWARDS)
+        require_int("RunSpec.ilc_trials", self.ilc_trials, 0, MAX_ILC_TRIALS)
+        if self.adapt is not None:
+            require_choice("RunSpec.adapt", self.adapt, ADAPTATIONS)
+        if self.feedforward_payload is not None:
+            require_number("RunSpec.feedforward_payload", self.feedforward_payload, 0.0, 10.0, unit="kg")
+        if (self.adapt or self.feedforward_payload is not None) and self.feedforward != "flexible":
+            raise ParameterError(f"RunSpec.adapt and RunSpec.feedforward_payload change the flexible inverse: they need "
+                                 f"feedforward='flexible', got {self.feedforward!r}")
         if self.feedforward_modes is not None:
             require_int("RunSpec.feedforward_modes", self.feedforward_modes, 1, MAX_MODES)
         object.__setattr__(self, "plant", parse_plant(self.plant))
         object.__setattr__(self, "controller", parse_controller(self.controller))
-        for name, cls in (("design", DesignSpec), ("options", LoopOptions), ("plant_params", (ArmParams, type(None)))):
+        for name, cls in (("design", DesignSpec), ("options", LoopOptions), ("plant_params", (ArmParams, type(None))),
+                          ("ilc", ILCSettings)):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(f"RunSpec.{name} must be a {cls.__name__ if isinstance(cls, type) else 'ArmParams or None'}"
                                      f", got {type(getattr(self, name)).__name__}")
@@ -134,6 +161,9 @@ class RunSpec:
                 "segments": self.segments, "feedforward": self.feedforward,
                 "feedforward_modes": self.feedforward_modes,
                 **({} if self.feedforward_basis is None else {"feedforward_basis": self.feedforward_basis}),
+                **{k: v for k, v in (("feedforward_payload", self.feedforward_payload), ("adapt", self.adapt))
+                   if v is not None},
+                **({} if not self.ilc_trials else {"ilc_trials": self.ilc_trials, "ilc": self.ilc.to_dict()}),
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
                             "delay": self.options.delay,
                             "torque_limit_Nm": (None if self.options.torque_limits is None
@@ -183,7 +213,7 @@ def nominal(spec: RunSpec):
     from flexarm_mj.controllers.builtin import nominal_motion
 
     nom = nominal_motion(spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt,
-                         spec.feedforward_basis)
+                         spec.feedforward_basis, spec.feedforward_payload)
     lim = spec.options.torque_limits
     if spec.feedforward == "flexible" and lim is not None:
         nom.check_torque_limits(lim)
@@ -212,11 +242,32 @@ def initial_q(spec: RunSpec) -> np.ndarray:
 def simulate(spec: RunSpec) -> LoopResult:
     """Run one (plant, controller) pair as the spec describes; returns the LoopResult, its
     metrics in ``.metrics()`` and the full run description in ``.meta["run"]``. With the
-    flexible feed-forward the run starts at −pre_s; the metrics cover t ≥ 0."""
+    flexible feed-forward the run starts at −pre_s; the metrics cover t ≥ 0. With
+    ``ilc_trials`` > 0 the run is the last trial of the learning
+    (:func:`~flexarm_mj.simulation.ilc.learn`; its record in ``.meta["ilc"]``)."""
+    if spec.adapt:
+        from flexarm_mj.simulation.adaptive import adapted
+
+        done, record = adapted(spec)
+        res = simulate(done)
+        res.meta.update({"adapt": record, "run": spec.to_dict()})
+        return res
+    if spec.ilc_trials:
+        from flexarm_mj.simulation.ilc import learn
+
+        return learn(spec)
+    return run_once(spec)
+
+
+def run_once(spec: RunSpec, wrap=None, *wrap_args) -> LoopResult:
+    """One run of the spec, ignoring ``ilc_trials``; with ``wrap``, the controller is
+    ``wrap(controller, *wrap_args)`` (a learned correction around it)."""
     nom = nominal(spec)  # refuses a move beyond the torque limits before anything is built
     t0, q0 = _start(spec, nom)
     plant = make_plant(spec)
     controller = make_controller(spec)
+    if wrap is not None:
+        controller = wrap(controller, *wrap_args)
     plant.reset(q0)
     res = run_loop(plant, controller, spec.t_final, reference=nom, options=spec.options, t_start=t0)
     res.meta.update({"plant": str(spec.plant), "controller": str(spec.controller), "run": spec.to_dict()})

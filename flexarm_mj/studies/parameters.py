@@ -197,6 +197,8 @@ def _divides_physics(rate) -> str | None:
 
 parameter("duration", "move duration", "s", _duration, low=0.0, low_open=True, high=3600.0)
 parameter("control_rate_hz", "control rate", "Hz", _control_rate, low=20.0, high=1e4, require=_divides_physics)
+parameter("ilc_trials", "learning trials before the run", "", lambda spec, v: replace(spec, ilc_trials=int(v)), low=0,
+          high=100, integer=True)
 parameter("segments", "MuJoCo segments per link", "", lambda spec, v: replace(spec, segments=int(v)), low=2, high=100,
           integer=True)
 parameter("delay", "measurement delay", "samples", _options(delay=lambda o, v: int(v)), low=0, high=1, integer=True)

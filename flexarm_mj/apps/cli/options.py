@@ -214,7 +214,8 @@ def run_spec(args, controller, params, plant_params):
     design = replace(design_spec(args, params), line=TipLine(duration=args.duration, speed_profile=args.speed_profile))
     return RunSpec(plant=args.plant, controller=controller, design=design, plant_params=plant_params,
                    schedule_on=args.schedule_on, segments=args.segments, table=args.table, settle=args.settle,
-                   feedforward=args.ff, feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis)
+                   feedforward=args.ff, feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis,
+                   adapt=getattr(args, "adapt", None), ilc_trials=getattr(args, "ilc_trials", 0))
 
 
 def intent_of(args) -> str:
@@ -305,6 +306,12 @@ def add_run(sp, plant_default, why):
     sp.add_argument("--table", type=number("--table", 0, 100_000, integer=True), default=constants.GAIN_TABLE_POINTS,
                     help="gain-table points over the scheduling domain (0: exact gains every tick)")
     add_ff(sp)
+    sp.add_argument("--adapt", choices=constants.ADAPTATIONS, default=None,
+                    help="identify this on the plant from a probing motion before the run and recompute the "
+                         "flexible inverse for it (needs --ff flexible)")
+    sp.add_argument("--ilc-trials", type=number("--ilc-trials", 0, 100, integer=True), default=0,
+                    help="iterative learning trials on the plant before the run, in [0, 100] (0: no learning): "
+                         "the run is the last trial, with the torque correction learned over the ones before")
     sp.add_argument("--speed-profile", choices=constants.SPEED_PROFILES, default="smooth",
                     help="tip speed profile: smooth (Gaussian bell with continuous acceleration) or truncated "
                          "(the bell cut at its ends: acceleration jumps at the start and the end)")

@@ -42,10 +42,16 @@ def run(args):
                      theta_ref=res.theta_ref, sensor_names=np.array(SENSOR_NAMES), sensor_units=np.array(SENSOR_UNITS),
                      units=np.array(json.dumps({"t": "s", "torque": "N m", "tip_ref": "m", "theta_ref": "rad"})),
                      run=np.array(json.dumps(clean(m))))
+    learned, adapt = res.meta.get("ilc"), res.meta.get("adapt")
+    m.update({k: v for k, v in (("ilc", learned), ("adapt", adapt)) if v})
     status = "stable" if m["stable"] else f"DIVERGED at {m['diverged_at_s']:.3f} s ({res.reason})"
     text = (f"{spec.plant} / {spec.controller} ({spec.feedforward} feed-forward): tip RMS "
             f"{m['rms_tip_error_m'] * 1e3:.2f} mm, max {m['max_tip_error_m'] * 1e3:.2f} mm, final "
             f"{m['final_tip_error_m'] * 1e3:.2f} mm, peak torque {m['peak_torque_Nm']:.2f} N m, {status}")
+    if adapt:
+        text += f"; payload identified {adapt['estimate_kg']:.4f} kg (plant {adapt['plant_kg']:.4f} kg)"
+    if learned:
+        text += "; learning (tip RMS by trial, mm): " + ", ".join(f"{1e3 * v:.3f}" for v in learned["rms_tip_error_m"])
     emit(args, m, text)
 
 
