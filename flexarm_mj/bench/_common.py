@@ -4,6 +4,9 @@ benchmark writes with --readme (in a source checkout)."""
 from __future__ import annotations
 
 import json
+import os
+import pathlib
+import platform
 import sys
 import time
 
@@ -75,3 +78,17 @@ def update_readme(key: str, markdown: str) -> None:
     _, tail = rest.split(end, 1)
     path.write_text(f"{head}{start}\n{markdown.strip()}\n{end}{tail}")
     print(f"README.md: block {key!r} updated")
+
+
+def machine() -> str:
+    """The processor the figures were measured on: its name, cores, and the CPU and BLAS
+    kernels the arithmetic uses (provenance.arithmetic)."""
+    from flexarm_mj.storage.provenance import arithmetic
+
+    try:
+        name = next(ln.split(":", 1)[1].strip() for ln in pathlib.Path("/proc/cpuinfo").read_text().splitlines()
+                    if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        name = platform.processor() or platform.machine()
+    a = arithmetic()
+    return f"{name}, {os.cpu_count()} cores (LLVM: {a['cpu']}; BLAS: {', '.join(a['blas'])})"

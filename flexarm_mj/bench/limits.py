@@ -13,7 +13,6 @@ BLAS threads against OPENBLAS_NUM_THREADS=1 (paired runs).
 """
 
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -21,7 +20,7 @@ import time
 from pathlib import Path
 
 import flexarm_mj  # noqa: E402,F401  (selects headless rendering before any module loads mujoco)
-from flexarm_mj.bench._common import update_readme
+from flexarm_mj.bench._common import machine, update_readme
 
 #: The source checkout the test-suite row runs in (an installed package has no tests).
 ROOT = Path(__file__).resolve().parents[2]
@@ -135,20 +134,6 @@ def reproduce_rows(full: bool):
     return rows
 
 
-def _machine() -> str:
-    """The processor the figures were measured on: its name, cores, and the CPU and BLAS
-    kernels the arithmetic uses (provenance.arithmetic)."""
-    from flexarm_mj.storage.provenance import arithmetic
-
-    try:
-        name = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                    if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        name = platform.processor() or platform.machine()
-    a = arithmetic()
-    return f"{name}, {os.cpu_count()} cores (LLVM: {a['cpu']}; BLAS: {', '.join(a['blas'])})"
-
-
 def main():
     full = "--full" in sys.argv
     rows = []
@@ -161,7 +146,7 @@ def main():
 
         print(json.dumps([{"figure": f, "measured": m, "ratio": r, "target": t} for f, m, r, t in rows], indent=1))
         return
-    lines = [f"Measured on {_machine()}.", "", "| figure | measured | ratio | target |", "|---|---|---|---|"]
+    lines = [f"Measured on {machine()}.", "", "| figure | measured | ratio | target |", "|---|---|---|---|"]
     lines += [f"| {f} | {m} | {r:.3g} | {t} |" for f, m, r, t in rows]
     print("\n".join(lines))
     update_readme("limits", "\n".join(lines))

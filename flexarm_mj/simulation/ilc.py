@@ -226,7 +226,8 @@ def _model_key(spec):
 def learn(spec):
     """``spec.ilc_trials`` learning trials on the run's plant, then the run with the learned
     correction: its LoopResult, with the learning's record in ``meta["ilc"]`` (every trial's
-    tip RMS and max over t ≥ 0, m; the model's contraction; monotone or not). A trial that
+    tip RMS and max over t ≥ 0, m; the model's contraction; monotone or not, and the largest
+    rise of the RMS from one trial to the next, m). A trial that
     diverges ends the learning and is the result."""
     from flexarm_mj.simulation.runs import _start, nominal, run_once
 
@@ -251,6 +252,7 @@ def learn(spec):
         c = Q @ (c - L @ e)
     res.meta["ilc"] = {"trials": len(rms) - 1, "rms_tip_error_m": rms, "max_tip_error_m": peak,
                        "monotone": bool(all(b <= a for a, b in zip(rms, rms[1:]))),
+                       "largest_rise_m": max([0.0] + [b - a for a, b in zip(rms, rms[1:])]),
                        "closed_loop_model": model.closed_loop, "settings": settings.to_dict(),
                        "model_contraction": contraction(Q, L, model.G)["norm"],
                        "peak_correction_Nm": float(np.abs(c).max()) if c.size else 0.0}

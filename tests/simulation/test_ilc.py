@@ -130,7 +130,7 @@ def test_learning_on_a_heavier_payload_than_the_model_converges_monotonically():
     rec = res.meta["ilc"]
     rms = rec["rms_tip_error_m"]
     assert rec["trials"] == 4 and len(rms) == 5 and res.stable
-    assert rec["monotone"] and all(b < a for a, b in zip(rms, rms[1:]))
+    assert rec["monotone"] and all(b < a for a, b in zip(rms, rms[1:])) and rec["largest_rise_m"] == 0.0
     assert rms[-1] < 0.1 * rms[0]
     assert res.metrics()["rms_tip_error_m"] == pytest.approx(rms[-1])
     assert rec["model_contraction"] < 1
