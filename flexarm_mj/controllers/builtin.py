@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from flexarm_mj.design.loopshape import ArmDesign
 
 __all__ = ["ControllerContext", "ControllerBank", "arm_design", "controller_bank", "nominal_motion",
-           "make_feedforward", "make_feedback"]
+           "make_feedforward", "make_feedback", "feedforward_params"]
 
 # The law behind each built-in feedback kind of the registry.
 _LAWS = {"scheduled": PaperScheduler, "naive": NaiveScheduler, "switching": SwitchingScheduler}
@@ -73,17 +73,23 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
         payload: kg, the payload mass of that model (None: the design model's), e.g. one
             identified on the plant (:mod:`flexarm_mj.simulation.adaptive`).
     """
-    from dataclasses import replace
-
     if feedforward not in FEEDFORWARDS:
         raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
     if feedforward == "rigid":  # the design's own reference object, without building the design
         return reference_motion(design.params, design.line)
     from flexarm_mj.model.inversion import flexible_nominal
 
+    return flexible_nominal(feedforward_params(design, modes, basis, payload), design.line, float(control_dt))
+
+
+def feedforward_params(design: DesignSpec, modes: int | None = None, basis: str | None = None,
+                       payload: float | None = None):
+    """The arm the flexible inverse is computed on: the design model's, with its modes per
+    link, shapes and payload mass (kg) replaced where given (see :func:`nominal_motion`)."""
+    from dataclasses import replace
+
     changes = {k: v for k, v in (("n_modes", modes), ("mode_basis", basis), ("payload_mass", payload)) if v is not None}
-    params = replace(design.params, **changes) if changes else design.params
-    return flexible_nominal(params, design.line, float(control_dt))
+    return replace(design.params, **changes) if changes else design.params
 
 
 class ControllerBank:

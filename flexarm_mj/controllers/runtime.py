@@ -282,6 +282,11 @@ class FeedbackController(FeedForward):
         self._r0 = int(self._idx[0])  # the outputs are contiguous: δy = y[r0:r0 + p] − y_n[...]
         self.z = np.zeros(schedule.n_states())
 
+    @property
+    def output_rows(self) -> list[int]:
+        """Which rows of [X_p, Y_p, θ1, θ2] the compensator measures (its δy)."""
+        return list(self._idx)
+
     def reset(self):
         """Controller state back to zero."""
         self.z = np.zeros_like(self.z)

@@ -88,14 +88,12 @@ def adapted(spec):
     """(the spec with ``feedforward_payload`` = m̂ and ``adapt`` done, the record): the probe
     on the spec's evaluation plant, the estimate in the flexible inverse's model (its modes
     and basis), and what it took (kg, m or rad, s)."""
+    from flexarm_mj.controllers.builtin import feedforward_params
     from flexarm_mj.simulation.runs import _start, make_plant, nominal
 
     t = time.perf_counter()
     q0 = _start(spec, nominal(spec))[1]
-    model = spec.design.params
-    changes = {k: v for k, v in (("n_modes", spec.feedforward_modes), ("mode_basis", spec.feedforward_basis))
-               if v is not None}
-    model = replace(model, **changes) if changes else model
+    model = feedforward_params(spec.design, spec.feedforward_modes, spec.feedforward_basis)
     measured = probe_response(make_plant(spec), q0)
     m_hat, residual = estimate_payload(measured, model, q0, spec.control_dt)
     record = {"parameter": "payload_mass", "estimate_kg": m_hat, "design_kg": spec.design.params.payload_mass,

@@ -186,7 +186,7 @@ def _lift(arm, nom, feedback, t0: float, n_ticks: int, dt: float, knots, setting
             Phi, Gam, Cb = _plant_step(arm, nom, t, per * dt, dt)
             if feedback is not None:
                 PhiK, GamK, CK = feedback.schedule(float(_nominal_state(arm, nom, t)[0][1]))
-                Cy = Cb[feedback._idx]
+                Cy = Cb[feedback.output_rows]
             G[k // per] = Cb[:2] @ X
         b = np.clip(1.0 - np.abs(t - knots) / settings.knot_s, 0.0, None)
         U[0, :nb], U[1, nb:] = b, b
