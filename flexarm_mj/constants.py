@@ -44,9 +44,10 @@ SPEED_PROFILES = ("smooth", "truncated")
 #: Feed-forwards a run can use: the rigid arm's inverse dynamics along the line, or the
 #: flexible arm's stable (noncausal) inverse with pre- and post-actuation.
 FEEDFORWARDS = ("rigid", "flexible")
-#: What a run may identify on its plant before it starts (RunSpec.adapt): the payload mass,
-#: from a probing motion, with the flexible inverse recomputed for it.
-ADAPTATIONS = ("payload",)
+#: What a run may identify on its plant before it starts (RunSpec.adapt), from a probing
+#: motion, with the flexible inverse recomputed for it: the payload mass, or the payload mass
+#: and a factor on both links' EI.
+ADAPTATIONS = ("payload", "payload+EI")
 #: How the design's frozen plants are linearised: at rest at each θ2 (the paper's family),
 #: or along the flexible nominal motion (Eq. 3 with its velocity and deflection terms).
 LINEARIZATIONS = ("rest", "motion")

@@ -44,7 +44,7 @@ def _one(args) -> dict:
         row.update(ilc_rms_mm=[1e3 * v for v in res.meta["ilc"]["rms_tip_error_m"]],
                    monotone=res.meta["ilc"]["monotone"], largest_rise_mm=1e3 * res.meta["ilc"]["largest_rise_m"])
     if "adapt" in res.meta:
-        row["payload_estimate_kg"] = res.meta["adapt"]["estimate_kg"]
+        row["payload_estimate_kg"] = res.meta["adapt"]["identified"]["payload"]
     return row
 
 

@@ -56,7 +56,7 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
 
 
 def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
-                   control_dt: float = CONTROL_DT, basis: str | None = None, payload: float | None = None):
+                   control_dt: float = CONTROL_DT, basis: str | None = None, arm: tuple = ()):
     """The nominal motion a feed-forward follows (each built once per process and shared).
 
     Args:
@@ -70,8 +70,10 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
             "clamped-free", or "static-correction" (the last mode replaced by the static
             correction for a tip moment: link 1's tip slope under the elbow torque as the
             beam's, l/EI).
-        payload: kg, the payload mass of that model (None: the design model's), e.g. one
-            identified on the plant (:mod:`flexarm_mj.simulation.adaptive`).
+        arm: that model's arm parameters that differ from the design model's, as (name,
+            value) pairs of :meth:`~flexarm_mj.model.params.ArmParams.with_overrides`
+            (e.g. a payload mass and EI identified on the plant,
+            :mod:`flexarm_mj.simulation.adaptive`).
     """
     if feedforward not in FEEDFORWARDS:
         raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
@@ -79,17 +81,18 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
         return reference_motion(design.params, design.line)
     from flexarm_mj.model.inversion import flexible_nominal
 
-    return flexible_nominal(feedforward_params(design, modes, basis, payload), design.line, float(control_dt))
+    return flexible_nominal(feedforward_params(design, modes, basis, arm), design.line, float(control_dt))
 
 
-def feedforward_params(design: DesignSpec, modes: int | None = None, basis: str | None = None,
-                       payload: float | None = None):
+def feedforward_params(design: DesignSpec, modes: int | None = None, basis: str | None = None, arm: tuple = ()):
     """The arm the flexible inverse is computed on: the design model's, with its modes per
-    link, shapes and payload mass (kg) replaced where given (see :func:`nominal_motion`)."""
+    link and shapes replaced where given and the (name, value) overrides ``arm`` applied
+    (see :func:`nominal_motion`)."""
     from dataclasses import replace
 
-    changes = {k: v for k, v in (("n_modes", modes), ("mode_basis", basis), ("payload_mass", payload)) if v is not None}
-    return replace(design.params, **changes) if changes else design.params
+    changes = {k: v for k, v in (("n_modes", modes), ("mode_basis", basis)) if v is not None}
+    params = replace(design.params, **changes) if changes else design.params
+    return params.with_overrides(dict(arm)) if arm else params
 
 
 class ControllerBank:
@@ -165,8 +168,8 @@ class ControllerContext:
                                  doc="Modes per link of the flexible inverse's model (None: the design model's).")
     feedforward_basis = property(lambda self: self.run.feedforward_basis,
                                  doc="That model's shapes (None: the design model's).")
-    feedforward_payload = property(lambda self: self.run.feedforward_payload,
-                                   doc="That model's payload mass, kg (None: the design model's).")
+    feedforward_arm = property(lambda self: self.run.feedforward_arm,
+                               doc="That model's arm parameters that differ from the design model's: (name, value).")
 
     def arm_design(self) -> ArmDesign:
         """The (cached) ArmDesign: the arm, the reference motion, the syntheses."""
@@ -184,7 +187,7 @@ class ControllerContext:
         (T, 2) N m at times t (T,) s: the rigid arm's, or the flexible inverse's (whose
         joint angles are those of the bent arm)."""
         return nominal_motion(self.design, self.feedforward, self.feedforward_modes, self.control_dt,
-                              self.feedforward_basis, self.feedforward_payload)
+                              self.feedforward_basis, self.feedforward_arm)
 
 
 def make_feedforward(ctx: ControllerContext) -> FeedForward:

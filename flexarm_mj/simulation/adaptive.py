@@ -1,5 +1,5 @@
-"""An adaptive feed-forward: the payload identified on the plant before the move, and the
-flexible inverse recomputed for it.
+"""An adaptive feed-forward: the payload (and the links' stiffness) identified on the plant
+before the move, and the flexible inverse recomputed for them.
 
 The probe: from the run's start configuration at rest, one period of a sine torque on each
 joint, u(t) = a sin(2π t / T) (a = ``PROBE_TORQUE_NM``, T = ``PROBE_PERIOD_S``), open loop,
@@ -7,15 +7,16 @@ recorded for ``PROBE_RECORD_S``: zero net impulse, so the rigid arm ends at rest
 degrees from where it started. The plant is reset to the start afterwards.
 
 The estimator: output-error (simulation-error) least squares (Ljung, *System
-Identification*, 2nd ed., 1999, Sec. 7.3) of the payload mass m in the feed-forward's own
-model, the assumed-modes arm: m̂ = argmin_m Σ_k ‖y_k − ŷ_k(m)‖², y = [tip (m), θ1, θ2
-(rad)] measured at every control tick of the probe and ŷ(m) the model's response to the
-same torque from the same state. The minimiser is found by bounded Brent search
-(scipy's ``minimize_scalar``) on [0, PAYLOAD_BOUND_KG], to 0.1 g. When the plant is the
-model with another payload, the cost is zero at the true mass and (for this probe)
-unimodal on the bound, so the search converges to it (tested); on another plant (MuJoCo)
-the estimate is the model's best fit, biased by whatever else differs (measured in the
-README's table).
+Identification*, 2nd ed., 1999, Sec. 7.3) in the feed-forward's own model, the
+assumed-modes arm: θ̂ = argmin_θ Σ_k ‖y_k − ŷ_k(θ)‖², y = [tip (m), θ1, θ2 (rad)] measured
+at every control tick of the probe and ŷ(θ) the model's response to the same torque from
+the same state, θ the payload mass (``adapt="payload"``) or the payload mass and one factor
+on both links' EI (``"payload+EI"``). The minimiser is found by scipy's trust-region
+reflective least squares (a Gauss-Newton method with bounds) from the model's own values.
+When the plant is the model with other values, the cost is zero at the true ones and the
+fit converges to them (tested); on another plant (MuJoCo) the estimate is the model's best
+fit, biased by whatever else differs; identifying EI too removes most of the payload's bias
+under a stiffness error (README's table).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np
 from flexarm_mj.errors import SimulationDiverged
 
 __all__ = ["PROBE_TORQUE_NM", "PROBE_PERIOD_S", "PROBE_RECORD_S", "PAYLOAD_BOUND_KG", "probe_response",
-           "estimate_payload", "adapted"]
+           "estimate", "identified_arm", "adapted"]
 
 #: Amplitude of the probe's sine torque on joints 1 and 2, N m.
 PROBE_TORQUE_NM = (0.3, 0.1)
@@ -69,25 +70,50 @@ def probe_response(plant, q0) -> np.ndarray:
     return res.sensors[:, :4].copy()
 
 
-def estimate_payload(measured: np.ndarray, model_params, q0, control_dt: float) -> tuple[float, float]:
-    """(m̂ kg, RMS output residual at m̂): the output-error estimate of the payload mass in the
-    model ``model_params`` (an ArmParams) from the probe's measured outputs (K, 4)."""
-    from scipy.optimize import minimize_scalar
+#: The parameters each adaptation identifies: name -> (lower bound, upper bound, how it changes
+#: the model's arm: the overrides of ArmParams.with_overrides for a value).
+_UNKNOWNS = {
+    "payload": (0.0, PAYLOAD_BOUND_KG, lambda p, v: {"payload_mass": v}),
+    "EI": (0.3, 3.0, lambda p, v: {"link1.EI": v * p.link1.EI, "link2.EI": v * p.link2.EI}),
+}
+
+
+def identified_arm(adapt: str, model_params, values) -> dict:
+    """The arm overrides (name -> value) for identified ``values`` of an adaptation's unknowns
+    (payload mass, kg; EI as a factor on the model's)."""
+    out = {}
+    for name, v in zip(adapt.split("+"), values):
+        out.update(_UNKNOWNS[name][2](model_params, float(v)))
+    return out
+
+
+def estimate(adapt: str, measured: np.ndarray, model_params, q0, control_dt: float) -> tuple[np.ndarray, float]:
+    """(estimates, RMS output residual): the output-error least-squares fit of the unknowns of
+    ``adapt`` ("payload": the payload mass, kg; "payload+EI": with a factor on both links'
+    EI) in the model ``model_params`` to the probe's measured outputs (K, 4), by scipy's
+    trust-region reflective least squares within the unknowns' bounds, from the model's
+    own values (payload, factor 1)."""
+    from scipy.optimize import least_squares
 
     from flexarm_mj.plants.analytic import AnalyticPlant
 
-    def cost(m: float) -> float:
-        y = probe_response(AnalyticPlant(replace(model_params, payload_mass=float(m)), control_dt), q0)
-        return float(np.mean((y - measured) ** 2))
+    names = adapt.split("+")
+    lo, hi = zip(*(_UNKNOWNS[n][:2] for n in names))
+    x0 = [model_params.payload_mass if n == "payload" else 1.0 for n in names]
 
-    best = minimize_scalar(cost, bounds=(0.0, PAYLOAD_BOUND_KG), method="bounded", options={"xatol": 1e-4})
-    return float(best.x), float(np.sqrt(best.fun))
+    def residual(x):
+        arm = model_params.with_overrides(identified_arm(adapt, model_params, x))
+        return (probe_response(AnalyticPlant(arm, control_dt), q0) - measured).ravel()
+
+    fit = least_squares(residual, x0, bounds=(lo, hi), x_scale=[0.1 if n == "payload" else 1.0 for n in names],
+                        diff_step=1e-3, xtol=1e-10)
+    return fit.x, float(np.sqrt(np.mean(fit.fun**2)))
 
 
 def adapted(spec):
-    """(the spec with ``feedforward_payload`` = m̂ and ``adapt`` done, the record): the probe
+    """(the spec with ``feedforward_arm`` identified and ``adapt`` done, the record): the probe
     on the spec's evaluation plant, the estimate in the flexible inverse's model (its modes
-    and basis), and what it took (kg, m or rad, s)."""
+    and basis), and what it took (kg, a factor on EI, m or rad, s)."""
     from flexarm_mj.controllers.builtin import feedforward_params
     from flexarm_mj.simulation.runs import _start, make_plant, nominal
 
@@ -95,9 +121,11 @@ def adapted(spec):
     q0 = _start(spec, nominal(spec))[1]
     model = feedforward_params(spec.design, spec.feedforward_modes, spec.feedforward_basis)
     measured = probe_response(make_plant(spec), q0)
-    m_hat, residual = estimate_payload(measured, model, q0, spec.control_dt)
-    record = {"parameter": "payload_mass", "estimate_kg": m_hat, "design_kg": spec.design.params.payload_mass,
-              "plant_kg": spec.evaluation_params.payload_mass, "residual_rms": residual,
-              "probe": {"torque_Nm": list(PROBE_TORQUE_NM), "period_s": PROBE_PERIOD_S, "record_s": PROBE_RECORD_S},
-              "compute_s": time.perf_counter() - t}
-    return replace(spec, adapt=None, feedforward_payload=m_hat), record
+    values, residual = estimate(spec.adapt, measured, model, q0, spec.control_dt)
+    arm = identified_arm(spec.adapt, model, values)
+    truth = spec.evaluation_params
+    record = {"identified": dict(zip(spec.adapt.split("+"), map(float, values))), "feedforward_arm": arm,
+              "plant": {"payload_mass": truth.payload_mass, "link1.EI": truth.link1.EI, "link2.EI": truth.link2.EI},
+              "residual_rms": residual, "compute_s": time.perf_counter() - t,
+              "probe": {"torque_Nm": list(PROBE_TORQUE_NM), "period_s": PROBE_PERIOD_S, "record_s": PROBE_RECORD_S}}
+    return replace(spec, adapt=None, feedforward_arm=tuple(arm.items())), record

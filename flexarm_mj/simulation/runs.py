@@ -71,11 +71,13 @@ class RunSpec:
         feedforward_basis: that model's shapes (constants.MODE_BASES, ArmParams.mode_basis):
             "clamped-free" or "static-correction" (which needs 2 or more modes); None: the
             design model's.
-        feedforward_payload: that model's payload mass, kg, in [0, 10] (None: the design
-            model's); only with the flexible feed-forward.
-        adapt: None, or "payload": the payload mass identified on the plant from a probing
-            motion before the run (:mod:`flexarm_mj.simulation.adaptive`) and the flexible
-            inverse recomputed for it (sets feedforward_payload; flexible feed-forward only).
+        feedforward_arm: that model's arm parameters that differ from the design model's, as
+            (name, value) pairs (the names of ArmParams.with_overrides, each in its field's
+            range), e.g. ``(("payload_mass", 0.2),)``; only with the flexible feed-forward.
+        adapt: None, "payload" or "payload+EI": identified on the plant from a probing motion
+            before the run (:mod:`flexarm_mj.simulation.adaptive`; the payload mass, and with
+            it a factor on both links' EI), and the flexible inverse recomputed for them
+            (sets feedforward_arm; flexible feed-forward only).
         ilc_trials: iterative learning trials on the plant before the run (0: none): the
             run is trial ``ilc_trials`` of :func:`~flexarm_mj.simulation.ilc.learn`, with the
             torque correction learned over the trials before it; 0..MAX_ILC_TRIALS.
@@ -95,7 +97,7 @@ class RunSpec:
     feedforward: str = "rigid"
     feedforward_modes: int | None = None
     feedforward_basis: str | None = None
-    feedforward_payload: float | None = None
+    feedforward_arm: tuple = ()
     adapt: str | None = None
     ilc_trials: int = 0
     ilc: ILCSettings = field(default_factory=ILCSettings)
@@ -105,10 +107,9 @@ class RunSpec:
         require_int("RunSpec.ilc_trials", self.ilc_trials, 0, MAX_ILC_TRIALS)
         if self.adapt is not None:
             require_choice("RunSpec.adapt", self.adapt, ADAPTATIONS)
-        if self.feedforward_payload is not None:
-            require_number("RunSpec.feedforward_payload", self.feedforward_payload, 0.0, 10.0, unit="kg")
-        if (self.adapt or self.feedforward_payload is not None) and self.feedforward != "flexible":
-            raise ParameterError(f"RunSpec.adapt and RunSpec.feedforward_payload change the flexible inverse: they need "
+        self._check_feedforward_arm()
+        if (self.adapt or self.feedforward_arm) and self.feedforward != "flexible":
+            raise ParameterError(f"RunSpec.adapt and RunSpec.feedforward_arm change the flexible inverse: they need "
                                  f"feedforward='flexible', got {self.feedforward!r}")
         if self.feedforward_modes is not None:
             require_int("RunSpec.feedforward_modes", self.feedforward_modes, 1, MAX_MODES)
@@ -132,6 +133,18 @@ class RunSpec:
         require_int("RunSpec.segments", self.segments, 2, 100)
         if self.controller.kind == "lti":
             self.controller.point_index(self.design.points_deg)  # refuse a point the design lacks, now
+
+    def _check_feedforward_arm(self) -> None:
+        try:
+            pairs = tuple((str(k), float(v)) for k, v in self.feedforward_arm)
+        except (TypeError, ValueError):
+            raise ParameterError(f"RunSpec.feedforward_arm must be (name, value) pairs, got {self.feedforward_arm!r}") from None
+        object.__setattr__(self, "feedforward_arm", pairs)
+        if pairs:
+            try:
+                self.design.params.with_overrides(dict(pairs))
+            except ParameterError as e:
+                raise ParameterError(f"RunSpec.feedforward_arm: {e}") from None
 
     @property
     def t_final(self) -> float:
@@ -161,8 +174,8 @@ class RunSpec:
                 "segments": self.segments, "feedforward": self.feedforward,
                 "feedforward_modes": self.feedforward_modes,
                 **({} if self.feedforward_basis is None else {"feedforward_basis": self.feedforward_basis}),
-                **{k: v for k, v in (("feedforward_payload", self.feedforward_payload), ("adapt", self.adapt))
-                   if v is not None},
+                **({} if not self.feedforward_arm else {"feedforward_arm": dict(self.feedforward_arm)}),
+                **({} if self.adapt is None else {"adapt": self.adapt}),
                 **({} if not self.ilc_trials else {"ilc_trials": self.ilc_trials, "ilc": self.ilc.to_dict()}),
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
                             "delay": self.options.delay,
@@ -213,7 +226,7 @@ def nominal(spec: RunSpec):
     from flexarm_mj.controllers.builtin import nominal_motion
 
     nom = nominal_motion(spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt,
-                         spec.feedforward_basis, spec.feedforward_payload)
+                         spec.feedforward_basis, spec.feedforward_arm)
     lim = spec.options.torque_limits
     if spec.feedforward == "flexible" and lim is not None:
         nom.check_torque_limits(lim)

@@ -9,7 +9,7 @@ import pytest
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import seed_params
 from flexarm_mj.plants.analytic import AnalyticPlant
-from flexarm_mj.simulation.adaptive import estimate_payload, probe_response
+from flexarm_mj.simulation.adaptive import estimate, probe_response
 from flexarm_mj.simulation.runs import RunSpec, nominal, simulate
 
 
@@ -21,14 +21,25 @@ def test_the_estimator_recovers_a_known_payload_on_the_model(true_kg):
     q0 = np.zeros(4)
     q0[:2] = (0.3, -1.2)
     measured = probe_response(AnalyticPlant(replace(model, payload_mass=true_kg)), q0)
-    m_hat, residual = estimate_payload(measured, model, q0, 1e-3)
+    (m_hat,), residual = estimate("payload", measured, model, q0, 1e-3)
     assert m_hat == pytest.approx(true_kg, abs=2e-4)
     assert residual < 1e-5
 
 
+def test_the_estimator_recovers_a_known_payload_and_stiffness_on_the_model():
+    """The plant is the model with another payload and 1.25 x its EI on both links: the
+    two-parameter fit returns both."""
+    model = seed_params()
+    q0 = np.zeros(4)
+    q0[:2] = (0.3, -1.2)
+    plant = model.with_overrides({"payload_mass": 0.17, "link1.EI": 1.25 * 1.4, "link2.EI": 1.25 * 1.4})
+    (m_hat, k_hat), residual = estimate("payload+EI", probe_response(AnalyticPlant(plant), q0), model, q0, 1e-3)
+    assert m_hat == pytest.approx(0.17, abs=2e-4) and k_hat == pytest.approx(1.25, abs=1e-3)
+
+
 def test_the_probe_cost_is_unimodal_in_the_payload():
-    """What the bounded search relies on: on a grid over its bound, the output error falls to
-    the true mass and rises after it."""
+    """What a local search from the model's payload relies on: on a grid over the bound, the
+    output error falls to the true mass and rises after it."""
     model = seed_params()
     q0 = np.zeros(4)
     q0[:2] = (0.3, -1.2)
@@ -45,16 +56,20 @@ def test_adapt_and_the_feedforward_payload_are_checked_where_they_enter():
         RunSpec(adapt="payload")
     with pytest.raises(ParameterError, match="RunSpec.adapt"):
         RunSpec(feedforward="flexible", adapt="stiffness")
-    with pytest.raises(ParameterError, match=r"RunSpec.feedforward_payload.*\[0, 10\]"):
-        RunSpec(feedforward="flexible", feedforward_payload=-0.1)
-    assert "adapt" not in RunSpec().to_dict() and "feedforward_payload" not in RunSpec().to_dict()
+    with pytest.raises(ParameterError, match=r"RunSpec.feedforward_arm: ArmParams.payload_mass"):
+        RunSpec(feedforward="flexible", feedforward_arm=(("payload_mass", -0.1),))
+    with pytest.raises(ParameterError, match=r"RunSpec.feedforward_arm: unknown arm parameter 'bogus'"):
+        RunSpec(feedforward="flexible", feedforward_arm=(("bogus", 1.0),))
+    with pytest.raises(ParameterError, match=r"RunSpec.feedforward_arm must be \(name, value\) pairs"):
+        RunSpec(feedforward="flexible", feedforward_arm=(0.2,))
+    assert "adapt" not in RunSpec().to_dict() and "feedforward_arm" not in RunSpec().to_dict()
 
 
 def test_the_feedforward_payload_is_the_inverses_model():
     """A heavier payload in the inverse's model asks more elbow torque; the run starts from the
     same configuration."""
     light = nominal(RunSpec(feedforward="flexible"))
-    heavy = nominal(RunSpec(feedforward="flexible", feedforward_payload=0.2))
+    heavy = nominal(RunSpec(feedforward="flexible", feedforward_arm=(("payload_mass", 0.2),)))
     assert np.abs(heavy.u_grid[:, 1]).max() > 1.3 * np.abs(light.u_grid[:, 1]).max()
     assert heavy.params.payload_mass == 0.2
 
@@ -67,6 +82,6 @@ def test_an_adapted_run_on_the_model_with_another_payload_tracks_as_if_it_knew_i
     base = replace(base, plant_params=base.design.params.with_overrides({"payload_mass": 0.2}))
     plain = simulate(base).metrics()["rms_tip_error_m"]
     res = simulate(replace(base, adapt="payload"))
-    assert res.meta["adapt"]["estimate_kg"] == pytest.approx(0.2, abs=2e-4)
+    assert res.meta["adapt"]["identified"]["payload"] == pytest.approx(0.2, abs=2e-4)
     assert res.meta["run"]["adapt"] == "payload"
     assert res.metrics()["rms_tip_error_m"] < 1e-4 < 1e-2 * plain

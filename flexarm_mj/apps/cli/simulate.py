@@ -49,7 +49,7 @@ def run(args):
             f"{m['rms_tip_error_m'] * 1e3:.2f} mm, max {m['max_tip_error_m'] * 1e3:.2f} mm, final "
             f"{m['final_tip_error_m'] * 1e3:.2f} mm, peak torque {m['peak_torque_Nm']:.2f} N m, {status}")
     if adapt:
-        text += f"; payload identified {adapt['estimate_kg']:.4f} kg (plant {adapt['plant_kg']:.4f} kg)"
+        text += "; identified " + ", ".join(f"{k} {v:.4g}" for k, v in adapt["identified"].items())
     if learned:
         text += "; learning (tip RMS by trial, mm): " + ", ".join(f"{1e3 * v:.3f}" for v in learned["rms_tip_error_m"])
     emit(args, m, text)
