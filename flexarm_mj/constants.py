@@ -45,9 +45,12 @@ SPEED_PROFILES = ("smooth", "truncated")
 #: flexible arm's stable (noncausal) inverse with pre- and post-actuation.
 FEEDFORWARDS = ("rigid", "flexible")
 #: What a run may identify on its plant before it starts (RunSpec.adapt), from a probing
-#: motion, with the flexible inverse recomputed for it: the payload mass, or the payload mass
-#: and a factor on both links' EI.
-ADAPTATIONS = ("payload", "payload+EI")
+#: motion, with the flexible inverse recomputed for it: the payload mass; with a factor on
+#: both links' EI; with factors on the two hub inertias too.
+ADAPTATIONS = ("payload", "payload+EI", "payload+EI+hubs")
+#: The feed-forwards a study compares (StudySpec.feedforwards): a run's own, and the flexible
+#: inverse adapted to the plant first (RunSpec.adapt = "payload+EI+hubs").
+STUDY_FEEDFORWARDS = FEEDFORWARDS + ("flexible+adapt",)
 #: How the design's frozen plants are linearised: at rest at each θ2 (the paper's family),
 #: or along the flexible nominal motion (Eq. 3 with its velocity and deflection terms).
 LINEARIZATIONS = ("rest", "motion")
@@ -64,7 +67,8 @@ MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
-           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "ADAPTATIONS", "LINEARIZATIONS", "SPEED_PROFILES",
+           "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "STUDY_FEEDFORWARDS", "ADAPTATIONS",
+           "LINEARIZATIONS", "SPEED_PROFILES",
            "DAMPING_MODELS", "MODE_BASES", "MODE_BASIS_MIN_MODES", "MAX_MODES", "model_name"]
 
 

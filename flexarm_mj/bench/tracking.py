@@ -1,7 +1,10 @@
 """Benchmark of robust tracking (not of speed): tip RMS on MuJoCo at the nominal arm and at
-the corners of the payload × EI box, for the flexible feed-forward alone, the default
-scheduled loop around it, with the payload identified before the run (``adapt``), with 10
-trials of iterative learning, and with both. Each row is printed as it is measured.
+the corners of the payload × EI box, for the flexible feed-forward alone and the default
+scheduled loop around it; with the payload (``+adapt(payload)``) or the payload and EI
+(``+adapt``) identified before the run; with the inverse computed on the 2-mode
+static-correction model ("2-mode s.c."), alone, in the loop and adapted; with 10 trials of
+iterative learning, and with learning and adaptation. Each row is printed as it is
+measured.
 
 ``flexarm bench tracking [--json] [--readme] [--trials N]``.
 """
@@ -22,8 +25,12 @@ CASES = {"nominal": {}} | {
     for m, e in itertools.product((0.05, 0.2), (0.8, 1.2))}
 
 #: The schemes: label -> RunSpec changes (the learning ones get their trials from --trials).
+_SC2 = {"feedforward_modes": 2, "feedforward_basis": "static-correction"}
 SCHEMES = {"ff+flexible": {"controller": "ff"}, "scheduled+flexible": {},
-           "+adapt": {"adapt": "payload"}, "+ILC": {"ilc": True}, "+adapt+ILC": {"adapt": "payload", "ilc": True}}
+           "+adapt(payload)": {"adapt": "payload"}, "+adapt": {"adapt": "payload+EI"},
+           "ff, 2-mode s.c.": {"controller": "ff", **_SC2}, "2-mode s.c.": _SC2,
+           "2-mode s.c.+adapt": {**_SC2, "adapt": "payload+EI"},
+           "+ILC": {"ilc": True}, "+adapt+ILC": {"adapt": "payload+EI", "ilc": True}}
 
 
 def _one(args) -> dict:
@@ -45,6 +52,7 @@ def _one(args) -> dict:
                    monotone=res.meta["ilc"]["monotone"], largest_rise_mm=1e3 * res.meta["ilc"]["largest_rise_m"])
     if "adapt" in res.meta:
         row["payload_estimate_kg"] = res.meta["adapt"]["identified"]["payload"]
+        row["ei_factor_estimate"] = res.meta["adapt"]["identified"].get("EI")
     return row
 
 
@@ -52,6 +60,8 @@ def _line(r: dict) -> str:
     extra = ""
     if "payload_estimate_kg" in r:
         extra += f"  m̂ {r['payload_estimate_kg']:.4f} kg"
+        if r.get("ei_factor_estimate") is not None:
+            extra += f", EI x{r['ei_factor_estimate']:.3f}"
     if "ilc_rms_mm" in r:
         extra += f"  trials {' '.join(f'{v:.3g}' for v in r['ilc_rms_mm'])}  monotone {r['monotone']}"
     return (f"{r['plant']:7s} {r['case']:26s} {r['scheme']:20s} {r['rms_mm']:9.3f} {r['max_mm']:9.3f} "
@@ -61,7 +71,10 @@ def _line(r: dict) -> str:
 def _cell(r: dict) -> str:
     """A table cell: the tip RMS (mm), the payload estimate where there is one."""
     text = f"{r['rms_mm']:.3g}" + ("" if r["stable"] else " (diverged)")
-    return text + (f" (m̂ {r['payload_estimate_kg']:.3g} kg)" if "payload_estimate_kg" in r else "")
+    if "payload_estimate_kg" not in r:
+        return text
+    ei = r.get("ei_factor_estimate")
+    return text + f" (m̂ {r['payload_estimate_kg']:.3g} kg" + ("" if ei is None else f", EI x{ei:.2f}") + ")"
 
 
 def main() -> None:

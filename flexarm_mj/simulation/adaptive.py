@@ -10,8 +10,8 @@ The estimator: output-error (simulation-error) least squares (Ljung, *System
 Identification*, 2nd ed., 1999, Sec. 7.3) in the feed-forward's own model, the
 assumed-modes arm: θ̂ = argmin_θ Σ_k ‖y_k − ŷ_k(θ)‖², y = [tip (m), θ1, θ2 (rad)] measured
 at every control tick of the probe and ŷ(θ) the model's response to the same torque from
-the same state, θ the payload mass (``adapt="payload"``) or the payload mass and one factor
-on both links' EI (``"payload+EI"``). The minimiser is found by scipy's trust-region
+the same state, θ the payload mass (``adapt="payload"``), with one factor on both links' EI
+(``"payload+EI"``), and with factors on the two hub inertias (``"payload+EI+hubs"``). The minimiser is found by scipy's trust-region
 reflective least squares (a Gauss-Newton method with bounds) from the model's own values.
 When the plant is the model with other values, the cost is zero at the true ones and the
 fit converges to them (tested); on another plant (MuJoCo) the estimate is the model's best
@@ -22,14 +22,15 @@ under a stiffness error (README's table).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from flexarm_mj.errors import SimulationDiverged
 
 __all__ = ["PROBE_TORQUE_NM", "PROBE_PERIOD_S", "PROBE_RECORD_S", "PAYLOAD_BOUND_KG", "probe_response",
-           "estimate", "identified_arm", "adapted"]
+           "estimate", "identified_arm", "unknown_names", "adapted"]
 
 #: Amplitude of the probe's sine torque on joints 1 and 2, N m.
 PROBE_TORQUE_NM = (0.3, 0.1)
@@ -70,42 +71,69 @@ def probe_response(plant, q0) -> np.ndarray:
     return res.sensors[:, :4].copy()
 
 
-#: The parameters each adaptation identifies: name -> (lower bound, upper bound, how it changes
-#: the model's arm: the overrides of ArmParams.with_overrides for a value).
+@dataclass(frozen=True)
+class _Unknown:
+    """A group of identified values: their names, bounds, start (from the model's arm),
+    scales, and the arm overrides they give."""
+
+    names: tuple
+    bounds: tuple
+    start: Callable
+    scale: tuple
+    overrides: Callable
+
+
+#: What each part of an adaptation's name identifies: the payload mass (kg), one factor on
+#: both links' EI, factors on the two hub inertias.
 _UNKNOWNS = {
-    "payload": (0.0, PAYLOAD_BOUND_KG, lambda p, v: {"payload_mass": v}),
-    "EI": (0.3, 3.0, lambda p, v: {"link1.EI": v * p.link1.EI, "link2.EI": v * p.link2.EI}),
+    "payload": _Unknown(("payload",), ((0.0, PAYLOAD_BOUND_KG),), lambda p: [p.payload_mass], (0.1,),
+                        lambda p, v: {"payload_mass": v[0]}),
+    "EI": _Unknown(("EI",), ((0.3, 3.0),), lambda p: [1.0], (1.0,),
+                   lambda p, v: {"link1.EI": v[0] * p.link1.EI, "link2.EI": v[0] * p.link2.EI}),
+    "hubs": _Unknown(("hub1", "hub2"), ((0.3, 3.0), (0.3, 3.0)), lambda p: [1.0, 1.0], (1.0, 1.0),
+                     lambda p, v: {"hub1_inertia": v[0] * p.hub1_inertia, "hub2_inertia": v[1] * p.hub2_inertia}),
 }
 
 
+def _parts(adapt: str) -> list[_Unknown]:
+    return [_UNKNOWNS[n] for n in adapt.split("+")]
+
+
 def identified_arm(adapt: str, model_params, values) -> dict:
-    """The arm overrides (name -> value) for identified ``values`` of an adaptation's unknowns
-    (payload mass, kg; EI as a factor on the model's)."""
-    out = {}
-    for name, v in zip(adapt.split("+"), values):
-        out.update(_UNKNOWNS[name][2](model_params, float(v)))
+    """The arm overrides (name -> value) for the identified ``values`` of an adaptation, in
+    the order of :func:`unknown_names`."""
+    out, i = {}, 0
+    for u in _parts(adapt):
+        out.update(u.overrides(model_params, [float(v) for v in values[i:i + len(u.names)]]))
+        i += len(u.names)
     return out
+
+
+def unknown_names(adapt: str) -> list[str]:
+    """The names of an adaptation's identified values: payload (kg), EI, hub1, hub2 (factors
+    on the model's)."""
+    return [n for u in _parts(adapt) for n in u.names]
 
 
 def estimate(adapt: str, measured: np.ndarray, model_params, q0, control_dt: float) -> tuple[np.ndarray, float]:
     """(estimates, RMS output residual): the output-error least-squares fit of the unknowns of
-    ``adapt`` ("payload": the payload mass, kg; "payload+EI": with a factor on both links'
-    EI) in the model ``model_params`` to the probe's measured outputs (K, 4), by scipy's
-    trust-region reflective least squares within the unknowns' bounds, from the model's
-    own values (payload, factor 1)."""
+    ``adapt`` (:data:`~flexarm_mj.constants.ADAPTATIONS`: the payload mass, kg; with a factor
+    on both links' EI; with factors on the hub inertias) in the model ``model_params`` to the
+    probe's measured outputs (K, 4), by scipy's trust-region reflective least squares within
+    the unknowns' bounds, from the model's own values."""
     from scipy.optimize import least_squares
 
     from flexarm_mj.plants.analytic import AnalyticPlant
 
-    names = adapt.split("+")
-    lo, hi = zip(*(_UNKNOWNS[n][:2] for n in names))
-    x0 = [model_params.payload_mass if n == "payload" else 1.0 for n in names]
+    parts = _parts(adapt)
+    lo, hi = zip(*(b for u in parts for b in u.bounds))
+    x0 = [v for u in parts for v in u.start(model_params)]
 
     def residual(x):
         arm = model_params.with_overrides(identified_arm(adapt, model_params, x))
         return (probe_response(AnalyticPlant(arm, control_dt), q0) - measured).ravel()
 
-    fit = least_squares(residual, x0, bounds=(lo, hi), x_scale=[0.1 if n == "payload" else 1.0 for n in names],
+    fit = least_squares(residual, x0, bounds=(lo, hi), x_scale=[v for u in parts for v in u.scale],
                         diff_step=1e-3, xtol=1e-10)
     return fit.x, float(np.sqrt(np.mean(fit.fun**2)))
 
@@ -124,8 +152,9 @@ def adapted(spec):
     values, residual = estimate(spec.adapt, measured, model, q0, spec.control_dt)
     arm = identified_arm(spec.adapt, model, values)
     truth = spec.evaluation_params
-    record = {"identified": dict(zip(spec.adapt.split("+"), map(float, values))), "feedforward_arm": arm,
-              "plant": {"payload_mass": truth.payload_mass, "link1.EI": truth.link1.EI, "link2.EI": truth.link2.EI},
+    record = {"identified": dict(zip(unknown_names(spec.adapt), map(float, values))), "feedforward_arm": arm,
+              "plant": {"payload_mass": truth.payload_mass, "link1.EI": truth.link1.EI, "link2.EI": truth.link2.EI,
+                        "hub1_inertia": truth.hub1_inertia, "hub2_inertia": truth.hub2_inertia},
               "residual_rms": residual, "compute_s": time.perf_counter() - t,
               "probe": {"torque_Nm": list(PROBE_TORQUE_NM), "period_s": PROBE_PERIOD_S, "record_s": PROBE_RECORD_S}}
     return replace(spec, adapt=None, feedforward_arm=tuple(arm.items())), record

@@ -35,7 +35,8 @@ from flexarm_mj.simulation.ilc import ILCSettings
 from flexarm_mj.simulation.loop import LoopOptions, LoopResult, run_loop
 
 __all__ = ["RunSpec", "run_label", "make_plant", "make_controller", "nominal", "start_time",
-           "initial_q", "simulate", "run_once", "with_duration", "design_dict", "MAX_ILC_TRIALS"]
+           "initial_q", "simulate", "run_once", "with_duration", "design_dict", "MAX_ILC_TRIALS",
+           "study_feedforward", "with_study_feedforward"]
 
 #: The most learning trials one run may ask for (RunSpec.ilc_trials).
 MAX_ILC_TRIALS = 100
@@ -74,10 +75,11 @@ class RunSpec:
         feedforward_arm: that model's arm parameters that differ from the design model's, as
             (name, value) pairs (the names of ArmParams.with_overrides, each in its field's
             range), e.g. ``(("payload_mass", 0.2),)``; only with the flexible feed-forward.
-        adapt: None, "payload" or "payload+EI": identified on the plant from a probing motion
-            before the run (:mod:`flexarm_mj.simulation.adaptive`; the payload mass, and with
-            it a factor on both links' EI), and the flexible inverse recomputed for them
-            (sets feedforward_arm; flexible feed-forward only).
+        adapt: None or one of constants.ADAPTATIONS ("payload", "payload+EI",
+            "payload+EI+hubs"): identified on the plant from a probing motion before the run
+            (:mod:`flexarm_mj.simulation.adaptive`: the payload mass; with a factor on both
+            links' EI; with factors on the hub inertias), and the flexible inverse recomputed
+            for them (sets feedforward_arm; flexible feed-forward only).
         ilc_trials: iterative learning trials on the plant before the run (0: none): the
             run is trial ``ilc_trials`` of :func:`~flexarm_mj.simulation.ilc.learn`, with the
             torque correction learned over the trials before it; 0..MAX_ILC_TRIALS.
@@ -287,6 +289,18 @@ def run_once(spec: RunSpec, wrap=None, *wrap_args) -> LoopResult:
     if spec.feedforward == "flexible":
         res.meta["inverse"] = nom.summary()
     return res
+
+
+def study_feedforward(spec: RunSpec) -> str:
+    """The study's name of a run's feed-forward: ``flexible+adapt`` for an adapted flexible
+    inverse, else RunSpec.feedforward."""
+    return f"{spec.feedforward}+adapt" if spec.adapt else spec.feedforward
+
+
+def with_study_feedforward(spec: RunSpec, name: str) -> RunSpec:
+    """The run with the study feed-forward ``name`` (one of constants.STUDY_FEEDFORWARDS)."""
+    feedforward, _, adapt = name.partition("+")
+    return replace(spec, feedforward=feedforward, adapt="payload+EI+hubs" if adapt else None)
 
 
 def run_label(controller: str, feedforward: str | None = "rigid") -> str:

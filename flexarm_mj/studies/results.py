@@ -1,5 +1,6 @@
 """Tables and plots of a study, derived from its results store and written atomically:
-runs.csv, summary.csv / summary.json, error against each swept parameter, stability map."""
+runs.csv, summary.csv / summary.json, worst.json / worst.md (the worst case per scheme),
+error against each swept parameter, worst case against each, stability map."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import numpy as np
 from flexarm_mj.storage import atomic_path, atomic_write_text
 from flexarm_mj.storage.store import row_status
 
-__all__ = ["write_outputs", "summarize", "regenerate", "curve", "Layout"]
+__all__ = ["write_outputs", "summarize", "worst_cases", "worst_markdown", "regenerate", "curve", "Layout"]
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,41 @@ def summarize(rows: list[dict]) -> list[dict]:
     return out
 
 
+def worst_cases(rows: list[dict], dimensions: tuple) -> list[dict]:
+    """Per (plant, controller and feed-forward): runs, how many were not stable, the worst
+    tip RMS error over the stable runs (m) and the point (dimension values) where it was
+    reached; the worst of all the runs is that of the unstable ones when there are any."""
+    out = []
+    for plant, label in sorted({(r["plant"], curve(r)) for r in rows}):
+        sel = [r for r in rows if r["plant"] == plant and curve(r) == label]
+        ok = [r for r in sel if row_status(r) == "stable" and r.get("rms_tip_error_m") is not None]
+        worst = max(ok, key=lambda r: r["rms_tip_error_m"], default=None)
+        out.append({"plant": plant, "controller": label, "runs": len(sel), "not_stable": len(sel) - len(ok),
+                    "worst_rms_tip_error_m": None if worst is None else worst["rms_tip_error_m"],
+                    "worst_max_tip_error_m": None if worst is None else worst.get("max_tip_error_m"),
+                    "worst_at": None if worst is None else {d: worst.get(d) for d in dimensions}})
+    return out
+
+
+def worst_markdown(worst: list[dict], title: str) -> str:
+    """The worst cases as a Markdown table, plants as columns (mm; "n unstable" beside)."""
+    plants = list(dict.fromkeys(w["plant"] for w in worst))
+    labels = list(dict.fromkeys(w["controller"] for w in worst))
+    by = {(w["plant"], w["controller"]): w for w in worst}
+
+    def cell(w):
+        if w is None:
+            return "–"
+        v = w["worst_rms_tip_error_m"]
+        text = "no stable run" if v is None else f"{1000 * v:.3g}"
+        return text + (f" ({w['not_stable']} of {w['runs']} not stable)" if w["not_stable"] else "")
+
+    lines = [f"*{title}: worst tip RMS over the stable runs, mm*", "",
+             "| controller | " + " | ".join(plants) + " |", "|---|" + "---|" * len(plants)]
+    lines += [f"| {c} | " + " | ".join(cell(by.get((p, c))) for p in plants) + " |" for c in labels]
+    return "\n".join(lines) + "\n"
+
+
 def _csv(rows: list[dict]) -> str:
     fields = []
     for r in rows:
@@ -133,6 +169,9 @@ def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
     summ = summarize(rows)
     atomic_write_text(out / "summary.csv", _csv(summ))
     atomic_write_text(out / "summary.json", json.dumps(summ, indent=1, allow_nan=False))
+    worst = worst_cases(rows, spec.dimensions)
+    atomic_write_text(out / "worst.json", json.dumps(worst, indent=1, allow_nan=False))
+    atomic_write_text(out / "worst.md", worst_markdown(worst, spec.name))
     if not figures:
         return
     import matplotlib
@@ -143,6 +182,8 @@ def write_outputs(rows: list[dict], spec, out, figures: bool = True) -> None:
             _save(_error_figure(rows, spec, plant, dim), out / f"error_vs_{dim}_{plant}.png")
         if len(spec.dimensions) >= 2:
             _save(_stability_map(rows, spec, plant), out / f"stability_map_{plant}.png")
+        if spec.dimensions:
+            _save(_worst_figure(rows, spec, plant), out / f"worst_vs_dimensions_{plant}.png")
 
 
 def _save(fig, path: Path) -> None:
@@ -155,12 +196,13 @@ def _save(fig, path: Path) -> None:
 
 def _curves(spec: Layout) -> tuple[list, dict, dict]:
     """(labels, colour, line style) of a study's curves: one colour per controller, solid
-    with the rigid feed-forward and dashed with the flexible one."""
+    with the rigid feed-forward, dashed with the flexible one, dotted with it adapted."""
     from flexarm_mj.simulation.runs import run_label
 
     labels = [run_label(c, f) for c in spec.controllers for f in spec.feedforwards]
     color = {run_label(c, f): f"C{i % 10}" for i, c in enumerate(spec.controllers) for f in spec.feedforwards}
-    dash = {run_label(c, f): ("--" if f == "flexible" else "-") for c in spec.controllers for f in spec.feedforwards}
+    style = {"rigid": "-", "flexible": "--", "flexible+adapt": ":"}
+    dash = {run_label(c, f): style.get(f, "-") for c in spec.controllers for f in spec.feedforwards}
     return labels, color, dash
 
 
@@ -220,6 +262,36 @@ def _plot_group(ax, axs, grp: list[dict], dim: str, row: int, label: str, style:
         axs.plot(xs[bad], np.full(bad.sum(), row), "x", color=style["color"])
 
 
+def _worst_figure(rows: list[dict], spec: Layout, plant: str):
+    """A panel per dimension: for each controller and feed-forward, the worst tip RMS error
+    over the other dimensions at each of its values (stable runs, mm, log scale); a value
+    with a run that was not stable is marked with a cross at the top."""
+    import matplotlib.pyplot as plt
+
+    labels, color, dash = _curves(spec)
+    dims = spec.dimensions
+    fig, axes = plt.subplots(1, len(dims), figsize=(2.6 * len(dims) + 1.6, 3.6), squeeze=False, sharey=True)
+    for ax, dim in zip(axes[0], dims):
+        for c in labels:
+            sel = [r for r in rows if r["plant"] == plant and curve(r) == c and dim in r]
+            values = sorted({r[dim] for r in sel}, key=lambda v: (isinstance(v, str), v))
+            worst = [max([r["rms_tip_error_m"] for r in sel if r[dim] == v and r["status"] == "stable"], default=np.nan)
+                     for v in values]
+            bad = [any(r["status"] != "stable" for r in sel if r[dim] == v) for v in values]
+            xs = _axis(dim, values)
+            ax.plot(xs, 1000 * np.array(worst, float), "o" + dash[c], ms=3, color=color[c], label=c)
+            ax.plot(xs[np.array(bad, bool)], np.full(sum(bad), 1.0), "x", color=color[c], transform=ax.get_xaxis_transform())
+        ax.set_xlabel(_label(dim), fontsize=7)
+        _ticks(ax, dim)
+        ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel("worst tip RMS, stable runs (mm)")
+    axes[0][-1].legend(fontsize=6, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.suptitle(f"{spec.name}, {plant}: worst case over the other dimensions (x at top: a run not stable)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def _stability_map(rows: list[dict], spec: Layout, plant: str):
     """Which runs were stable over the first two dimensions, a panel per controller."""
     import matplotlib.pyplot as plt
@@ -229,7 +301,7 @@ def _stability_map(rows: list[dict], spec: Layout, plant: str):
     fig, axes = plt.subplots(1, len(labels), figsize=(3.6 * len(labels), 3.4), squeeze=False)
     for ax, c in zip(axes[0], labels):
         sel = [r for r in rows if r["plant"] == plant and curve(r) == c]
-        st = np.array([r["status"] == "stable" for r in sel])
+        st = np.array([r["status"] == "stable" for r in sel], dtype=bool)  # bool also when a label has no rows yet
         xa, xb = _axis(a, [r[a] for r in sel]), _axis(b, [r[b] for r in sel])
         _ticks(ax, a)
         _ticks(ax, b, "y")

@@ -99,7 +99,7 @@ def expand_runs(spec: StudySpec) -> list[StudyRun]:
     from flexarm_mj.constants import TORQUE_LIMITS
     from flexarm_mj.model.params import seed_params
     from flexarm_mj.simulation.loop import LoopOptions
-    from flexarm_mj.simulation.runs import RunSpec, run_label
+    from flexarm_mj.simulation.runs import RunSpec, run_label, with_study_feedforward
 
     from .parameters import apply_all
 
@@ -109,9 +109,11 @@ def expand_runs(spec: StudySpec) -> list[StudyRun]:
         for plant in spec.plants:
             for ctrl in spec.controllers:
                 for ff in spec.feedforwards:
-                    base = RunSpec(plant=plant, controller=ctrl, design=design, plant_params=nominal, feedforward=ff,
-                                   feedforward_modes=spec.feedforward_modes, feedforward_basis=spec.feedforward_basis,
-                                   options=LoopOptions(torque_limit=TORQUE_LIMITS, seed=spec.seed + i))
+                    base = with_study_feedforward(RunSpec(
+                        plant=plant, controller=ctrl, design=design, plant_params=nominal,
+                        feedforward="rigid" if ff == "rigid" else "flexible",
+                        feedforward_modes=spec.feedforward_modes, feedforward_basis=spec.feedforward_basis,
+                        options=LoopOptions(torque_limit=TORQUE_LIMITS, seed=spec.seed + i)), ff)
                     runs.append(StudyRun(f"{plant}/{run_label(ctrl, ff)}/{i:05d}", point, apply_all(base, point),
                                          spec.plugins))
     return runs
@@ -123,12 +125,13 @@ def run_study_run(job: StudyRun) -> dict:
     stopped it (``exception`` with a short traceback)."""
     from flexarm_mj.processes import exit_guard
     from flexarm_mj.registry import load_plugins
-    from flexarm_mj.simulation.runs import simulate
+    from flexarm_mj.simulation.runs import simulate, study_feedforward
     from flexarm_mj.storage.executor import failure
 
     t0 = time.perf_counter()
     run = job.run
-    row = {"id": job.id, "plant": str(run.plant), "controller": str(run.controller), "feedforward": run.feedforward,
+    row = {"id": job.id, "plant": str(run.plant), "controller": str(run.controller),
+           "feedforward": study_feedforward(run),
            "seed": run.options.seed, **job.inputs}
     try:
         load_plugins(job.plugins)  # a Dask worker process registers the study's own names too

@@ -5,7 +5,9 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     name = "payload_stiffness"          # the study's name (required)
     plants = ["model12"]                # evaluation plants: model8, model12, mujoco, yours
     controllers = ["scheduled", "naive", "lti-65"]   # any registered name, yours too
-    feedforwards = ["rigid", "flexible"] # feed-forwards each controller runs with (default rigid)
+    feedforwards = ["rigid", "flexible"] # feed-forwards each controller runs with (default rigid);
+                                        # "flexible+adapt": the flexible inverse with the payload,
+                                        # EI and hub inertias identified first (RunSpec.adapt)
     feedforward_modes = 2               # modes per link of the flexible inverse's model (default:
                                         # the design model's)
     feedforward_basis = "static-correction"  # that model's shapes (default: the design model's)
@@ -154,10 +156,10 @@ class StudySpec:
             raise ParameterError(f"dimensions: more than one dimension changes {', '.join(twice)}")
 
     def _check_feedforward(self) -> None:
-        from flexarm_mj.constants import FEEDFORWARDS, MAX_MODES
+        from flexarm_mj.constants import MAX_MODES, STUDY_FEEDFORWARDS
         from flexarm_mj.model.params import check_feedforward_basis
 
-        object.__setattr__(self, "feedforwards", require_names("feedforwards", self.feedforwards, FEEDFORWARDS,
+        object.__setattr__(self, "feedforwards", require_names("feedforwards", self.feedforwards, STUDY_FEEDFORWARDS,
                                                                 distinct=True, empty=False))
         if self.feedforward_modes is not None:
             require_int("feedforward_modes", self.feedforward_modes, 1, MAX_MODES)

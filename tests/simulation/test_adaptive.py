@@ -85,3 +85,15 @@ def test_an_adapted_run_on_the_model_with_another_payload_tracks_as_if_it_knew_i
     assert res.meta["adapt"]["identified"]["payload"] == pytest.approx(0.2, abs=2e-4)
     assert res.meta["run"]["adapt"] == "payload"
     assert res.metrics()["rms_tip_error_m"] < 1e-4 < 1e-2 * plain
+
+
+def test_the_estimator_recovers_known_hub_inertias_with_the_payload_and_stiffness():
+    """The plant is the model with another payload, EI and hub inertias: the four-value fit
+    returns them (hub factors to 1 %)."""
+    model = seed_params()
+    q0 = np.zeros(4)
+    q0[:2] = (0.3, -1.2)
+    plant = model.with_overrides({"payload_mass": 0.07, "link1.EI": 0.85 * 1.4, "link2.EI": 0.85 * 1.4,
+                                  "hub1_inertia": 1.25 * model.hub1_inertia, "hub2_inertia": 0.8 * model.hub2_inertia})
+    values, _ = estimate("payload+EI+hubs", probe_response(AnalyticPlant(plant), q0), model, q0, 1e-3)
+    np.testing.assert_allclose(values, [0.07, 0.85, 1.25, 0.8], rtol=1e-2)
