@@ -1,10 +1,10 @@
 """Benchmark of robust tracking (not of speed): tip RMS on MuJoCo at the nominal arm and at
-the corners of the payload × EI box, for the flexible feed-forward alone and the default
-scheduled loop around it; with the payload (``+adapt(payload)``) or the payload and EI
-(``+adapt``) identified before the run; with the inverse computed on the 2-mode
-static-correction model ("2-mode s.c."), alone, in the loop and adapted; with 10 trials of
-iterative learning, and with learning and adaptation. Each row is printed as it is
-measured.
+the corners of the payload × EI box, and on model12 at the nominal arm, for the flexible
+feed-forward alone and the default scheduled loop around it; with the payload, EI and hub
+inertias identified before the run (``+adapt``); with 10 trials of iterative learning,
+without and with adaptation; with the inverse computed on the 2-mode static-correction
+model ("2-mode s.c."), alone, in the loop, with the loop's joint outputs weighted a tenth,
+and adapted. Each row is printed as it is measured.
 
 ``flexarm bench tracking [--json] [--readme] [--trials N]``.
 """
@@ -26,21 +26,27 @@ CASES = {"nominal": {}} | {
 
 #: The schemes: label -> RunSpec changes (the learning ones get their trials from --trials).
 _SC2 = {"feedforward_modes": 2, "feedforward_basis": "static-correction"}
-SCHEMES = {"ff+flexible": {"controller": "ff"}, "scheduled+flexible": {},
-           "+adapt(payload)": {"adapt": "payload"}, "+adapt": {"adapt": "payload+EI"},
+_ADAPT = {"adapt": "payload+EI+hubs"}
+#: The schemes: label -> RunSpec changes ("ilc": the learning trials from --trials;
+#: "joint_scale": the design's).
+SCHEMES = {"ff+flexible": {"controller": "ff"}, "scheduled+flexible": {}, "+adapt": _ADAPT,
+           "+ILC": {"ilc": True}, "+adapt+ILC": {**_ADAPT, "ilc": True},
            "ff, 2-mode s.c.": {"controller": "ff", **_SC2}, "2-mode s.c.": _SC2,
-           "2-mode s.c.+adapt": {**_SC2, "adapt": "payload+EI"},
-           "+ILC": {"ilc": True}, "+adapt+ILC": {"adapt": "payload+EI", "ilc": True}}
+           "2-mode s.c., joints x0.1": {**_SC2, "joint_scale": 0.1},
+           "2-mode s.c.+adapt": {**_SC2, **_ADAPT}, "2-mode s.c., joints x0.1, +adapt": {**_SC2, **_ADAPT, "joint_scale": 0.1}}
 
 
 def _one(args) -> dict:
     from flexarm_mj.simulation.runs import RunSpec, simulate
 
     case, scheme, trials, plant = args
+    from flexarm_mj.design import DesignSpec
+
     changes = dict(SCHEMES[scheme])
     if changes.pop("ilc", False):
         changes["ilc_trials"] = trials
-    spec = RunSpec(plant=plant, **({"controller": "scheduled", "feedforward": "flexible"} | changes))
+    design = DesignSpec(joint_scale=changes.pop("joint_scale", 1.0))
+    spec = RunSpec(plant=plant, design=design, **({"controller": "scheduled", "feedforward": "flexible"} | changes))
     spec = replace(spec, plant_params=spec.design.params.with_overrides(CASES[case]))
     res = simulate(spec)
     m = res.metrics()
@@ -51,30 +57,53 @@ def _one(args) -> dict:
         row.update(ilc_rms_mm=[1e3 * v for v in res.meta["ilc"]["rms_tip_error_m"]],
                    monotone=res.meta["ilc"]["monotone"], largest_rise_mm=1e3 * res.meta["ilc"]["largest_rise_m"])
     if "adapt" in res.meta:
-        row["payload_estimate_kg"] = res.meta["adapt"]["identified"]["payload"]
-        row["ei_factor_estimate"] = res.meta["adapt"]["identified"].get("EI")
+        row["identified"] = res.meta["adapt"]["identified"]
     return row
 
 
 def _line(r: dict) -> str:
     extra = ""
-    if "payload_estimate_kg" in r:
-        extra += f"  m̂ {r['payload_estimate_kg']:.4f} kg"
-        if r.get("ei_factor_estimate") is not None:
-            extra += f", EI x{r['ei_factor_estimate']:.3f}"
+    if "identified" in r:
+        extra += "  identified " + _estimates(r)
     if "ilc_rms_mm" in r:
         extra += f"  trials {' '.join(f'{v:.3g}' for v in r['ilc_rms_mm'])}  monotone {r['monotone']}"
-    return (f"{r['plant']:7s} {r['case']:26s} {r['scheme']:20s} {r['rms_mm']:9.3f} {r['max_mm']:9.3f} "
+    return (f"{r['plant']:7s} {r['case']:26s} {r['scheme']:33s} {r['rms_mm']:9.3f} {r['max_mm']:9.3f} "
             f"{r['peak_torque_Nm']:6.2f} {'stable' if r['stable'] else 'DIVERGED'}{extra}")
 
 
+def _markdown(rows: list, worst: dict, trials: int) -> str:
+    """The README block: tip RMS (mm) per scheme (rows) and case (columns), the identified
+    values, and the learning's trials."""
+    cases = list(dict.fromkeys((r["plant"], r["case"]) for r in rows))
+    by = {(r["scheme"], r["plant"], r["case"]): r for r in rows}
+    lines = [f"*Tip RMS, mm, 4 s move, default design; ILC: {trials} trials (`flexarm bench tracking --readme`, "
+             f"{machine()})*", "",
+             "| scheme | " + " | ".join(f"{p}, {c}" for p, c in cases) + " | worst on MuJoCo |",
+             "|---|" + "---|" * (len(cases) + 1)]
+    for s in SCHEMES:
+        cells = [_cell(by[(s, p, c)]) if (s, p, c) in by else "–" for p, c in cases]
+        lines.append(f"| {s} | " + " | ".join(cells) + f" | **{worst[s]:.3g}** |")
+    adapted = [r for r in rows if "identified" in r and r["scheme"] == "2-mode s.c.+adapt"]
+    lines += ["", "Identified by the probe (2-mode s.c. model): "
+              + "; ".join(f"{r['plant']}, {r['case']}: {_estimates(r)}" for r in adapted)]
+    lines += ["", "Learning, tip RMS by trial (mm):", ""]
+    lines += [_trials(r) for r in rows if "ilc_rms_mm" in r]
+    return "\n".join(lines)
+
+
+def _trials(r: dict) -> str:
+    """One learning run's trials as a list item."""
+    rise = "" if r["monotone"] else f" (not monotone: largest rise {r['largest_rise_mm']:.2g} mm)"
+    return f"- {r['plant']}, {r['case']}, {r['scheme']}: " + ", ".join(f"{v:.3g}" for v in r["ilc_rms_mm"]) + rise
+
+
+def _estimates(r: dict) -> str:
+    return ", ".join(f"{k} {v:.3g}" + (" kg" if k == "payload" else "") for k, v in r["identified"].items())
+
+
 def _cell(r: dict) -> str:
-    """A table cell: the tip RMS (mm), the payload estimate where there is one."""
-    text = f"{r['rms_mm']:.3g}" + ("" if r["stable"] else " (diverged)")
-    if "payload_estimate_kg" not in r:
-        return text
-    ei = r.get("ei_factor_estimate")
-    return text + f" (m̂ {r['payload_estimate_kg']:.3g} kg" + ("" if ei is None else f", EI x{ei:.2f}") + ")"
+    """A table cell: the tip RMS (mm), or that the run diverged."""
+    return f"{r['rms_mm']:.3g}" + ("" if r["stable"] else " (diverged)")
 
 
 def main() -> None:
@@ -85,8 +114,8 @@ def main() -> None:
     ap.add_argument("--readme", action="store_true", help="write the README's tracking block (source checkout)")
     args = ap.parse_args()
     jobs = [(c, s, args.trials, "mujoco") for c in CASES for s in SCHEMES]
-    jobs += [("nominal", s, args.trials, "model12") for s in ("ff+flexible", "scheduled+flexible")]
-    print(f"{'plant':7s} {'case':26s} {'scheme':20s} {'RMS mm':>9s} {'max mm':>9s} {'|u|max':>6s}", flush=True)
+    jobs += [("nominal", s, args.trials, "model12") for s in SCHEMES]
+    print(f"{'plant':7s} {'case':26s} {'scheme':33s} {'RMS mm':>9s} {'max mm':>9s} {'|u|max':>6s}", flush=True)
     rows = []
     pool = fork_pool(args.workers)
     try:
@@ -101,24 +130,6 @@ def main() -> None:
     if args.json:
         print(json.dumps({"rows": rows, "worst_mm": worst}))
     update_readme("tracking", _markdown(rows, worst, args.trials))
-
-
-def _markdown(rows: list, worst: dict, trials: int) -> str:
-    """The README block: tip RMS (mm) per case and scheme, and the learning's trials."""
-
-    head = "| plant | case | " + " | ".join(SCHEMES) + " |"
-    lines = [f"*Tip RMS, mm, 4 s move, default design; ILC: {trials} trials (`flexarm bench tracking --readme`, "
-             f"{machine()})*", "", head, "|" + "---|" * (len(SCHEMES) + 2)]
-    for plant, case in dict.fromkeys((r["plant"], r["case"]) for r in rows):
-        cells = {r["scheme"]: r for r in rows if (r["plant"], r["case"]) == (plant, case)}
-        lines.append(f"| {plant} | {case} | " + " | ".join(
-            _cell(cells[s]) if s in cells else "–" for s in SCHEMES) + " |")
-    lines.append("| | **worst on MuJoCo** | " + " | ".join(f"**{worst[s]:.3g}**" for s in SCHEMES) + " |")
-    learned = [r for r in rows if "ilc_rms_mm" in r]
-    lines += ["", "Learning, tip RMS by trial (mm):", ""]
-    lines += [f"- {r['case']}, {r['scheme']}: " + ", ".join(f"{v:.3g}" for v in r["ilc_rms_mm"])
-              + ("" if r["monotone"] else f" (not monotone: largest rise {r['largest_rise_mm']:.2g} mm)") for r in learned]
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":
