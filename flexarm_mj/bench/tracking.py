@@ -17,14 +17,15 @@ import json
 from dataclasses import replace
 
 from flexarm_mj.bench._common import machine, update_readme
+from flexarm_mj.model.params import seed_params
 from flexarm_mj.processes import fork_pool
 
-#: The cases: name -> arm overrides of the evaluation plant (EI as a factor of the seed's 1.4).
+_EI = seed_params().link1.EI  # both links' EI in the seed, N m²
+#: The cases: name -> arm overrides of the evaluation plant (EI as a factor of the seed's).
 CASES = {"nominal": {}} | {
-    f"payload {m:g} kg, EI x{e:g}": {"payload_mass": m, "link1.EI": 1.4 * e, "link2.EI": 1.4 * e}
+    f"payload {m:g} kg, EI x{e:g}": {"payload_mass": m, "link1.EI": _EI * e, "link2.EI": _EI * e}
     for m, e in itertools.product((0.05, 0.2), (0.8, 1.2))}
 
-#: The schemes: label -> RunSpec changes (the learning ones get their trials from --trials).
 _SC2 = {"feedforward_modes": 2, "feedforward_basis": "static-correction"}
 _ADAPT = {"adapt": "payload+EI+hubs"}
 #: The schemes: label -> RunSpec changes ("ilc": the learning trials from --trials;
@@ -37,11 +38,10 @@ SCHEMES = {"ff+flexible": {"controller": "ff"}, "scheduled+flexible": {}, "+adap
 
 
 def _one(args) -> dict:
+    from flexarm_mj.design import DesignSpec
     from flexarm_mj.simulation.runs import RunSpec, simulate
 
     case, scheme, trials, plant = args
-    from flexarm_mj.design import DesignSpec
-
     changes = dict(SCHEMES[scheme])
     if changes.pop("ilc", False):
         changes["ilc_trials"] = trials

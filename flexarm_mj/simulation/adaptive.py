@@ -11,8 +11,9 @@ Identification*, 2nd ed., 1999, Sec. 7.3) in the feed-forward's own model, the
 assumed-modes arm: θ̂ = argmin_θ Σ_k ‖y_k − ŷ_k(θ)‖², y = [tip (m), θ1, θ2 (rad)] measured
 at every control tick of the probe and ŷ(θ) the model's response to the same torque from
 the same state, θ the payload mass (``adapt="payload"``), with one factor on both links' EI
-(``"payload+EI"``), and with factors on the two hub inertias (``"payload+EI+hubs"``). The minimiser is found by scipy's trust-region
-reflective least squares (a Gauss-Newton method with bounds) from the model's own values.
+(``"payload+EI"``), and with factors on the two hub inertias (``"payload+EI+hubs"``). The
+minimiser is found by scipy's trust-region reflective least squares (a Gauss-Newton method
+with bounds) from the model's own values.
 When the plant is the model with other values, the cost is zero at the true ones and the
 fit converges to them (tested); on another plant (MuJoCo) the estimate is the model's best
 fit, biased by whatever else differs; identifying EI too removes most of the payload's bias
@@ -28,6 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from flexarm_mj.errors import SimulationDiverged
+from flexarm_mj.protocols import BaseController
 
 __all__ = ["PROBE_TORQUE_NM", "PROBE_PERIOD_S", "PROBE_RECORD_S", "PAYLOAD_BOUND_KG", "probe_response",
            "estimate", "identified_arm", "unknown_names", "adapted"]
@@ -42,18 +44,10 @@ PROBE_RECORD_S = 1.5
 PAYLOAD_BOUND_KG = 1.0
 
 
-class _ProbeTorque:
+class _ProbeTorque(BaseController):
     """The probe as a Controller: u(t) = a sin(2π t/T) on [0, T], zero after."""
 
-    def __init__(self, control_dt: float):
-        self.control_dt = control_dt
-        self._a = np.asarray(PROBE_TORQUE_NM, dtype=float)
-
-    def reset(self) -> None:
-        """No state."""
-
-    def metadata(self) -> dict:
-        return {"scheme": "probe"}
+    _a = np.asarray(PROBE_TORQUE_NM, dtype=float)
 
     def __call__(self, t: float, sensors) -> np.ndarray:
         return self._a * np.sin(2 * np.pi * t / PROBE_PERIOD_S) if t < PROBE_PERIOD_S else np.zeros(2)

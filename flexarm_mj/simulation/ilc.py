@@ -14,8 +14,8 @@ After trial k, with tip errors e_k (2S,) m,
     c_{k+1} = Q (c_k − L e_k),    L = (GᵀG + λ I)⁻¹ Gᵀ,    λ = ``regularization`` · σ̄(G)²,
 
 the minimiser of ‖e_{k+1}‖² + λ‖c_{k+1} − c_k‖² on the model, filtered by Q (a zero-phase
-Butterworth low-pass along each joint's coefficients, :func:`q_filter`). With e_k = e_0 + G_p c_k on a
-plant whose lifted map is G_p, the coefficients obey c_{k+1} = Q(I − L G_p) c_k − Q L e_0:
+Butterworth low-pass along each joint's coefficients, :func:`q_filter`). With
+e_k = e_0 + G_p c_k on a plant whose lifted map is G_p, the coefficients obey c_{k+1} = Q(I − L G_p) c_k − Q L e_0:
 the learning converges iff ρ(Q(I − L G_p)) < 1, monotonically in ‖c‖ if
 ‖Q(I − L G_p)‖₂ < 1 (:func:`contraction`). On the model (G_p = G) the norm is below 1 by
 construction; the plant's G_p is not known, so each trial's measured error is recorded and
@@ -88,8 +88,13 @@ class LiftedModel:
 
     def basis(self, t) -> np.ndarray:
         """(T, J) values of the hat functions at times t (T,) s."""
-        t = np.asarray(t, dtype=float)
-        return np.clip(1.0 - np.abs(t[:, None] - self.knots[None, :]) / self.knot_s, 0.0, None)
+        return _hats(np.asarray(t, dtype=float)[:, None], self.knots, self.knot_s)
+
+
+def _hats(t, knots: np.ndarray, knot_s: float) -> np.ndarray:
+    """Hat functions of width 2·knot_s (s) centred on the knots (s), at times t (s; broadcast
+    against the knots)."""
+    return np.clip(1.0 - np.abs(t - knots) / knot_s, 0.0, None)
 
 
 def learning_filter(G: np.ndarray, regularization: float) -> np.ndarray:
@@ -158,16 +163,17 @@ def _nominal_state(arm, nom, t: float):
 
 
 def _plant_step(arm, nom, t: float, span: float, dt: float):
-    """(Φ, Γ, C_both): the model linearised at the nominal's midpoint of [t, t + span] (s),
-    sampled by zero-order hold over one control period dt (s), and the output matrix
-    [tip; joints] at t."""
+    """(Φ, Γ, C_both, θ2): the model linearised at the nominal's midpoint of [t, t + span]
+    (s), sampled by zero-order hold over one control period dt (s), and the output matrix
+    [tip; joints] and the nominal θ2 (rad) at t."""
     from flexarm_mj.controllers.runtime import zoh
     from flexarm_mj.model.linearize import linearize, output_matrix
 
     q, qd, qdd, u = _nominal_state(arm, nom, t + span / 2)
     lin = linearize(arm, q, qd, u, qdd, outputs="tip")
     Phi, Gam = zoh(lin.A, lin.B, dt)
-    return Phi, Gam, output_matrix(arm, _nominal_state(arm, nom, t)[0], "both")
+    q_t = _nominal_state(arm, nom, t)[0]
+    return Phi, Gam, output_matrix(arm, q_t, "both"), float(q_t[1])
 
 
 def _lift(arm, nom, feedback, t0: float, n_ticks: int, dt: float, knots, settings: ILCSettings):
@@ -183,12 +189,12 @@ def _lift(arm, nom, feedback, t0: float, n_ticks: int, dt: float, knots, setting
     for k in range(n_ticks + 1):
         t = t0 + k * dt
         if k % per == 0:
-            Phi, Gam, Cb = _plant_step(arm, nom, t, per * dt, dt)
+            Phi, Gam, Cb, theta2 = _plant_step(arm, nom, t, per * dt, dt)
             if feedback is not None:
-                PhiK, GamK, CK = feedback.schedule(float(_nominal_state(arm, nom, t)[0][1]))
+                PhiK, GamK, CK = feedback.schedule(theta2)
                 Cy = Cb[feedback.output_rows]
             G[k // per] = Cb[:2] @ X
-        b = np.clip(1.0 - np.abs(t - knots) / settings.knot_s, 0.0, None)
+        b = _hats(t, knots, settings.knot_s)
         U[0, :nb], U[1, nb:] = b, b
         if feedback is not None:
             X, Z = Phi @ X + Gam @ (U + CK @ Z), PhiK @ Z + GamK @ (Cy @ X)
@@ -227,8 +233,8 @@ def learn(spec):
     """``spec.ilc_trials`` learning trials on the run's plant, then the run with the learned
     correction: its LoopResult, with the learning's record in ``meta["ilc"]`` (every trial's
     tip RMS and max over t ≥ 0, m; the model's contraction; monotone or not, and the largest
-    rise of the RMS from one trial to the next, m). A trial that
-    diverges ends the learning and is the result."""
+    rise of the RMS from one trial to the next, m). A trial that diverges ends the learning
+    and is the result."""
     from flexarm_mj.simulation.runs import _start, nominal, run_once
 
     settings = spec.ilc

@@ -111,7 +111,6 @@ def expand_runs(spec: StudySpec) -> list[StudyRun]:
                 for ff in spec.feedforwards:
                     base = with_study_feedforward(RunSpec(
                         plant=plant, controller=ctrl, design=design, plant_params=nominal,
-                        feedforward="rigid" if ff == "rigid" else "flexible",
                         feedforward_modes=spec.feedforward_modes, feedforward_basis=spec.feedforward_basis,
                         options=LoopOptions(torque_limit=TORQUE_LIMITS, seed=spec.seed + i)), ff)
                     runs.append(StudyRun(f"{plant}/{run_label(ctrl, ff)}/{i:05d}", point, apply_all(base, point),
