@@ -22,6 +22,9 @@ PAPER_POINTS_DEG = (-90.0, -65.0, -36.0)
 #: Default move duration, s. The paper does not give it; 4 s keeps the Gaussian profile's
 #: peak tip speed (0.55 m/s) well below what excites the ~3 rad/s first mode.
 DEFAULT_DURATION_S = 4.0
+#: The reference tip line's start and end in the base frame, m (TipLine's defaults: the paper's line).
+DEFAULT_LINE_START = (1.0, -1.0)
+DEFAULT_LINE_END = (1.9, 0.0)
 #: Size of the gain table of the runtime controller over the scheduling domain (0: exact
 #: online evaluation every tick).
 GAIN_TABLE_POINTS = 401
@@ -38,18 +41,22 @@ WEIGHT_NAMES = ("seed", "robust", "trim", "none")
 #: Rate-certificate methods: an SDP over P(θ) (Clarabel), or P(θ) fixed by frozen
 #: Lyapunov equations.
 CERTIFY_METHODS = ("sdp", "lyapunov")
-#: Speed profiles of the tip line: a Gaussian bell with continuous acceleration, or the bell
-#: truncated at its ends (acceleration jumps there); see flexarm_mj.model.trajectory.
-SPEED_PROFILES = ("smooth", "truncated")
+#: Speed profiles of the tip line: a Gaussian bell with continuous acceleration, the bell
+#: truncated at its ends (acceleration jumps there), or a C∞ transition whose every derivative
+#: vanishes at both ends; see flexarm_mj.model.trajectory.
+SPEED_PROFILES = ("smooth", "truncated", "gevrey")
 #: Feed-forwards a run can use: the rigid arm's inverse dynamics along the line, or the
 #: flexible arm's stable (noncausal) inverse with pre- and post-actuation.
 FEEDFORWARDS = ("rigid", "flexible")
 #: What a run may identify on its plant before it starts (RunSpec.adapt), from a probing
 #: motion, with the flexible inverse recomputed for it: the payload mass; with a factor on
-#: both links' EI; with factors on the two hub inertias too.
-ADAPTATIONS = ("payload", "payload+EI", "payload+EI+hubs")
+#: both links' EI; with factors on the two hub inertias too; with a factor on each link's EI
+#: instead of one for both.
+ADAPTATIONS = ("payload", "payload+EI", "payload+EI+hubs", "payload+links+hubs")
+#: What a flexible feed-forward identifies by default (RunSpec.adapt = "auto").
+DEFAULT_ADAPT = "payload+links+hubs"
 #: The feed-forwards a study compares (StudySpec.feedforwards): a run's own, and the flexible
-#: inverse adapted to the plant first (RunSpec.adapt = "payload+EI+hubs").
+#: inverse adapted to the plant first (RunSpec.adapt = DEFAULT_ADAPT).
 STUDY_FEEDFORWARDS = FEEDFORWARDS + ("flexible+adapt",)
 #: How the design's frozen plants are linearised: at rest at each θ2 (the paper's family),
 #: or along the flexible nominal motion (Eq. 3 with its velocity and deflection terms).
@@ -61,13 +68,21 @@ MODE_BASES = ("clamped-free", "static-correction")
 #: Fewest shapes per link each basis has (the static correction replaces a mode beside another).
 MODE_BASIS_MIN_MODES = {"clamped-free": 1, "static-correction": 2}
 #: Largest number of assumed modes per link the analytic model supports.
-MAX_MODES = 4
+MAX_MODES = 8
+#: Most segments per link of the hinge chain a flexible inverse is refined on (RunSpec.feedforward_chain).
+MAX_CHAIN_SEGMENTS = 40
+#: Segments per link of that chain by default with the flexible feed-forward (RunSpec.feedforward_chain
+#: = None); the README's tracking table gives the MuJoCo arm's tip error for 4 to 8.
+DEFAULT_CHAIN_SEGMENTS = 5
+#: The assumed-modes inverse a chain inverse starts from when the run names none: modes per link, basis.
+CHAIN_START_MODEL = (2, "static-correction")
 #: Largest tip error, m, before a run is stopped as diverged.
 MAX_TIP_ERROR_M = 0.5
 
 __all__ = ["SIM_DT", "CONTROL_DT", "TORQUE_LIMITS", "SETTLE_S", "PAPER_GAMMA", "PAPER_POINTS_DEG",
            "DEFAULT_DURATION_S", "GAIN_TABLE_POINTS", "DEFAULT_SEGMENTS", "MAX_TIP_ERROR_M", "SCHEDULE_ON",
            "OUTPUTS", "WEIGHT_NAMES", "CERTIFY_METHODS", "FEEDFORWARDS", "STUDY_FEEDFORWARDS", "ADAPTATIONS",
+           "MAX_CHAIN_SEGMENTS", "DEFAULT_CHAIN_SEGMENTS", "DEFAULT_LINE_START", "DEFAULT_LINE_END", "DEFAULT_ADAPT", "CHAIN_START_MODEL",
            "LINEARIZATIONS", "SPEED_PROFILES",
            "DAMPING_MODELS", "MODE_BASES", "MODE_BASIS_MIN_MODES", "MAX_MODES", "model_name"]
 

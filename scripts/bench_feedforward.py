@@ -15,6 +15,7 @@ import time
 from dataclasses import replace
 
 from flexarm_mj.analysis.feedforward import (
+    AM_INVERSE,
     INVERSES,
     PLANTS,
     TIP_WEIGHTED,
@@ -87,7 +88,8 @@ def main():
             for modes in INVERSES:
                 payload[(pm, w, modes)] = rms_mm(RunSpec(plant="mujoco", controller="scheduled", feedforward="flexible",
                                                          design=design, plant_params=pp, **INVERSES[modes]))[0]
-        payload[(pm, "ff")] = rms_mm(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", plant_params=pp))[0]
+        payload[(pm, "ff")] = rms_mm(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", plant_params=pp,
+                                             **AM_INVERSE))[0]
     out["payload"] = {"/".join(str(x) for x in k): v for k, v in payload.items()}
     nom4 = stable_inversion(seed_params(), TipLine(), free)
     defl = {T: stable_inversion(seed_params(), TipLine(duration=T), free).max_deflection() for T in (2.0, 4.0, 8.0)}
@@ -198,7 +200,7 @@ def main():
         g = [gamma_min(d.shaped(p)) for p in d.points]
         grid = d.theta2_grid(25)
         gmax = float(d.gamma_min_curve(grid).max())
-        tr = {p: rms_mm(RunSpec(plant=p, controller="scheduled", feedforward="flexible",
+        tr = {p: rms_mm(RunSpec(plant=p, controller="scheduled", feedforward="flexible", **AM_INVERSE,
                                 design=DesignSpec(linearization=lin)))[0] for p in PLANTS}
         res_design[lin] = {"gamma_min_points": g, "gamma_min_max": gmax, "rms_mm": tr}
         dl.append(f"| {lin} | {', '.join(f'{x:.3f}' for x in g)} | {gmax:.3f} | "

@@ -4,8 +4,8 @@
     python scripts/mismatch_table.py results/mismatch [--readme]
 
 Rewrites the folder's derived files from its store (worst.md, worst_vs_dimensions_*.png),
-prints the worst case per scheme for each value of the study's design dimension
-(joint_scale), and with --readme writes them into the README's ``mismatch`` block and
+prints the worst case per scheme (for each value of the design dimension joint_scale when
+the study has it), and with --readme writes them into the README's ``mismatch`` block and
 copies the figures to docs/figures/.
 """
 
@@ -27,11 +27,12 @@ def main() -> None:
     regenerate(folder)
     owner, rows, _ = load(folder)
     dims = tuple(owner["spec"]["dimensions"])
+    groups = sorted({r.get(BY) for r in rows}, key=lambda v: -v) if BY in dims else [None]
     tables = []
-    for value in sorted({r.get(BY) for r in rows}, key=lambda v: -v):
-        sel = [r for r in rows if r.get(BY) == value]
-        tables.append(worst_markdown(worst_cases(sel, dims), f"{owner['spec']['name']}, {BY} = {value:g} "
-                                                            f"({len(sel)} runs)"))
+    for value in groups:
+        sel = [r for r in rows if value is None or r.get(BY) == value]
+        title = owner["spec"]["name"] + ("" if value is None else f", {BY} = {value:g}")
+        tables.append(worst_markdown(worst_cases(sel, dims), f"{title} ({len(sel)} runs)"))
     text = "\n".join(tables)
     print(text)
     if "--readme" in sys.argv:

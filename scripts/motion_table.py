@@ -1,10 +1,11 @@
 """Markdown table of a motion study (flexarm sweep scripts/studies/motion.toml --out DIR):
 tip RMS error (mm) or the divergence time, per plant, controller (with "+flexible" for the
-flexible feed-forward) and move duration, read
+flexible feed-forward, "+flexible+adapt" for it adapted to the plant) and move duration, read
 from the study's results store; ``--readme`` writes it into the README's ``motion`` block.
 
     python scripts/motion_table.py results/motion [--readme]
     python scripts/motion_table.py results/ff_payload --dim payload_mass --block ff-payload [--readme]
+    python scripts/motion_table.py results/speed --block speed [--readme]
 
 ``--dim NAME`` tabulates another swept dimension (columns: plant × its values) and
 ``--block KEY`` names the README block it writes.
@@ -37,7 +38,7 @@ def main():
     plants = sorted({r["plant"] for r in rows}, key=lambda p: order.index(p) if p in order else len(order))
     schemes = list(dict.fromkeys(r["controller"] for r in rows))
     labels = {curve(r) for r in rows}
-    ctrls = [lab for c in schemes for lab in (c, f"{c}+flexible") if lab in labels]
+    ctrls = [lab for c in schemes for lab in (c, f"{c}+flexible", f"{c}+flexible+adapt") if lab in labels]
     by = {(r["plant"], curve(r), r[dim]): r for r in rows}
     col = (lambda p, t: f"{p} {t:g} s") if dim == "duration" else (
         lambda p, t: f"{p}, {dim} = {t:g}" if isinstance(t, (int, float)) else f"{p}, {t}")

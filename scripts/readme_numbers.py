@@ -75,6 +75,18 @@ def _cell(run) -> str:
     return _mm(run["rms_tip_error_m"]) if run["stable"] else f"div. {run['diverged_at_s']:.3g}"
 
 
+def _headline(runs: dict) -> str:
+    """The default combination (robust design, scheduled + flexible) beside its feed-forward
+    alone and the rigid feed-forward's loop, per plant: reproduce's headline."""
+    cols = ("scheduled+flexible", "ff+flexible", "scheduled")
+    lines = ["| tip RMS, 4 s move + 1 s settle | " + " | ".join(PLANTS) + " |", "|---" * (len(PLANTS) + 1) + "|"]
+    for lab, name in zip(cols, ("**scheduled + flexible (the default)**", "its feed-forward alone",
+                                "scheduled + rigid (the paper's scheme)")):
+        cells = [(r := runs.get(f"robust/{p}/{lab}")) and r["stable"] and _cell(r) + " mm" or _cell(r) for p in PLANTS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def render(n: dict) -> dict[str, str]:
     """The README blocks, from the numbers."""
     runs = n["runs"]
@@ -148,9 +160,12 @@ def render(n: dict) -> dict[str, str]:
                    + ". Every figure over t ≥ 0 names its settle length for that reason")
     flex = {p: runs.get(f"paper/{p}/ff+flexible") for p in PLANTS}
     if all(flex.values()):
-        feedforward += (". The flexible arm's stable inverse (below) leaves "
+        feedforward += (". The default flexible feed-forward (the hinge chain's least-squares inverse, recomputed "
+                        "for the arm identified on each plant: \"Tracking under mismatch\") leaves "
                         + ", ".join(f"{_mm(flex[p]['rms_tip_error_m'])} mm RMS on {p}" for p in PLANTS)
-                        + " over the move and the settle")
+                        + " over the move and the settle: it is built for the geometrically exact plant, and the "
+                          "small-deflection models are not that plant (the assumed-modes stable inverse below is "
+                          "exact on its own model)")
     feedforward += "."
     wall = n["total_wall_s"]
     took = f"{int(wall // 60)} min {wall % 60:.0f} s" if wall >= 60 else f"{wall:.0f} s"
@@ -169,7 +184,7 @@ def render(n: dict) -> dict[str, str]:
         split.append(f"| {lab} | " + " | ".join(cells) + " |")
     blocks = {"claims": "\n".join(claims), "tip-rms": "\n".join(table), "feedforward": feedforward,
               "move-settle": "\n".join(split),
-              "reproduce-time": timing}
+              "reproduce-time": timing, "headline": _headline(runs)}
     prof = n.get("certify_profile")
     if prof:
         s, nv, sw = prof["scheduled"], prof["naive"], prof["switching"]

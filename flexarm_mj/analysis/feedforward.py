@@ -20,9 +20,14 @@ PLANTS = ("model8", "model12", "mujoco")
 
 
 #: The flexible inverses compared, by key: None the design model's (model8), 2 the 2-mode
-#: model's, "2sc" the 2-mode model with its last mode replaced by the static correction.
-INVERSES = {None: {}, 2: {"feedforward_modes": 2},
-            "2sc": {"feedforward_modes": 2, "feedforward_basis": "static-correction"}}
+#: model's, "2sc" the 2-mode model with its last mode replaced by the static correction; each
+#: the assumed-modes stable inverse alone.
+INVERSES = {None: {"feedforward_chain": 0, "adapt": None}, 2: {"feedforward_chain": 0, "adapt": None, "feedforward_modes": 2},
+            "2sc": {"feedforward_chain": 0, "adapt": None, "feedforward_modes": 2,
+                    "feedforward_basis": "static-correction"}}
+#: The assumed-modes stable inverse alone, what this module measures (RunSpec's default flexible
+#: feed-forward is the hinge chain's inverse for an identified arm): no chain, no adaptation.
+AM_INVERSE = INVERSES[None]
 
 
 #: W2 on the joint outputs (per rad) of the tip-weighted loop shape beside the default 1.
@@ -190,17 +195,17 @@ def elbow_moment_correction() -> dict:
     out = {}
     for modes, own in ((None, "model8"), (2, "model12")):
         modal, beam, c = missed(seed_params(modes or 1))
-        r = simulate_once(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=modes))
+        r = simulate_once(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", **AM_INVERSE, feedforward_modes=modes))
         k = r.t >= 0
         dev = r.sensors[k, 3] - r.theta_ref[k, 1]
         name = f"scheduled_elbow_corrected_{modes or 1}"
         register_controller(name, factory(modes), description="bench_feedforward: the elbow reference corrected")
         try:
-            loop = {plant: rms_mm(RunSpec(plant=plant, controller=name, feedforward="flexible",
+            loop = {plant: rms_mm(RunSpec(plant=plant, controller=name, feedforward="flexible", **AM_INVERSE,
                                           feedforward_modes=modes))[0] for plant in ("mujoco", own)}
         finally:
             unregister(name)
-        plain = rms_mm(RunSpec(plant=own, controller="scheduled", feedforward="flexible", feedforward_modes=modes))[0]
+        plain = rms_mm(RunSpec(plant=own, controller="scheduled", feedforward="flexible", **AM_INVERSE, feedforward_modes=modes))[0]
         out[modes] = {"modal": modal, "beam": beam, "theta2_mrad": (1e3 * rms(dev), 1e3 * rms(dev - c * r.torque[k, 1])),
                       "loop_mm": loop, "own": own, "own_plain_mm": plain}
     return out
@@ -215,7 +220,7 @@ def why_the_loop_does_not_help() -> str:
     from flexarm_mj.controllers.builtin import controller_bank
     from flexarm_mj.controllers.runtime import controller_state_space
 
-    res = simulate_once(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"))
+    res = simulate_once(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", **AM_INVERSE))
     keep = res.t >= 0
     e = res.sensors[keep, :2] - res.tip_ref[keep]
     P = np.sum(np.abs(np.fft.rfft(e - e.mean(axis=0), axis=0)) ** 2, axis=1)

@@ -123,16 +123,17 @@ def distance_spectra(spec: DesignSpec, ref_deg: float = -90.0, others_deg=(-65.0
 
 
 def coupled_modes(params, theta2: float, n_modes: int = 2, segments: int = 10, analytic: bool = True,
-                  mujoco: bool = True) -> list[dict]:
-    """Coupled-arm modes at rest on the path at θ2 (rad): one row (plant, damping model,
-    ω_n rad/s, ζ) per analytic model (1 and ``n_modes`` modes per link, with
-    ``params.damping_model``, and ``params.mode_basis`` where it has 2 or more) and for the
-    MuJoCo chain (its first 2·max(n_modes, 2) modes)."""
+                  mujoco: bool = True, on_path: bool = True) -> list[dict]:
+    """Coupled-arm modes at rest at θ2 (rad): one row (plant, damping model, ω_n rad/s, ζ)
+    per analytic model (1 and ``n_modes`` modes per link, with ``params.damping_model``, and
+    ``params.mode_basis`` where it has 2 or more) and for the MuJoCo chain (its first
+    2·max(n_modes, 2) modes). ``on_path``: θ1 the default path's at that θ2; else θ1 = 0 and
+    no path (the horizontal arm's modes do not depend on θ1)."""
     from flexarm_mj.model.arm import AssumedModesArm
     from flexarm_mj.model.trajectory import ReferenceMotion
     from flexarm_mj.plants.mjcf import build_model, rest_damped_modes
 
-    th1, th2 = ReferenceMotion(params).configuration_at_theta2(theta2)
+    th1, th2 = ReferenceMotion(params).configuration_at_theta2(theta2) if on_path else (0.0, theta2)
     rows = []
     if analytic:
         for n in sorted({1, n_modes}):

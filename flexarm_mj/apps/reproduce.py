@@ -33,7 +33,7 @@ from flexarm_mj.registry import controller_names, feedback_names, plant_names
 from flexarm_mj.robust import gamma_min, shape_plant
 from flexarm_mj.scheduling import frozen_stability_report
 from flexarm_mj.simulation.loop import LoopResult
-from flexarm_mj.simulation.runs import RunSpec, run_label, simulate
+from flexarm_mj.simulation.runs import RunSpec, nominal, run_label, simulate
 from flexarm_mj.storage import ResultStore, atomic_write_text, load, run_key
 from flexarm_mj.storage.executor import Task, execute
 from flexarm_mj.storage.provenance import provenance
@@ -149,12 +149,11 @@ def _run_job(job) -> tuple:
 
 def _nominal(sp: DesignSpec, ff: str, inverse: dict | None):
     """The nominal motion of feed-forward ``ff`` for a design: the rigid reference, or the
-    flexible inverse on the model ``inverse`` names (RunSpec's feedforward_modes and
-    feedforward_basis; None: the design model)."""
+    flexible inverse a run with RunSpec's fields ``inverse`` follows before any adaptation
+    (by default the hinge chain's least-squares inverse, RunSpec.feedforward_chain)."""
     if ff != "flexible":
         return nominal_motion(sp, ff)
-    inverse = inverse or {}
-    return nominal_motion(sp, ff, inverse.get("feedforward_modes"), basis=inverse.get("feedforward_basis"))
+    return nominal(RunSpec(controller="ff", design=sp, feedforward=ff, **(inverse or {})))
 
 
 def _warm(specs: dict, feedforwards, inverse: dict | None = None) -> None:
@@ -218,10 +217,14 @@ def _inverse_section(specs: dict, inverse: dict, log) -> dict:
     for tag, sp in specs.items():
         nom = _nominal(sp, "flexible", inverse)
         out[tag] = nom.summary()
+        chain = out[tag].get("chain")
         log(f"flexible inverse ({tag}): {nom.settings.method}, {nom.params.n_modes} mode(s) per link "
             f"({nom.params.mode_basis}), "
             f"{nom.iterations} step(s) ({nom.stopped}), windows {nom.pre_s:.3f} / {nom.post_s:.3f} s, "
-            f"residual {nom.residual:.2g}, {nom.compute_s:.2f} s")
+            f"residual {nom.residual:.2g}, {nom.compute_s:.2f} s"
+            + ("" if not chain else f"; refined on the {chain['segments']}-segment hinge chain: tip RMS there "
+               f"{_mm(chain['tip_rms_by_step_m'][0]).strip()} -> {_mm(chain['tip_rms_by_step_m'][-1]).strip()} mm "
+               f"in {chain['compute_s']:.2f} s"))
     return out
 
 
@@ -379,6 +382,7 @@ def _report(out: Path, specs: dict, design_info: dict, frozen: dict, rows: list,
              f"Generated in {wall:.0f} s{' (--quick)' if quick else ''}. Every number below is computed by this run.",
              "Two designs: `paper` (W_s = (s+1e5)/(s+100) per input, γ = 4.6, Eq. 41) and `robust` (this",
              "project's loop shape, kept beside it). Both measure tip and joint angles.", ""]
+    lines += _headline_lines(t)
     lines += _claims_lines(t, design_info, frozen)
     for tag in specs:
         lines += _design_lines(t, tag, frozen[tag], (inverse or {}).get(tag))
@@ -410,6 +414,23 @@ def _in_order(names: set, order) -> list:
 
 def _min_margins(frozen_design: dict) -> dict:
     return {n: min(i["min_margin"] for i in t["intervals"]) for n, t in frozen_design.items()}
+
+
+def _headline_lines(t: _RunTable) -> list[str]:
+    """The default combination (robust design, scheduled loop, flexible feed-forward with its
+    default options) beside its feed-forward alone and the paper's scheme, on every plant."""
+    if "flexible" not in t.ffs:
+        return []
+    cols = [("scheduled", "flexible"), ("ff", "flexible"), ("scheduled", "rigid"), ("ff", "rigid")]
+    lines = ["## Headline: tracking with the default combination (robust design)", "",
+             "`RunSpec(controller=\"scheduled\", feedforward=\"flexible\")`: the scheduled loop around the hinge "
+             "chain's least-squares inverse, recomputed for the payload, each link's EI and the hub inertias "
+             "identified on the plant "
+             "by a probe before the move. Tip RMS:", "",
+             "| plant | " + " | ".join(f"{c} + {f}" for c, f in cols) + " |", "|---|" + "---|" * len(cols)]
+    lines += [f"| {p} | " + " | ".join(t.cell("robust", p, run_label(c, f)) for c, f in cols) + " |"
+              for p in t.plants]
+    return lines + [""]
 
 
 def _claims_lines(t: _RunTable, design_info: dict, frozen: dict) -> list[str]:
@@ -444,7 +465,16 @@ def _design_lines(t: _RunTable, tag: str, frozen_design: dict, inv: dict | None)
     lines = ["", f"## Tip RMS error over the move and the {constants.SETTLE_S:g} s settle, {tag} design", "",
              "| controller | " + " | ".join(f"{p}, {f} ff" for p, f in cols) + " |", "|---|" + "---|" * len(cols)]
     lines += [f"| {c} | " + " | ".join(t.cell(tag, p, run_label(c, f)) for p, f in cols) + " |" for c in t.ctrls]
-    if inv:
+    if inv and inv.get("chain"):
+        ch = inv["chain"]
+        lines += ["", f"Flexible feed-forward ({tag}): the least-squares inverse of the {ch['segments']}-segment "
+                  f"hinge chain ({ch['iterations']} Gauss-Newton step(s) from the assumed-modes inverse with "
+                  f"{inv['n_modes']} modes per link; its tip RMS on the chain "
+                  + " -> ".join(f"{1e3 * v:.3g}" for v in ch["tip_rms_by_step_m"]) + " mm), peak torque "
+                  f"{', '.join(f'{v:.2f}' for v in inv['peak_torque_Nm'])} N m, pre-/post-actuation "
+                  f"{inv['pre_s']:.3f} / {inv['post_s']:.3f} s, computed in {ch['compute_s']:.2f} s; each run "
+                  "recomputes it for the arm identified on its plant. Its runs start at −pre_s; the RMS covers t ≥ 0."]
+    elif inv:
         lines += ["", f"Flexible feed-forward ({tag}): stable inverse, method `{inv['method']}`, "
                   f"{inv['n_modes']} mode(s) per link, {inv['iterations']} step(s)"
                   + (f" ({inv['stopped']})" if inv.get("stopped") else "")
@@ -523,6 +553,16 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
             where.close()
 
 
+def _log_headline(rows: list, log) -> None:
+    """One line: the default combination's tip RMS on every plant, beside its feed-forward alone."""
+    by = {(r["plant"], run_label(r["controller"], r.get("feedforward"))): r for r in rows if r["design"] == "robust"}
+    cells = [f"{p} {_mm(by[(p, 'scheduled+flexible')]['rms_tip_error_m']).strip()} mm "
+             f"(feed-forward alone {_mm(by[(p, 'ff+flexible')]['rms_tip_error_m']).strip()} mm)"
+             for p in plant_names() if (p, "scheduled+flexible") in by and (p, "ff+flexible") in by]
+    if cells:
+        log("headline, scheduled + flexible with the default options (robust design): " + "; ".join(cells))
+
+
 def _owner(quick: bool, designs: dict, plant_params, feedforwards, inverse: dict) -> dict:
     """The store's owner record of a reproduce: what its results depend on."""
     basis = inverse["feedforward_basis"]
@@ -563,5 +603,6 @@ def _after_design(out, specs, plain, store, design_info, where, log, quick, plan
     _write_derived(out, meta, rows, hist, video, quick, log)
     store.put_meta("total_wall_s", time.perf_counter() - t0)
     wall = time.perf_counter() - t0
+    _log_headline(rows, log)
     log(f"wrote {out}/ in {wall:.0f} s")
     return {"design": design_info, "frozen": frozen, "runs": rows, "wall_s": wall}

@@ -1,10 +1,11 @@
 """Benchmark of robust tracking (not of speed): tip RMS on MuJoCo at the nominal arm and at
-the corners of the payload × EI box, and on model12 at the nominal arm, for the flexible
-feed-forward alone and the default scheduled loop around it; with the payload, EI and hub
-inertias identified before the run (``+adapt``); with 10 trials of iterative learning,
-without and with adaptation; with the inverse computed on the 2-mode static-correction
-model ("2-mode s.c."), alone, in the loop, with the loop's joint outputs weighted a tenth,
-and adapted. Each row is printed as it is measured.
+the corners of the payload × EI box, and on model12 at the nominal arm, for the default
+flexible feed-forward (the hinge chain's least-squares inverse, recomputed for the payload, EI
+and hub inertias identified on the plant) alone and with the default scheduled loop; with 10
+trials of iterative learning on top; the chain inverse not adapted; and the assumed-modes
+inverses it replaced (the design model's, 1 mode per link: the default before; the 2-mode
+static-correction model's, alone, in the loop, and adapted in that model). Each row is
+printed as it is measured.
 
 ``flexarm bench tracking [--json] [--readme] [--trials N]``.
 """
@@ -26,15 +27,20 @@ CASES = {"nominal": {}} | {
     f"payload {m:g} kg, EI x{e:g}": {"payload_mass": m, "link1.EI": _EI * e, "link2.EI": _EI * e}
     for m, e in itertools.product((0.05, 0.2), (0.8, 1.2))}
 
-_SC2 = {"feedforward_modes": 2, "feedforward_basis": "static-correction"}
-_ADAPT = {"adapt": "payload+EI+hubs"}
-#: The schemes: label -> RunSpec changes ("ilc": the learning trials from --trials;
-#: "joint_scale": the design's).
-SCHEMES = {"ff+flexible": {"controller": "ff"}, "scheduled+flexible": {}, "+adapt": _ADAPT,
-           "+ILC": {"ilc": True}, "+adapt+ILC": {**_ADAPT, "ilc": True},
-           "ff, 2-mode s.c.": {"controller": "ff", **_SC2}, "2-mode s.c.": _SC2,
-           "2-mode s.c., joints x0.1": {**_SC2, "joint_scale": 0.1},
-           "2-mode s.c.+adapt": {**_SC2, **_ADAPT}, "2-mode s.c., joints x0.1, +adapt": {**_SC2, **_ADAPT, "joint_scale": 0.1}}
+_AM = {"feedforward_chain": 0, "adapt": None}  # the assumed-modes inverse alone
+_SC2 = {**_AM, "feedforward_modes": 2, "feedforward_basis": "static-correction"}
+#: The schemes: label -> RunSpec changes from the default scheduled + flexible run ("ilc": the
+#: learning trials from --trials; "joint_scale": the design's).
+SCHEMES = {"ff+flexible (default)": {"controller": "ff"}, "scheduled+flexible (default)": {},
+           "+ILC": {"ilc": True},
+           "ff, chain, not adapted": {"controller": "ff", "adapt": None}, "chain, not adapted": {"adapt": None},
+           "ff, 1-mode inverse (old default)": {"controller": "ff", **_AM}, "1-mode inverse (old default)": _AM,
+           "ff, 2-mode s.c. inverse": {"controller": "ff", **_SC2}, "2-mode s.c. inverse": _SC2,
+           "2-mode s.c., adapted in that model": {**_SC2, "adapt": "payload+EI+hubs"}}
+#: The feed-forward alone on MuJoCo at the nominal arm by the inverse's model: the chain's
+#: resolution, and the assumed-modes inverse by its number of static-correction shapes.
+RESOLUTION = {f"ff, chain of {n} segments": {"controller": "ff", "adapt": None, "feedforward_chain": n} for n in (4, 6, 8)} | {
+    f"ff, {n}-mode s.c. inverse": {"controller": "ff", **_SC2, "feedforward_modes": n} for n in (2, 3)}
 
 
 def _one(args) -> dict:
@@ -42,7 +48,7 @@ def _one(args) -> dict:
     from flexarm_mj.simulation.runs import RunSpec, simulate
 
     case, scheme, trials, plant = args
-    changes = dict(SCHEMES[scheme])
+    changes = dict((SCHEMES | RESOLUTION)[scheme])
     if changes.pop("ilc", False):
         changes["ilc_trials"] = trials
     design = DesignSpec(joint_scale=changes.pop("joint_scale", 1.0))
@@ -67,7 +73,7 @@ def _line(r: dict) -> str:
         extra += "  identified " + _estimates(r)
     if "ilc_rms_mm" in r:
         extra += f"  trials {' '.join(f'{v:.3g}' for v in r['ilc_rms_mm'])}  monotone {r['monotone']}"
-    return (f"{r['plant']:7s} {r['case']:26s} {r['scheme']:33s} {r['rms_mm']:9.3f} {r['max_mm']:9.3f} "
+    return (f"{r['plant']:7s} {r['case']:26s} {r['scheme']:35s} {r['rms_mm']:9.3f} {r['max_mm']:9.3f} "
             f"{r['peak_torque_Nm']:6.2f} {'stable' if r['stable'] else 'DIVERGED'}{extra}")
 
 
@@ -83,8 +89,11 @@ def _markdown(rows: list, worst: dict, trials: int) -> str:
     for s in SCHEMES:
         cells = [_cell(by[(s, p, c)]) if (s, p, c) in by else "–" for p, c in cases]
         lines.append(f"| {s} | " + " | ".join(cells) + f" | **{worst[s]:.3g}** |")
-    adapted = [r for r in rows if "identified" in r and r["scheme"] == "2-mode s.c.+adapt"]
-    lines += ["", "Identified by the probe (2-mode s.c. model): "
+    lines += ["", "The feed-forward alone on MuJoCo (10 segments per link) at the nominal arm, by its model: "
+              + "; ".join(f"{s.removeprefix('ff, ')} {_cell(by[(s, 'mujoco', 'nominal')])}" for s in RESOLUTION
+                          if (s, "mujoco", "nominal") in by) + " mm."]
+    adapted = [r for r in rows if "identified" in r and r["scheme"] == "scheduled+flexible (default)"]
+    lines += ["", "Identified by the probe (in the hinge chain): "
               + "; ".join(f"{r['plant']}, {r['case']}: {_estimates(r)}" for r in adapted)]
     lines += ["", "Learning, tip RMS by trial (mm):", ""]
     lines += [_trials(r) for r in rows if "ilc_rms_mm" in r]
@@ -115,7 +124,8 @@ def main() -> None:
     args = ap.parse_args()
     jobs = [(c, s, args.trials, "mujoco") for c in CASES for s in SCHEMES]
     jobs += [("nominal", s, args.trials, "model12") for s in SCHEMES]
-    print(f"{'plant':7s} {'case':26s} {'scheme':33s} {'RMS mm':>9s} {'max mm':>9s} {'|u|max':>6s}", flush=True)
+    jobs += [("nominal", s, args.trials, "mujoco") for s in RESOLUTION]
+    print(f"{'plant':7s} {'case':26s} {'scheme':35s} {'RMS mm':>9s} {'max mm':>9s} {'|u|max':>6s}", flush=True)
     rows = []
     pool = fork_pool(args.workers)
     try:

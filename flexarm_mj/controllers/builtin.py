@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
-from flexarm_mj.constants import CONTROL_DT, FEEDFORWARDS, GAIN_TABLE_POINTS
+from flexarm_mj.constants import CHAIN_START_MODEL, CONTROL_DT, FEEDFORWARDS, GAIN_TABLE_POINTS
 from flexarm_mj.controllers.runtime import DiscreteSchedule, FeedbackController, FeedForward
 from flexarm_mj.design.spec import DesignSpec
 from flexarm_mj.errors import ParameterError
@@ -56,7 +56,7 @@ def controller_bank(design: DesignSpec, control_dt: float = CONTROL_DT,
 
 
 def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | None = None,
-                   control_dt: float = CONTROL_DT, basis: str | None = None, arm: tuple = ()):
+                   control_dt: float = CONTROL_DT, basis: str | None = None, arm: tuple = (), chain: int = 0):
     """The nominal motion a feed-forward follows (each built once per process and shared).
 
     Args:
@@ -74,14 +74,25 @@ def nominal_motion(design: DesignSpec, feedforward: str = "rigid", modes: int | 
             value) pairs of :meth:`~flexarm_mj.model.params.ArmParams.with_overrides`
             (e.g. a payload mass and EI identified on the plant,
             :mod:`flexarm_mj.simulation.adaptive`).
+        chain: 0 (the assumed-modes stable inverse), or the segments per link of the
+            geometrically exact hinge chain whose least-squares inverse refines it
+            (:func:`~flexarm_mj.model.chain_inverse.chain_nominal`), started from the
+            assumed-modes inverse ``modes`` and ``basis`` name (both None: CHAIN_START_MODEL's).
     """
     if feedforward not in FEEDFORWARDS:
         raise ParameterError(f"feedforward must be one of {FEEDFORWARDS}, got {feedforward!r}")
     if feedforward == "rigid":  # the design's own reference object, without building the design
         return reference_motion(design.params, design.line)
+    if chain and modes is None and basis is None:
+        modes, basis = CHAIN_START_MODEL
+    params = feedforward_params(design, modes, basis, arm)
+    if chain:
+        from flexarm_mj.model.chain_inverse import ChainInverseSettings, chain_nominal
+
+        return chain_nominal(params, design.line, float(control_dt), ChainInverseSettings(segments=chain))
     from flexarm_mj.model.inversion import flexible_nominal
 
-    return flexible_nominal(feedforward_params(design, modes, basis, arm), design.line, float(control_dt))
+    return flexible_nominal(params, design.line, float(control_dt))
 
 
 def feedforward_params(design: DesignSpec, modes: int | None = None, basis: str | None = None, arm: tuple = ()):
@@ -168,6 +179,8 @@ class ControllerContext:
                                  doc="Modes per link of the flexible inverse's model (None: the design model's).")
     feedforward_basis = property(lambda self: self.run.feedforward_basis,
                                  doc="That model's shapes (None: the design model's).")
+    feedforward_chain = property(lambda self: self.run.feedforward_chain,
+                                 doc="Segments per link of the hinge chain the inverse is refined on (0: none).")
     feedforward_arm = property(lambda self: self.run.feedforward_arm,
                                doc="That model's arm parameters that differ from the design model's: (name, value).")
 
@@ -187,7 +200,7 @@ class ControllerContext:
         (T, 2) N m at times t (T,) s: the rigid arm's, or the flexible inverse's (whose
         joint angles are those of the bent arm)."""
         return nominal_motion(self.design, self.feedforward, self.feedforward_modes, self.control_dt,
-                              self.feedforward_basis, self.feedforward_arm)
+                              self.feedforward_basis, self.feedforward_arm, self.feedforward_chain)
 
 
 def make_feedforward(ctx: ControllerContext) -> FeedForward:

@@ -18,11 +18,11 @@ nominal output; δu adds to the feed-forward u_n.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
 from numba import njit
 
 from flexarm_mj.constants import GAIN_TABLE_POINTS, OUTPUTS, SCHEDULE_ON
 from flexarm_mj.errors import ParameterError
+from flexarm_mj.model.sampling import zoh
 from flexarm_mj.robust.linalg import closed_loop_matrix
 from flexarm_mj.scheduling import Scheduler
 from flexarm_mj.scheduling.domain import clamp
@@ -31,16 +31,6 @@ __all__ = ["controller_state_space", "zoh", "DiscreteSchedule", "FeedForward", "
            "discrete_frozen_radius"]
 
 _OUT_IDX = {"tip": [0, 1], "joints": [2, 3], "both": [0, 1, 2, 3]}
-
-
-def zoh(A: np.ndarray, B: np.ndarray, h: float):
-    """Exact zero-order-hold discretisation (Φ, Γ) of x' = A x + B u over h seconds."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = sla.expm(M * h)
-    return E[:n, :n], E[:n, n:]
 
 
 def controller_state_space(A, B, C, F, L, weight, W2=None):

@@ -7,7 +7,17 @@ and end exactly at rest (s(0) = 0, s(T) = 1, ṡ = 0 at both ends):
     "smooth" (default):  ṡ(t) = (g(t) − g(0) − g'(0) t (T − t) / T) / Z,
     "truncated":         ṡ(t) = (g(t) − g(0)) / Z,
 
-with Z the integral of the numerator over [0, T]. The truncated bell's acceleration jumps at
+with Z the integral of the numerator over [0, T], or
+
+    "gevrey":            s(t) = φ(t/T),  φ(τ) = f(τ) / (f(τ) + f(1 − τ)),  f(x) = exp(−1/x),
+
+the C∞ transition from 0 to 1 whose derivatives of every order vanish at both ends (Tu, *An
+Introduction to Manifolds*, 2nd ed., 2011, Sec. 13.1; a Gevrey-class function of order 2, as
+used for motion planning of flexible systems: Laroche, Martin & Rouchon, *Int. J. Robust
+Nonlinear Control* 10 (2000) 629-643). With u = 1/τ − 1/(1 − τ), φ = 1/(1 + eᵘ),
+φ' = φ(1 − φ) k and φ'' = φ'(1 − 2φ) k + φ(1 − φ) k', k = 1/τ² + 1/(1 − τ)². Its jerk and
+every higher derivative are continuous, so no inverse meets a jump at the end of the move;
+its peak speed is 2/T (the bell's 2.4/T). The truncated bell's acceleration jumps at
 both ends (by g'(0)/Z, 1.1 % of its peak at width 1/6); every inverse-dynamics torque jumps
 with it, and the flexible arm's stable inverse turns that jump into a torque step (2.5 N m
 at the end of the default move with one mode per link, 147 N m with two), so the default
@@ -25,7 +35,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 from numba import njit
 
-from flexarm_mj.constants import DEFAULT_DURATION_S, SPEED_PROFILES
+from flexarm_mj.constants import DEFAULT_DURATION_S, DEFAULT_LINE_END, DEFAULT_LINE_START, SPEED_PROFILES
 from flexarm_mj.errors import ParameterError
 from flexarm_mj.model.params import ArmParams
 from flexarm_mj.model.rigid import RigidArm
@@ -52,12 +62,13 @@ class TipLine:
         start, end: (x, y) in the base frame, m.
         duration: T, s, > 0.
         width: σ/T of the speed profile, in [0.05, 1].
-        speed_profile: "smooth" (acceleration continuous, zero at both ends) or "truncated"
-            (the bell cut at its ends; acceleration jumps there).
+        speed_profile: "smooth" (acceleration continuous, zero at both ends), "truncated"
+            (the bell cut at its ends; acceleration jumps there) or "gevrey" (C∞: every
+            derivative continuous and zero at both ends; ``width`` is not used).
     """
 
-    start: tuple = (1.0, -1.0)
-    end: tuple = (1.9, 0.0)
+    start: tuple = DEFAULT_LINE_START
+    end: tuple = DEFAULT_LINE_END
     duration: float = DEFAULT_DURATION_S
     width: float = DEFAULT_WIDTH
     speed_profile: str = "smooth"
@@ -84,8 +95,11 @@ class TipLine:
 
     @cached_property
     def _profile_constants(self) -> tuple[float, float, float]:
-        """(T, σ, c) of :func:`_profile_kernel`: c = g'(0)/T, the subtracted parabola's weight."""
+        """(T, σ, c) of :func:`_profile_kernel`: c = g'(0)/T, the subtracted parabola's weight;
+        σ = 0 selects the C∞ ("gevrey") transition (the compiled kernels keep one signature)."""
         T, sig = float(self.duration), self.width * self.duration
+        if self.speed_profile == "gevrey":
+            return T, 0.0, 0.0
         g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
         c = (T / 2) / sig**2 * g0 / T if self.speed_profile == "smooth" else 0.0
         return T, sig, c
@@ -258,7 +272,9 @@ def reference_motion(params: ArmParams, line: TipLine) -> ReferenceMotion:
 @njit(cache=True)
 def _profile_scalars(T, sig, c):
     """(g0, e0, Z) of the speed profile: g(0), erf(T / (2√2 σ)) and the normaliser Z, the
-    same for every time of a line (computed once per kernel call)."""
+    same for every time of a line (computed once per kernel call; unused by the C∞ one)."""
+    if sig <= 0.0:
+        return 0.0, 0.0, 1.0
     g0 = math.exp(-((T / 2) ** 2) / (2 * sig**2))
     e0 = math.erf(T / (2 * math.sqrt(2.0) * sig))
     return g0, e0, sig * math.sqrt(2 * math.pi) * e0 - T * g0 - c * T**3 / 6
@@ -268,6 +284,8 @@ def _profile_scalars(T, sig, c):
 def _profile_at(t, T, sig, c, g0, e0, Z):
     """(s, ṡ, s̈) of the speed profile at one time t (s); T, σ, c as in
     TipLine._profile_constants, g0, e0, Z from :func:`_profile_scalars`."""
+    if sig <= 0.0:
+        return _transition_at(t, T)
     r2 = math.sqrt(2.0)
     tc = min(max(t, 0.0), T)
     g = math.exp(-((tc - T / 2) ** 2) / (2 * sig**2))
@@ -276,6 +294,27 @@ def _profile_at(t, T, sig, c, g0, e0, Z):
     if 0.0 < t < T:
         return s, (g - g0 - c * tc * (T - tc)) / Z, (-(tc - T / 2) / sig**2 * g - c * (T - 2 * tc)) / Z
     return s, 0.0, 0.0
+
+
+@njit(cache=True)
+def _transition_at(t, T):
+    """(s, ṡ, s̈) of the C∞ transition φ(t/T) at one time t (s) (module docstring)."""
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    if t >= T:
+        return 1.0, 0.0, 0.0
+    tau = t / T
+    u = 1.0 / tau - 1.0 / (1.0 - tau)
+    if u > 0.0:  # φ = 1/(1 + eᵘ) without overflow
+        e = math.exp(-u)
+        phi = e / (1.0 + e)
+    else:
+        phi = 1.0 / (1.0 + math.exp(u))
+    k = 1.0 / tau**2 + 1.0 / (1.0 - tau) ** 2
+    dk = -2.0 / tau**3 + 2.0 / (1.0 - tau) ** 3
+    w = phi * (1.0 - phi)
+    d1 = w * k
+    return phi, d1 / T, (d1 * (1.0 - 2.0 * phi) * k + w * dk) / T**2
 
 
 @njit(cache=True)

@@ -10,8 +10,12 @@ The estimator: output-error (simulation-error) least squares (Ljung, *System
 Identification*, 2nd ed., 1999, Sec. 7.3) in the feed-forward's own model, the
 assumed-modes arm: θ̂ = argmin_θ Σ_k ‖y_k − ŷ_k(θ)‖², y = [tip (m), θ1, θ2 (rad)] measured
 at every control tick of the probe and ŷ(θ) the model's response to the same torque from
-the same state, θ the payload mass (``adapt="payload"``), with one factor on both links' EI
-(``"payload+EI"``), and with factors on the two hub inertias (``"payload+EI+hubs"``). The
+the same state (the hinge chain's, :mod:`flexarm_mj.model.chain`, when the inverse is refined
+on one: ``RunSpec.feedforward_chain``), θ the payload mass (``adapt="payload"``), with one
+factor on both links' EI (``"payload+EI"``), with factors on the two hub inertias
+(``"payload+EI+hubs"``), and with a factor on each link's EI instead of one for both
+(``"payload+links+hubs"``, the default: one factor cannot fit links stiffer and softer than
+the model at once, the mismatch study's worst case with it). The
 minimiser is found by scipy's trust-region reflective least squares (a Gauss-Newton method
 with bounds) from the model's own values.
 When the plant is the model with other values, the cost is zero at the true ones and the
@@ -22,6 +26,7 @@ under a stiffness error (README's table).
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -78,12 +83,14 @@ class _Unknown:
 
 
 #: What each part of an adaptation's name identifies: the payload mass (kg), one factor on
-#: both links' EI, factors on the two hub inertias.
+#: both links' EI, a factor on each link's EI, factors on the two hub inertias.
 _UNKNOWNS = {
     "payload": _Unknown(("payload",), ((0.0, PAYLOAD_BOUND_KG),), lambda p: [p.payload_mass], (0.1,),
                         lambda p, v: {"payload_mass": v[0]}),
     "EI": _Unknown(("EI",), ((0.3, 3.0),), lambda p: [1.0], (1.0,),
                    lambda p, v: {"link1.EI": v[0] * p.link1.EI, "link2.EI": v[0] * p.link2.EI}),
+    "links": _Unknown(("EI1", "EI2"), ((0.3, 3.0), (0.3, 3.0)), lambda p: [1.0, 1.0], (1.0, 1.0),
+                      lambda p, v: {"link1.EI": v[0] * p.link1.EI, "link2.EI": v[1] * p.link2.EI}),
     "hubs": _Unknown(("hub1", "hub2"), ((0.3, 3.0), (0.3, 3.0)), lambda p: [1.0, 1.0], (1.0, 1.0),
                      lambda p, v: {"hub1_inertia": v[0] * p.hub1_inertia, "hub2_inertia": v[1] * p.hub2_inertia}),
 }
@@ -109,12 +116,25 @@ def unknown_names(adapt: str) -> list[str]:
     return [n for u in _parts(adapt) for n in u.names]
 
 
-def estimate(adapt: str, measured: np.ndarray, model_params, q0, control_dt: float) -> tuple[np.ndarray, float]:
+def _chain_probe(arm, segments: int, q0, control_dt: float, ticks: int) -> np.ndarray:
+    """The probe on the hinge chain of ``arm`` from the joints of q0 at rest, straight:
+    the outputs (ticks, 4) at the control ticks, as :func:`probe_response` records them."""
+    from flexarm_mj.model.chain import HingeChain
+
+    chain = HingeChain(arm, segments)
+    probe = _ProbeTorque(control_dt)
+    u = np.array([probe(k * control_dt, None) for k in range(ticks - 1)])
+    return chain.sensors(chain.simulate(chain.rest(np.asarray(q0)[:2]), u, control_dt))[:, :4]
+
+
+def estimate(adapt: str, measured: np.ndarray, model_params, q0, control_dt: float,
+             chain: int = 0) -> tuple[np.ndarray, float]:
     """(estimates, RMS output residual): the output-error least-squares fit of the unknowns of
     ``adapt`` (:data:`~flexarm_mj.constants.ADAPTATIONS`: the payload mass, kg; with a factor
-    on both links' EI; with factors on the hub inertias) in the model ``model_params`` to the
+    on both links' EI or one on each; with factors on the hub inertias) in the model ``model_params`` to the
     probe's measured outputs (K, 4), by scipy's trust-region reflective least squares within
-    the unknowns' bounds, from the model's own values."""
+    the unknowns' bounds, from the model's own values; with ``chain`` > 0 the model is the
+    hinge chain of that many segments per link instead of the assumed-modes arm."""
     from scipy.optimize import least_squares
 
     from flexarm_mj.plants.analytic import AnalyticPlant
@@ -125,6 +145,8 @@ def estimate(adapt: str, measured: np.ndarray, model_params, q0, control_dt: flo
 
     def residual(x):
         arm = model_params.with_overrides(identified_arm(adapt, model_params, x))
+        if chain:
+            return (_chain_probe(arm, chain, q0, control_dt, measured.shape[0]) - measured).ravel()
         return (probe_response(AnalyticPlant(arm, control_dt), q0) - measured).ravel()
 
     fit = least_squares(residual, x0, bounds=(lo, hi), x_scale=[v for u in parts for v in u.scale],
@@ -135,15 +157,26 @@ def estimate(adapt: str, measured: np.ndarray, model_params, q0, control_dt: flo
 def adapted(spec):
     """(the spec with ``feedforward_arm`` identified and ``adapt`` done, the record): the probe
     on the spec's evaluation plant, the estimate in the flexible inverse's model (its modes
-    and basis), and what it took (kg, a factor on EI, m or rad, s)."""
+    and basis, or its hinge chain), and what it took (kg, a factor on EI, m or rad, s). The
+    probe runs open loop, so the estimate does not depend on the run's controller: runs that
+    differ only in it share one identification in a process (its record, ``compute_s``
+    included, is the first run's)."""
+    arm, record = _identification(replace(spec, controller="ff", ilc_trials=0))
+    return replace(spec, adapt=None, feedforward_arm=tuple(arm.items())), dict(record)
+
+
+@functools.lru_cache(maxsize=64)
+def _identification(spec) -> tuple[dict, dict]:
+    """(the identified arm overrides, the record) of :func:`adapted`, once per plant and
+    model (cached)."""
     from flexarm_mj.controllers.builtin import feedforward_params
-    from flexarm_mj.simulation.runs import _start, make_plant, nominal
+    from flexarm_mj.simulation.runs import make_plant, start_state
 
     t = time.perf_counter()
-    q0 = _start(spec, nominal(spec))[1]
+    q0 = start_state(spec)[1]
     model = feedforward_params(spec.design, spec.feedforward_modes, spec.feedforward_basis)
     measured = probe_response(make_plant(spec), q0)
-    values, residual = estimate(spec.adapt, measured, model, q0, spec.control_dt)
+    values, residual = estimate(spec.adapt, measured, model, q0, spec.control_dt, spec.feedforward_chain)
     arm = identified_arm(spec.adapt, model, values)
     truth = spec.evaluation_params
     record = {"identified": dict(zip(unknown_names(spec.adapt), map(float, values))), "feedforward_arm": arm,
@@ -151,4 +184,4 @@ def adapted(spec):
                         "hub1_inertia": truth.hub1_inertia, "hub2_inertia": truth.hub2_inertia},
               "residual_rms": residual, "compute_s": time.perf_counter() - t,
               "probe": {"torque_Nm": list(PROBE_TORQUE_NM), "period_s": PROBE_PERIOD_S, "record_s": PROBE_RECORD_S}}
-    return replace(spec, adapt=None, feedforward_arm=tuple(arm.items())), record
+    return arm, record

@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from flexarm_mj.errors import require_number
+from flexarm_mj.model.sampling import hat_functions
 
 __all__ = ["ILCSettings", "LiftedModel", "lifted_model", "learning_filter", "q_filter", "contraction",
            "TorqueCorrection", "learn"]
@@ -88,13 +89,7 @@ class LiftedModel:
 
     def basis(self, t) -> np.ndarray:
         """(T, J) values of the hat functions at times t (T,) s."""
-        return _hats(np.asarray(t, dtype=float)[:, None], self.knots, self.knot_s)
-
-
-def _hats(t, knots: np.ndarray, knot_s: float) -> np.ndarray:
-    """Hat functions of width 2·knot_s (s) centred on the knots (s), at times t (s; broadcast
-    against the knots)."""
-    return np.clip(1.0 - np.abs(t - knots) / knot_s, 0.0, None)
+        return hat_functions(np.asarray(t, dtype=float)[:, None], self.knots, self.knot_s)
 
 
 def learning_filter(G: np.ndarray, regularization: float) -> np.ndarray:
@@ -166,8 +161,8 @@ def _plant_step(arm, nom, t: float, span: float, dt: float):
     """(Φ, Γ, C_both, θ2): the model linearised at the nominal's midpoint of [t, t + span]
     (s), sampled by zero-order hold over one control period dt (s), and the output matrix
     [tip; joints] and the nominal θ2 (rad) at t."""
-    from flexarm_mj.controllers.runtime import zoh
     from flexarm_mj.model.linearize import linearize, output_matrix
+    from flexarm_mj.model.sampling import zoh
 
     q, qd, qdd, u = _nominal_state(arm, nom, t + span / 2)
     lin = linearize(arm, q, qd, u, qdd, outputs="tip")
@@ -194,7 +189,7 @@ def _lift(arm, nom, feedback, t0: float, n_ticks: int, dt: float, knots, setting
                 PhiK, GamK, CK = feedback.schedule(theta2)
                 Cy = Cb[feedback.output_rows]
             G[k // per] = Cb[:2] @ X
-        b = _hats(t, knots, settings.knot_s)
+        b = hat_functions(t, knots, settings.knot_s)
         U[0, :nb], U[1, nb:] = b, b
         if feedback is not None:
             X, Z = Phi @ X + Gam @ (U + CK @ Z), PhiK @ Z + GamK @ (Cy @ X)

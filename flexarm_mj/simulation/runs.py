@@ -18,9 +18,12 @@ import numpy as np
 from flexarm_mj.constants import (
     ADAPTATIONS,
     CONTROL_DT,
+    DEFAULT_ADAPT,
+    DEFAULT_CHAIN_SEGMENTS,
     DEFAULT_SEGMENTS,
     FEEDFORWARDS,
     GAIN_TABLE_POINTS,
+    MAX_CHAIN_SEGMENTS,
     MODE_BASIS_MIN_MODES,
     SCHEDULE_ON,
     SETTLE_S,
@@ -68,17 +71,28 @@ class RunSpec:
             (the design model's stable inverse: the run starts at −pre_s, the
             pre-actuation, and the feedback acts on deviations from the flexible nominal).
         feedforward_modes: modes per link of the model the flexible inverse is computed on,
-            1..MAX_MODES (None: the design model's).
+            1..MAX_MODES (None: the design model's; for a chain inverse's start with neither
+            this nor feedforward_basis given, CHAIN_START_MODEL's).
         feedforward_basis: that model's shapes (constants.MODE_BASES, ArmParams.mode_basis):
             "clamped-free" or "static-correction" (which needs 2 or more modes); None: the
             design model's.
         feedforward_arm: that model's arm parameters that differ from the design model's, as
             (name, value) pairs (the names of ArmParams.with_overrides, each in its field's
             range), e.g. ``(("payload_mass", 0.2),)``; only with the flexible feed-forward.
-        adapt: None or one of constants.ADAPTATIONS ("payload", "payload+EI",
-            "payload+EI+hubs"): identified on the plant from a probing motion before the run
-            (:mod:`flexarm_mj.simulation.adaptive`: the payload mass; with a factor on both
-            links' EI; with factors on the hub inertias), and the flexible inverse recomputed
+        feedforward_chain: 0, or the segments per link (2..MAX_CHAIN_SEGMENTS) of the
+            geometrically exact hinge chain (:mod:`flexarm_mj.model.chain`) whose
+            least-squares inverse refines the flexible one
+            (:mod:`flexarm_mj.model.chain_inverse`); its joint references are then the bent
+            chain's. Only with the flexible feed-forward. None (default): DEFAULT_CHAIN_SEGMENTS
+            with the flexible feed-forward, 0 with the rigid one. With a chain and neither
+            feedforward_modes nor feedforward_basis given, the inverse it starts from is
+            CHAIN_START_MODEL's (2 static-correction shapes per link).
+        adapt: "auto" (default: DEFAULT_ADAPT with the flexible feed-forward, None with the
+            rigid one), None, or one of constants.ADAPTATIONS ("payload", "payload+EI",
+            "payload+EI+hubs", "payload+links+hubs"): identified on the plant from a probing
+            motion before the run (:mod:`flexarm_mj.simulation.adaptive`: the payload mass;
+            with a factor on both links' EI; with factors on the hub inertias; with a factor
+            on each link's EI), and the flexible inverse recomputed
             for them (sets feedforward_arm; flexible feed-forward only).
         ilc_trials: iterative learning trials on the plant before the run (0: none): the
             run is trial ``ilc_trials`` of :func:`~flexarm_mj.simulation.ilc.learn`, with the
@@ -100,18 +114,22 @@ class RunSpec:
     feedforward_modes: int | None = None
     feedforward_basis: str | None = None
     feedforward_arm: tuple = ()
-    adapt: str | None = None
+    feedforward_chain: int | None = None
+    adapt: str | None = "auto"
     ilc_trials: int = 0
     ilc: ILCSettings = field(default_factory=ILCSettings)
 
     def __post_init__(self):
         require_choice("RunSpec.feedforward", self.feedforward, FEEDFORWARDS)
+        self._resolve_feedforward_defaults()
         require_int("RunSpec.ilc_trials", self.ilc_trials, 0, MAX_ILC_TRIALS)
         if self.adapt is not None:
             require_choice("RunSpec.adapt", self.adapt, ADAPTATIONS)
         self._check_feedforward_arm()
-        if (self.adapt or self.feedforward_arm) and self.feedforward != "flexible":
-            raise ParameterError(f"RunSpec.adapt and RunSpec.feedforward_arm change the flexible inverse: they need "
+        if self.feedforward_chain != 0:
+            require_int("RunSpec.feedforward_chain", self.feedforward_chain, 2, MAX_CHAIN_SEGMENTS)
+        if (self.adapt or self.feedforward_arm or self.feedforward_chain) and self.feedforward != "flexible":
+            raise ParameterError(f"RunSpec.adapt, feedforward_arm and feedforward_chain change the flexible inverse: they need "
                                  f"feedforward='flexible', got {self.feedforward!r}")
         if self.feedforward_modes is not None:
             require_int("RunSpec.feedforward_modes", self.feedforward_modes, 1, MAX_MODES)
@@ -135,6 +153,14 @@ class RunSpec:
         require_int("RunSpec.segments", self.segments, 2, 100)
         if self.controller.kind == "lti":
             self.controller.point_index(self.design.points_deg)  # refuse a point the design lacks, now
+
+    def _resolve_feedforward_defaults(self) -> None:
+        """adapt "auto" and feedforward_chain None become their values for this feed-forward."""
+        flexible = self.feedforward == "flexible"
+        if self.adapt == "auto":
+            object.__setattr__(self, "adapt", DEFAULT_ADAPT if flexible else None)
+        if self.feedforward_chain is None:
+            object.__setattr__(self, "feedforward_chain", DEFAULT_CHAIN_SEGMENTS if flexible else 0)
 
     def _check_feedforward_arm(self) -> None:
         try:
@@ -167,6 +193,10 @@ class RunSpec:
             from flexarm_mj.model.inversion import InversionSettings
 
             d["feedforward_method"] = InversionSettings().method
+        if self.feedforward_chain:  # the chain inverse's method, so that no other settings' results are reused
+            from flexarm_mj.model.chain_inverse import ChainInverseSettings
+
+            d["feedforward_chain_method"] = ChainInverseSettings(segments=self.feedforward_chain).to_dict()
         return d
 
     def _fields_dict(self) -> dict:
@@ -177,6 +207,7 @@ class RunSpec:
                 "feedforward_modes": self.feedforward_modes,
                 **({} if self.feedforward_basis is None else {"feedforward_basis": self.feedforward_basis}),
                 **({} if not self.feedforward_arm else {"feedforward_arm": dict(self.feedforward_arm)}),
+                **({} if not self.feedforward_chain else {"feedforward_chain": self.feedforward_chain}),
                 **({} if self.adapt is None else {"adapt": self.adapt}),
                 **({} if not self.ilc_trials else {"ilc_trials": self.ilc_trials, "ilc": self.ilc.to_dict()}),
                 "options": {"noise_std": None if self.options.noise_std is None else list(self.options.noise_std),
@@ -227,11 +258,16 @@ def nominal(spec: RunSpec):
     any tick (ParameterError naming the time and the joint)."""
     from flexarm_mj.controllers.builtin import nominal_motion
 
-    nom = nominal_motion(spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt,
-                         spec.feedforward_basis, spec.feedforward_arm)
+    args = (spec.design, spec.feedforward, spec.feedforward_modes, spec.control_dt, spec.feedforward_basis,
+            spec.feedforward_arm)
+    nom = nominal_motion(*args)
     lim = spec.options.torque_limits
     if spec.feedforward == "flexible" and lim is not None:
-        nom.check_torque_limits(lim)
+        nom.check_torque_limits(lim)  # the inverse a chain inverse starts from first: before the chain's work
+    if spec.feedforward_chain:
+        nom = nominal_motion(*args, spec.feedforward_chain)
+        if lim is not None:
+            nom.check_torque_limits(lim)
     return nom
 
 
@@ -246,6 +282,13 @@ def start_time(spec: RunSpec) -> float:
     """When the run starts, s: 0 with the rigid feed-forward, −pre_s (the flexible
     inverse's pre-actuation) with the flexible one."""
     return _start(spec, nominal(spec))[0]
+
+
+def start_state(spec: RunSpec) -> tuple[float, np.ndarray]:
+    """(start time, s; assumed-modes coordinates there) of the run, without computing a chain
+    inverse: a chain inverse starts where the inverse it refines starts."""
+    base = replace(spec, feedforward_chain=0, adapt=None) if spec.feedforward_chain else spec
+    return _start(base, nominal(base))
 
 
 def initial_q(spec: RunSpec) -> np.ndarray:
@@ -300,7 +343,8 @@ def study_feedforward(spec: RunSpec) -> str:
 def with_study_feedforward(spec: RunSpec, name: str) -> RunSpec:
     """The run with the study feed-forward ``name`` (one of constants.STUDY_FEEDFORWARDS)."""
     feedforward, _, adapt = name.partition("+")
-    return replace(spec, feedforward=feedforward, adapt="payload+EI+hubs" if adapt else None)
+    return replace(spec, feedforward=feedforward, adapt=DEFAULT_ADAPT if adapt else None,
+                   feedforward_chain=None if feedforward == "flexible" else 0)
 
 
 def run_label(controller: str, feedforward: str | None = "rigid") -> str:

@@ -19,7 +19,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from flexarm_mj.constants import DAMPING_MODELS, SIM_DT
+from flexarm_mj.constants import DAMPING_MODELS, MAX_CHAIN_SEGMENTS, SIM_DT
 from flexarm_mj.errors import ParameterError, in_range, range_text
 from flexarm_mj.model.params import ArmParams, field_info, param_names
 
@@ -189,6 +189,18 @@ def _design(key: str) -> Callable:
     return apply
 
 
+def _line_coordinate(end: str, axis: int) -> Callable:
+    """apply() of one coordinate (m) of the tip line's start or end, in the design's line (the
+    run's reference and the design's θ2 range move with it; the arm's workspace is checked
+    when the run builds its reference)."""
+    def apply(spec, value):
+        line = spec.design.line
+        point = list(getattr(line, end))
+        point[axis] = float(value)
+        return replace(spec, design=replace(spec.design, line=replace(line, **{end: tuple(point)})))
+    return apply
+
+
 def _divides_physics(rate) -> str | None:
     if abs(1 / (SIM_DT * rate) - round(1 / (SIM_DT * rate))) > 1e-9:
         return f"{rate} Hz is not an integer divisor of the {1 / SIM_DT:g} Hz physics rate"
@@ -196,9 +208,16 @@ def _divides_physics(rate) -> str | None:
 
 
 parameter("duration", "move duration", "s", _duration, low=0.0, low_open=True, high=3600.0)
+for _end in ("start", "end"):
+    for _axis, _name in enumerate("xy"):
+        parameter(f"line_{_end}_{_name}", f"the tip line's {_end}, {_name}", "m", _line_coordinate(_end, _axis),
+                  low=-100.0, high=100.0)
 parameter("control_rate_hz", "control rate", "Hz", _control_rate, low=20.0, high=1e4, require=_divides_physics)
 parameter("ilc_trials", "learning trials before the run", "", lambda spec, v: replace(spec, ilc_trials=int(v)), low=0,
           high=100, integer=True)
+parameter("feedforward_chain", "hinge-chain segments per link of the flexible inverse (0: none)", "",
+          lambda spec, v: replace(spec, feedforward_chain=int(v)) if spec.feedforward == "flexible" else spec, low=0,
+          high=MAX_CHAIN_SEGMENTS, integer=True, require=lambda v: "1 segment is no chain" if v == 1 else None)
 parameter("segments", "MuJoCo segments per link", "", lambda spec, v: replace(spec, segments=int(v)), low=2, high=100,
           integer=True)
 parameter("delay", "measurement delay", "samples", _options(delay=lambda o, v: int(v)), low=0, high=1, integer=True)

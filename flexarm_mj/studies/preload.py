@@ -23,6 +23,7 @@ def load_compiled_kernels() -> None:
 
     from flexarm_mj.controllers.runtime import _table_tick
     from flexarm_mj.model.arm import AssumedModesArm
+    from flexarm_mj.model.chain import HingeChain
     from flexarm_mj.model.inversion import _nominal_rows
     from flexarm_mj.model.params import seed_params
     from flexarm_mj.model.trajectory import TipLine, reference_motion
@@ -54,6 +55,8 @@ def load_compiled_kernels() -> None:
 
     _nominal_rows(np.zeros(1), frozen(np.array([0.0, 1.0])), *(frozen(np.zeros((2, k))) for k in (4, 2, 2)),
                   np.zeros((1, 2)), 0.0, 1e-3, np.zeros((1, 10)))
+    chain = HingeChain(seed_params(), 2)  # the chain inverse's and the adaptation's model
+    chain.sensors(chain.simulate(chain.rest((0.0, 0.0)), np.zeros((1, 2)), 1e-3))
 
 
 load_compiled_kernels()

@@ -20,7 +20,7 @@ TOML schema (every key but ``name`` optional; see scripts/studies/*.toml):
     weight = "robust"                   # seed | robust | none
     outputs = "both"                    # tip | joints | both
     linearization = "rest"              # rest | motion (plants along the flexible nominal)
-    speed_profile = "smooth"            # smooth | truncated
+    speed_profile = "smooth"            # smooth | truncated | gevrey
     gamma = 4.6                         # optional absolute γ (else factor·γ_min)
     tip_scale = 1.0                     # W2 per metre of tip (1: m, 1000: mm); joint_scale per rad
     [dimensions.payload_mass]           # one table per swept dimension, either

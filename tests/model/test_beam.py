@@ -80,12 +80,12 @@ def test_mode_bases_are_refused_before_any_work_when_unknown_or_too_small(capsys
     from flexarm_mj.model.params import seed_params
 
     for arg, msg in (("mode_basis=x", "mode_basis must be one of ('clamped-free', 'static-correction')"),
-                     ("mode_basis=static-correction", "needs n_modes in 2..4")):
+                     ("mode_basis=static-correction", "needs n_modes in 2..8")):
         assert main(["simulate", "--plant-param", arg]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0]
 
-    with pytest.raises(ParameterError, match=r"mode_basis 'static-correction' needs n_modes in 2\.\.4"):
+    with pytest.raises(ParameterError, match=r"mode_basis 'static-correction' needs n_modes in 2\.\.8"):
         seed_params(1, mode_basis="static-correction")
     with pytest.raises(ParameterError, match="mode_basis must be one of"):
         seed_params(2, mode_basis="free-free")

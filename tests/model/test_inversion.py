@@ -19,6 +19,9 @@ from flexarm_mj.simulation.runs import RunSpec, simulate, with_duration
 
 FREE = InversionSettings(torque_limits=None)
 
+#: The assumed-modes stable inverse alone (what these tests are about): no hinge chain, no adaptation.
+AM_INVERSE = {"feedforward_chain": 0, "adapt": None}
+
 
 @pytest.fixture(scope="module")
 def nominal4():
@@ -198,7 +201,7 @@ def test_move_too_fast_for_the_actuators_is_refused_before_running(monkeypatch):
         raise AssertionError("a plant was built")
 
     monkeypatch.setattr(runs, "make_plant", no_plant)
-    spec = with_duration(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"), 0.5)
+    spec = with_duration(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", **AM_INVERSE), 0.5)
     with pytest.raises(ParameterError, match=r"t = -?\d+\.\d+ s .*joint [12]"):
         runs.simulate(spec)
 
@@ -308,7 +311,7 @@ def test_compiled_nominal_sample_is_numpys_interpolation_bit_for_bit():
 
 
 def test_flexible_feedforward_run_starts_before_the_move_and_is_reproducible():
-    spec = RunSpec(plant="model8", controller="ff", feedforward="flexible", settle=0.5)
+    spec = RunSpec(plant="model8", controller="ff", feedforward="flexible", **AM_INVERSE, settle=0.5)
     a, b = simulate(spec), simulate(spec)
     assert a.t[0] == pytest.approx(-a.meta["inverse"]["pre_s"]) and a.t[0] < -0.4
     assert a.metrics() == b.metrics()
@@ -319,7 +322,7 @@ def test_flexible_feedforward_run_starts_before_the_move_and_is_reproducible():
     assert spec.to_dict()["feedforward_method"] == "iterative"
     assert "feedforward_method" not in RunSpec(plant="model8", controller="ff").to_dict()
     # the feedback acts on deviations from the flexible nominal's joint angles, not the rigid ones
-    fb = simulate(RunSpec(plant="model8", controller="scheduled", feedforward="flexible", settle=0.5))
+    fb = simulate(RunSpec(plant="model8", controller="scheduled", feedforward="flexible", **AM_INVERSE, settle=0.5))
     assert fb.stable and np.abs(fb.theta_ref - ReferenceMotion(seed_params()).sample(fb.t)["theta"]).max() > 1e-3
 
 
@@ -327,10 +330,10 @@ def test_run_spec_refuses_bad_feedforward_values():
     with pytest.raises(ParameterError, match="feedforward must be one of"):
         RunSpec(feedforward="exact")
     with pytest.raises(ParameterError, match="feedforward_modes"):
-        RunSpec(feedforward="flexible", feedforward_modes=7)
+        RunSpec(feedforward="flexible", feedforward_modes=9)
     with pytest.raises(ParameterError, match="RunSpec.feedforward_basis must be one of"):
         RunSpec(feedforward="flexible", feedforward_modes=2, feedforward_basis="pinned")
-    with pytest.raises(ParameterError, match=r"'static-correction' needs feedforward_modes in 2\.\.4.*got 1 mode"):
+    with pytest.raises(ParameterError, match=r"'static-correction' needs feedforward_modes in 2\.\.8.*got 1 mode"):
         RunSpec(feedforward="flexible", feedforward_basis="static-correction")  # the design model's 1 mode
     sc2 = seed_params(2, mode_basis="static-correction")
     with pytest.raises(ParameterError, match="'static-correction' .the design model's. needs feedforward_modes"):
@@ -397,7 +400,8 @@ def test_cli_runs_the_flexible_feedforward_and_refuses_a_move_too_fast(capsys):
 
     from flexarm_mj.apps.cli import main
 
-    assert main(["simulate", "--ff", "flexible", "--controller", "ff", "--settle", "0.2", "--json"]) == 0
+    assert main(["simulate", "--ff", "flexible", "--ff-chain", "0", "--adapt", "none", "--controller", "ff",
+                 "--settle", "0.2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["run"]["feedforward"] == "flexible" and out["rms_tip_error_m"] < 5e-3
     assert main(["simulate", "--ff", "flexible", "--controller", "ff", "--duration", "0.5"]) == 2
@@ -457,7 +461,7 @@ def test_the_slope_the_modes_miss_at_link_1s_tip_is_most_of_the_elbow_angles_err
     inverse, 4 s move) the elbow angle departs from the nominal's by about 20 mrad RMS, and
     mostly by the tip slope the clamped-free modes miss under the elbow motor's reaction:
     adding (l/EI − the modes' static tip compliance)·u2 to the nominal θ2 halves it."""
-    r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible"))
+    r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", **AM_INVERSE))
     k = r.t >= 0
     modal, beam = AssumedModesArm(seed_params()).link1_tip_moment_compliance()
     dev = r.sensors[k, 3] - r.theta_ref[k, 1]
@@ -485,7 +489,7 @@ def test_the_static_correction_removes_most_of_the_elbow_angles_error_on_mujoco(
     with it (2.41 -> 2.09 mm)."""
     out = {}
     for basis in ("clamped-free", "static-correction"):
-        r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", feedforward_modes=2,
+        r = simulate(RunSpec(plant="mujoco", controller="ff", feedforward="flexible", **AM_INVERSE, feedforward_modes=2,
                              feedforward_basis=basis))
         k = r.t >= 0
         out[basis] = rms(r.sensors[k, 3] - r.theta_ref[k, 1]), rms(np.hypot(*(r.sensors[k, :2] - r.tip_ref[k]).T))

@@ -25,9 +25,9 @@ def test_arm_rejects_bad_values(field, value):
         ArmParams(**{field: value})
 
 
-@pytest.mark.parametrize("n", [0, 5, 1.5, True])
+@pytest.mark.parametrize("n", [0, 9, 1.5, True])
 def test_mode_count_range(n):
-    with pytest.raises(ValueError, match=r"n_modes.*1\.\.4"):
+    with pytest.raises(ValueError, match=r"n_modes.*1\.\.8"):
         ArmParams(n_modes=n)
 
 

@@ -45,7 +45,7 @@ def test_unknown_controller_names_the_choices(bad, needle):
         parse_controller(bad)
 
 
-@pytest.mark.parametrize("bad", ["model9", "model24", "model", "sim"])
+@pytest.mark.parametrize("bad", ["model9", "model40", "model", "sim"])
 def test_unknown_plant_names_the_choices(bad):
     with pytest.raises(ParameterError, match="allowed: model8, model12, mujoco"):
         parse_plant(bad)

@@ -78,7 +78,7 @@ def test_an_adapted_run_on_the_model_with_another_payload_tracks_as_if_it_knew_i
     """The design model as the plant, with twice the payload: the adapted feed-forward alone
     tracks to the inverse's own accuracy (below 0.1 mm), where the unadapted one is hundreds
     of times worse; the record keeps the estimate and the requested run."""
-    base = RunSpec(plant="model8", controller="ff", feedforward="flexible", settle=0.5)
+    base = RunSpec(plant="model8", controller="ff", feedforward="flexible", feedforward_chain=0, adapt=None, settle=0.5)
     base = replace(base, plant_params=base.design.params.with_overrides({"payload_mass": 0.2}))
     plain = simulate(base).metrics()["rms_tip_error_m"]
     res = simulate(replace(base, adapt="payload"))

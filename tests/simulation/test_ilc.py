@@ -93,7 +93,7 @@ def test_a_run_without_learning_keeps_its_record_and_a_learning_run_is_another()
 
 
 def _spec(controller: str, **plant) -> RunSpec:
-    spec = RunSpec(plant="model8", controller=controller, feedforward="flexible", settle=0.5)
+    spec = RunSpec(plant="model8", controller=controller, feedforward="flexible", feedforward_chain=0, adapt=None, settle=0.5)
     return replace(spec, plant_params=spec.design.params.with_overrides(plant)) if plant else spec
 
 

@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from flexarm_mj.constants import DEFAULT_ADAPT
 from flexarm_mj.simulation.runs import RunSpec, study_feedforward, with_study_feedforward
 from flexarm_mj.studies.results import Layout, worst_cases, worst_markdown, write_outputs
 from flexarm_mj.studies.runner import expand_runs
@@ -50,13 +51,13 @@ def test_write_outputs_writes_the_worst_cases_and_their_figure(tmp_path):
 
 def test_the_adapted_feedforward_of_a_study_is_the_runs_adapt():
     run = with_study_feedforward(RunSpec(), "flexible+adapt")
-    assert (run.feedforward, run.adapt) == ("flexible", "payload+EI+hubs")
+    assert (run.feedforward, run.adapt) == ("flexible", DEFAULT_ADAPT)
     assert study_feedforward(run) == "flexible+adapt"
     assert study_feedforward(with_study_feedforward(run, "rigid")) == "rigid"
     spec = StudySpec(name="s", plants=("model8",), controllers=("scheduled",),
                      feedforwards=("rigid", "flexible+adapt"))
     runs = expand_runs(spec)
-    assert [r.run.adapt for r in runs] == [None, "payload+EI+hubs"]
+    assert [r.run.adapt for r in runs] == [None, DEFAULT_ADAPT]
     assert [r.id.split("/")[1] for r in runs] == ["scheduled", "scheduled+flexible+adapt"]
     with pytest.raises(Exception, match="feedforwards"):
         StudySpec(name="s", feedforwards=("rigid+adapt",))

@@ -125,6 +125,19 @@ def prov() -> dict:
     return provenance()
 
 
+def point(name: str):
+    """An argparse type: a finite point "X,Y" (m) as a tuple of two floats."""
+    def conv(s):
+        try:
+            x, y = (float(v) for v in s.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a point X,Y in m (two numbers), got {s!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite point X,Y in m, got {s!r}")
+        return (x, y)
+    return conv
+
+
 def deg_in_range(value: float, ref) -> float:
     lo, hi = (math.degrees(x) for x in ref.theta2_range)
     if not lo - 1e-9 <= value <= hi + 1e-9:
@@ -194,10 +207,22 @@ def arm_params(args, *, n_modes: int | None = None):
     return base, plant
 
 
+def tip_line(args):
+    """The reference line of --line-start, --line-end, --duration and --speed-profile (each
+    the default TipLine's when the command has no such option)."""
+    from flexarm_mj.model.trajectory import TipLine
+
+    default = TipLine()
+    return TipLine(start=getattr(args, "line_start", None) or default.start,
+                   end=getattr(args, "line_end", None) or default.end,
+                   duration=getattr(args, "duration", None) or default.duration,
+                   speed_profile=getattr(args, "speed_profile", None) or default.speed_profile)
+
+
 def design_spec(args, params=None):
     from flexarm_mj.design import DesignSpec
 
-    kw = {} if params is None else {"params": params}
+    kw = {"line": tip_line(args)} | ({} if params is None else {"params": params})
     return DesignSpec.for_weight(getattr(args, "weight", "robust") or "robust", getattr(args, "gamma", None),
                                  outputs=getattr(args, "outputs", "both") or "both",
                                  linearization=getattr(args, "linearization", "rest") or "rest",
@@ -206,16 +231,19 @@ def design_spec(args, params=None):
 
 
 def run_spec(args, controller, params, plant_params):
-    from dataclasses import replace
-
-    from flexarm_mj.model.trajectory import TipLine
     from flexarm_mj.simulation.runs import RunSpec
 
-    design = replace(design_spec(args, params), line=TipLine(duration=args.duration, speed_profile=args.speed_profile))
+    design = design_spec(args, params)
     return RunSpec(plant=args.plant, controller=controller, design=design, plant_params=plant_params,
                    schedule_on=args.schedule_on, segments=args.segments, table=args.table, settle=args.settle,
                    feedforward=args.ff, feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis,
-                   adapt=getattr(args, "adapt", None), ilc_trials=getattr(args, "ilc_trials", 0))
+                   feedforward_chain=getattr(args, "ff_chain", None),
+                   adapt=_adapt_arg(getattr(args, "adapt", "auto")), ilc_trials=getattr(args, "ilc_trials", 0))
+
+
+def _adapt_arg(value: str) -> str | None:
+    """--adapt's value as RunSpec.adapt: "none" is None."""
+    return None if value == "none" else value
 
 
 def intent_of(args) -> str:
@@ -288,6 +316,10 @@ def add_design(sp):
                          "(γ_min depends on it)")
     sp.add_argument("--joint-scale", type=number("--joint-scale", 1e-6, 1e6), default=1.0,
                     help="W2 per radian of joint angle, in [1e-6, 1e6]: 1 = rad, 57.3 = deg")
+    sp.add_argument("--line-start", type=point("--line-start"), default=constants.DEFAULT_LINE_START, metavar="X,Y",
+                    help="the tip line's start in the base frame, m (checked against the arm's workspace)")
+    sp.add_argument("--line-end", type=point("--line-end"), default=constants.DEFAULT_LINE_END, metavar="X,Y",
+                    help="the tip line's end in the base frame, m")
 
 
 def add_run(sp, plant_default, why):
@@ -306,26 +338,36 @@ def add_run(sp, plant_default, why):
     sp.add_argument("--table", type=number("--table", 0, 100_000, integer=True), default=constants.GAIN_TABLE_POINTS,
                     help="gain-table points over the scheduling domain (0: exact gains every tick)")
     add_ff(sp)
-    sp.add_argument("--adapt", choices=constants.ADAPTATIONS, default=None,
+    sp.add_argument("--adapt", choices=("auto", "none") + constants.ADAPTATIONS, default="auto",
                     help="identify this on the plant from a probing motion before the run and recompute the "
-                         "flexible inverse for it (needs --ff flexible)")
+                         f"flexible inverse for it (needs --ff flexible); auto: {constants.DEFAULT_ADAPT} with "
+                         "--ff flexible, none with --ff rigid")
     sp.add_argument("--ilc-trials", type=number("--ilc-trials", 0, 100, integer=True), default=0,
                     help="iterative learning trials on the plant before the run, in [0, 100] (0: no learning): "
                          "the run is the last trial, with the torque correction learned over the ones before")
     sp.add_argument("--speed-profile", choices=constants.SPEED_PROFILES, default="smooth",
-                    help="tip speed profile: smooth (Gaussian bell with continuous acceleration) or truncated "
-                         "(the bell cut at its ends: acceleration jumps at the start and the end)")
+                    help="tip speed profile: smooth (Gaussian bell with continuous acceleration), truncated "
+                         "(the bell cut at its ends: acceleration jumps at the start and the end) or gevrey (C∞: "
+                         "every derivative zero at both ends, so no end-of-move torque pulse)")
 
 
 def add_ff(sp, both=False):
     choices = constants.FEEDFORWARDS + (("both",) if both else ())
     sp.add_argument("--ff", choices=choices, default="both" if both else "rigid",
-                    help="feed-forward: rigid (rigid-arm inverse dynamics) or flexible (stable inverse of the "
-                         "flexible arm, with pre-actuation before t = 0)" + ("; both: side by side" if both else ""))
-    sp.add_argument("--ff-modes", type=int, choices=range(1, 5), default=None, metavar="{1..4}",
-                    help="modes per link of the model the flexible inverse is computed on; None: the "
-                         "design model's (1)")
+                    help="feed-forward: rigid (rigid-arm inverse dynamics) or flexible (the flexible arm's inverse, "
+                         "with pre-actuation before t = 0: by default the hinge chain's least-squares inverse for the "
+                         "arm identified on the plant, see --ff-chain and --adapt)"
+                         + ("; both: side by side" if both else ""))
+    sp.add_argument("--ff-modes", type=int, choices=range(1, constants.MAX_MODES + 1), default=None,
+                    metavar=f"{{1..{constants.MAX_MODES}}}",
+                    help="modes per link of the assumed-modes model the flexible inverse is computed on (with "
+                         "a chain, the inverse it starts from); None: the design model's (1), or 2 static-correction "
+                         "shapes with a chain")
     sp.add_argument("--ff-basis", choices=constants.MODE_BASES, default=None,
                     help="that model's shapes: clamped-free modes, or static-correction (the last mode replaced "
                          "by the static shape under a tip moment, so that link 1 bends under the elbow torque as "
                          "the beam does; needs --ff-modes 2 or more); None: the design model's (clamped-free)")
+    sp.add_argument("--ff-chain", type=int, default=None, metavar=f"{{0,2..{constants.MAX_CHAIN_SEGMENTS}}}",
+                    help="segments per link of the geometrically exact hinge chain whose least-squares inverse "
+                         "refines the flexible one (its joint references are the bent chain's; 0: none; default: "
+                         f"{constants.DEFAULT_CHAIN_SEGMENTS} with --ff flexible)")

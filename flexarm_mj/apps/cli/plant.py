@@ -48,7 +48,7 @@ def add_parser(sub) -> None:
     sp.add_argument("--outputs", choices=constants.OUTPUTS, default="tip",
                     help="outputs of P; default tip, as in the paper's Fig. 2a (u1 → tip), where the designs "
                          "default to both")
-    sp.add_argument("--n-modes", type=int, choices=range(1, 5), default=1, metavar="{1..4}",
+    sp.add_argument("--n-modes", type=int, choices=range(1, constants.MAX_MODES + 1), default=1, metavar=f"{{1..{constants.MAX_MODES}}}",
                     help="assumed modes per link (1: the 8-state design model)")
     add_params(sp)
     add_json(sp)
