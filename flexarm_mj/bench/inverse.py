@@ -19,7 +19,7 @@ from dataclasses import replace
 from flexarm_mj.bench._common import machine, update_readme
 
 #: (move duration, s; chain segments per link) measured: the default chain's, and the 1.5 s
-#: move again on a chain of 6, where the default one's least squares stall.
+#: move again on a chain of 6.
 CASES = ((1.5, 5), (2.0, 5), (3.0, 5), (4.0, 5), (1.5, 6))
 
 

@@ -19,7 +19,10 @@ J = ∂e/∂c the chain linearised along its current trajectory and lifted over 
 damping ν starts at 0 (a Gauss–Newton step), grows tenfold (from 1e-6 σ̄²) while a step
 would raise the error, which is then not taken, and shrinks tenfold after a step that lowers
 it. The 4 s move needs one step; a 2 s move, whose small-deflection start is 0.14 m off on
-the chain, five; a 1.5 s move (0.4 m off) sixteen. The run's feedback then acts on deviations
+the chain, five. A faster move starts instead from the chain inverse of a slower one, time-
+scaled (continuation in the duration: t ↦ t T'/T during the move, the pre- and post-
+actuation windows kept, the torque × (T'/T)², as the inertial torques scale), because from the
+small-deflection start (0.4 m off at 1.5 s) the least squares stall in a local minimum. The run's feedback then acts on deviations
 from the chain's trajectory: its joint references are the bent chain's hub angles, not the
 small-deflection model's.
 """
@@ -28,7 +31,7 @@ from __future__ import annotations
 
 import functools
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 
 import numpy as np
@@ -58,6 +61,10 @@ class ChainInverseSettings:
         sample_s: spacing of the tip samples of the objective, s, in [0.001, 0.1].
         regularization: λ / σ̄(J)², in (0, 1].
         settle_s: how long after the inverse's window the tip is still sampled, s, in [0, 10].
+        continuation_from_s: a move shorter than this (s) starts from the time-scaled chain
+            inverse of a move ``continuation_step_s`` slower (recursively, up to this
+            duration), in [0, 60]; 0: always from the assumed-modes inverse.
+        continuation_step_s: that step, s, in (0, 10].
     """
 
     segments: int = 5
@@ -67,6 +74,8 @@ class ChainInverseSettings:
     sample_s: float = 0.01
     regularization: float = 1e-7
     settle_s: float = SETTLE_S
+    continuation_from_s: float = 2.0
+    continuation_step_s: float = 0.25
 
     def __post_init__(self):
         require_int("ChainInverseSettings.segments", self.segments, 2, MAX_CHAIN_SEGMENTS)
@@ -76,6 +85,9 @@ class ChainInverseSettings:
         require_number("ChainInverseSettings.regularization", self.regularization, 0.0, 1.0, lo_open=True)
         require_number("ChainInverseSettings.stall", self.stall, 0.0, 0.999)
         require_number("ChainInverseSettings.settle_s", self.settle_s, 0.0, 10.0, unit="s")
+        require_number("ChainInverseSettings.continuation_from_s", self.continuation_from_s, 0.0, 60.0, unit="s")
+        require_number("ChainInverseSettings.continuation_step_s", self.continuation_step_s, 0.0, 10.0, lo_open=True,
+                       unit="s")
 
     def to_dict(self) -> dict:
         """Every field (JSON), for the record of a run that follows this inverse."""
@@ -208,6 +220,27 @@ def _gauss_newton(chain, x0, u0, basis, per, dt, ticks_t, line, s: ChainInverseS
     return torque(c), X, rms
 
 
+def _time_scaled(prev: ChainNominal, base: FlexibleNominal, dt: float) -> np.ndarray:
+    """``prev``'s per-tick torque (a move of duration T') on ``base``'s ticks (a move of T):
+    t ↦ t T'/T during the move, the windows before and after it kept, × (T'/T)²."""
+    T_prev, T = prev.line.duration, base.line.duration
+    t = base.t_start + (np.arange(base._tick_u.shape[0]) + 0.5) * dt
+    t_prev = np.where(t < 0.0, t, np.where(t <= T, t * T_prev / T, t - T + T_prev))
+    grid = prev.t_start + (np.arange(prev.tick_torque.shape[0]) + 0.5) * dt
+    return (T_prev / T) ** 2 * np.column_stack([np.interp(t_prev, grid, prev.tick_torque[:, j]) for j in range(2)])
+
+
+def _start_torque(params: ArmParams, base: FlexibleNominal, dt: float, s: ChainInverseSettings):
+    """(per-tick torque the least squares start from, the slower move's duration or None):
+    the assumed-modes inverse's, or the continuation's (module docstring)."""
+    T = base.line.duration
+    if T >= s.continuation_from_s - 1e-9:
+        return base._tick_u, None
+    slower = min(T + s.continuation_step_s, s.continuation_from_s)
+    prev = chain_nominal(params, replace(base.line, duration=slower), dt, s)
+    return _time_scaled(prev, base, dt), slower
+
+
 @functools.lru_cache(maxsize=32)
 def chain_nominal(params: ArmParams, line: TipLine, control_dt: float,
                   settings: ChainInverseSettings = ChainInverseSettings()) -> ChainNominal:
@@ -223,14 +256,15 @@ def chain_nominal(params: ArmParams, line: TipLine, control_dt: float,
     n_ticks = n_window + int(round(s.settle_s / dt))
     ticks_t = base.t_start + np.arange(n_ticks + 1) * dt
     u0 = np.zeros((n_ticks, 2))
-    u0[:n_window] = base._tick_u
+    u0[:n_window], continued_from = _start_torque(params, base, dt, s)
     per = max(1, int(round(s.sample_s / dt)))
     knots = np.arange(base.t_start + s.knot_s, base.t_start + (n_window - 0.5) * dt - s.knot_s, s.knot_s)
     basis = hat_functions((ticks_t[:-1] + 0.5 * dt)[:, None], knots, s.knot_s)
     u, X, rms = _gauss_newton(chain, chain.rest(base.q[0, :2]), u0, basis, per, dt, ticks_t, line, s)
     q, qd, qdd = _joint_columns(base, ticks_t, X, chain.nq, chain.joints)
     record = {"segments": s.segments, "iterations": len(rms) - 1, "regularization": s.regularization,
-              "knot_s": s.knot_s, "tip_rms_by_step_m": rms, "compute_s": time.perf_counter() - t0}
+              "knot_s": s.knot_s, "tip_rms_by_step_m": rms, "continued_from_s": continued_from,
+              "compute_s": time.perf_counter() - t0}
     torque = np.ascontiguousarray(u[:n_window])  # writable, as the per-tick torque of the inverse it refines
     for arr in (q, qd, qdd):
         arr.flags.writeable = False  # shared by every caller, as the inverse it refines

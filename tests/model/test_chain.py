@@ -162,3 +162,35 @@ def test_the_default_estimator_tells_the_links_stiffness_apart():
     assert unknown_names(DEFAULT_ADAPT) == ["payload", "EI1", "EI2", "hub1", "hub2"]
     values, _ = estimate(DEFAULT_ADAPT, _chain_probe(truth, 4, q0, 1e-3, ticks), model, q0, 1e-3, chain=4)
     np.testing.assert_allclose(values, [0.2, 1.2, 0.8, 1.3, 0.7], rtol=1e-3)
+
+
+def test_time_scaling_a_move_onto_itself_is_the_identity():
+    from dataclasses import replace as _replace
+
+    from flexarm_mj.model.chain_inverse import ChainNominal, _time_scaled
+    from flexarm_mj.model.inversion import flexible_nominal
+    from flexarm_mj.model.trajectory import TipLine
+
+    base = flexible_nominal(seed_params(), TipLine(), 1e-3)
+    torque = np.random.default_rng(1).normal(size=base._tick_u.shape)
+    kept = {f: getattr(base, f) for f in ("params", "line", "settings", "t", "q", "qd", "qdd", "u_grid", "pre_s",
+                                          "post_s")}
+    prev = ChainNominal(**kept, tick_torque=torque)
+    np.testing.assert_allclose(_time_scaled(prev, base, 1e-3), torque, atol=1e-12)
+    faster = flexible_nominal(seed_params(), _replace(TipLine(), duration=2.0), 1e-3)
+    assert np.abs(_time_scaled(prev, faster, 1e-3)).max() == pytest.approx(4 * np.abs(torque).max(), rel=0.05)
+
+
+@pytest.mark.long
+def test_a_fast_move_continues_from_a_slower_ones_inverse():
+    """The 1.5 s move: from the small-deflection start (0.4 m off on the chain) the least
+    squares stall at 23 mm; continued from the 1.75 s move's inverse (itself from the 2 s
+    one's) they reach 2 mm (measured 2.02)."""
+    from flexarm_mj.model.chain_inverse import ChainInverseSettings, chain_nominal
+    from flexarm_mj.model.trajectory import TipLine
+
+    p = seed_params(2, mode_basis="static-correction")
+    rec = chain_nominal(p, TipLine(duration=1.5), 1e-3).chain
+    assert rec["continued_from_s"] == 1.75 and rec["tip_rms_by_step_m"][-1] < 5e-3
+    direct = chain_nominal(p, TipLine(duration=1.5), 1e-3, ChainInverseSettings(continuation_from_s=0.0)).chain
+    assert direct["continued_from_s"] is None and direct["tip_rms_by_step_m"][-1] > 4 * rec["tip_rms_by_step_m"][-1]
