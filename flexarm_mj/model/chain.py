@@ -31,7 +31,7 @@ from functools import cached_property
 import numpy as np
 from numba import njit
 
-from flexarm_mj.constants import MAX_CHAIN_SEGMENTS
+from flexarm_mj.constants import DEFAULT_CHAIN_SEGMENTS, MAX_CHAIN_SEGMENTS
 from flexarm_mj.errors import ParameterError, SimulationDiverged, require_int
 from flexarm_mj.model.beam import clamped_free_root
 from flexarm_mj.model.params import ArmParams
@@ -169,10 +169,10 @@ class HingeChain:
 
     Args:
         params: the arm (its ``n_modes``, ``mode_basis`` and ``damping_model`` are not used).
-        segments: N per link, 2..MAX_CHAIN_SEGMENTS.
+        segments: N per link, 2..MAX_CHAIN_SEGMENTS (default: the flexible feed-forward's).
     """
 
-    def __init__(self, params: ArmParams, segments: int = 6):
+    def __init__(self, params: ArmParams, segments: int = DEFAULT_CHAIN_SEGMENTS):
         if not isinstance(params, ArmParams):
             raise ParameterError(f"HingeChain params must be an ArmParams, got {type(params).__name__}")
         self.segments = require_int("HingeChain.segments", segments, 2, MAX_CHAIN_SEGMENTS)
