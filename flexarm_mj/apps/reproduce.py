@@ -509,7 +509,8 @@ def _assumption_lines(specs: dict, plant_params: dict | None) -> list[str]:
 def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "new", video: bool = True,
               log=print, params: ArmParams | None = None, plant_params: ArmParams | None = None,
               resume: bool = False, feedforwards=constants.FEEDFORWARDS, feedforward_modes: int | None = None,
-              workers: int | None = None, feedforward_basis: str | None = None) -> dict:
+              workers: int | None = None, feedforward_basis: str | None = None, line=None,
+              feedforward_chain: int | None = None) -> dict:
     """Design, certify, run every controller on every plant for the paper's design and this
     project's robust design, and write figures, tables, a report and a video into ``out``.
 
@@ -522,15 +523,18 @@ def reproduce(out: str | Path = "results", quick: bool = False, intent: str = "n
     inverse's model and their shapes (ArmParams.n_modes, mode_basis; None: the design
     model's).
     workers: processes the closed-loop runs are spread over (default: the machine's cores;
-    1: all in this process); the results do not depend on it."""
+    1: all in this process); the results do not depend on it. line: the reference tip line
+    (a TipLine; None: the paper's), checked against the arm when the designs are built.
+    feedforward_chain: RunSpec.feedforward_chain of the flexible runs (None: its default)."""
     feedforwards = require_names("feedforwards", tuple(feedforwards), constants.FEEDFORWARDS, empty=False)
     workers = require_int("workers", default_workers() if workers is None else workers, 1, 256)
     check_feedforward_basis("", feedforward_basis, feedforward_modes, params)
-    inverse = {"feedforward_modes": feedforward_modes, "feedforward_basis": feedforward_basis}  # RunSpec's fields
+    inverse = {"feedforward_modes": feedforward_modes, "feedforward_basis": feedforward_basis,  # RunSpec's fields
+               **({} if feedforward_chain is None else {"feedforward_chain": feedforward_chain})}
     t0 = time.perf_counter()
     out = Path(out)
     intent = "resume" if resume else intent
-    base = {} if params is None else {"params": params}
+    base = ({} if params is None else {"params": params}) | ({} if line is None else {"line": line})
     specs = {"paper": paper_spec(**base), "robust": DesignSpec(**base)}
     plain = {tag: RunSpec(controller="ff", design=sp).to_dict()["design"] for tag, sp in specs.items()}
     owner = _owner(quick, plain, plant_params, feedforwards, inverse)
@@ -570,7 +574,8 @@ def _owner(quick: bool, designs: dict, plant_params, feedforwards, inverse: dict
             "spec": {"quick": quick, "designs": designs,
                      "plant_params": None if plant_params is None else plant_params.to_dict(),
                      "feedforwards": list(feedforwards), "feedforward_modes": inverse["feedforward_modes"],
-                     **({} if basis is None else {"feedforward_basis": basis})}}
+                     **({} if basis is None else {"feedforward_basis": basis}),
+                     **({k: inverse[k] for k in ("feedforward_chain",) if k in inverse})}}
 
 
 def _after_design(out, specs, plain, store, design_info, where, log, quick, plant_params, feedforwards,

@@ -36,3 +36,12 @@ def test_study_dimensions_move_the_line():
 
     spec = PARAMETERS["line_end_y"].apply(PARAMETERS["line_start_x"].apply(RunSpec(), 1.1), 0.2)
     assert spec.design.line.start == (1.1, -1.0) and spec.design.line.end == (1.9, 0.2)
+
+
+def test_reproduce_takes_the_line_and_the_chain_from_the_command_line(monkeypatch, tmp_path):
+    from flexarm_mj.apps import reproduce as app
+
+    seen = {}
+    monkeypatch.setattr(app, "reproduce", lambda out, **kw: seen.update(kw) or {"runs": []})
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--line-end", "1.8,0.1", "--ff-chain", "6", "--quiet"]) == 0
+    assert seen["line"].end == (1.8, 0.1) and seen["line"].start == (1.0, -1.0) and seen["feedforward_chain"] == 6

@@ -316,6 +316,11 @@ def add_design(sp):
                          "(γ_min depends on it)")
     sp.add_argument("--joint-scale", type=number("--joint-scale", 1e-6, 1e6), default=1.0,
                     help="W2 per radian of joint angle, in [1e-6, 1e6]: 1 = rad, 57.3 = deg")
+    add_line(sp)
+
+
+def add_line(sp):
+    """--line-start and --line-end: the reference tip line's ends (m)."""
     sp.add_argument("--line-start", type=point("--line-start"), default=constants.DEFAULT_LINE_START, metavar="X,Y",
                     help="the tip line's start in the base frame, m (checked against the arm's workspace)")
     sp.add_argument("--line-end", type=point("--line-end"), default=constants.DEFAULT_LINE_END, metavar="X,Y",

@@ -9,6 +9,7 @@ from flexarm_mj.apps.cli.options import (
     add_ff,
     add_intent,
     add_json,
+    add_line,
     add_params,
     add_quiet,
     arm_params,
@@ -17,6 +18,7 @@ from flexarm_mj.apps.cli.options import (
     log_for,
     number,
     outdir,
+    tip_line,
 )
 
 
@@ -28,7 +30,8 @@ def run(args):
     ffs = constants.FEEDFORWARDS if args.ff == "both" else (args.ff,)
     res = reproduce(out, quick=args.quick, intent=intent_of(args), video=not args.no_video,
                     log=log_for(args), params=params, plant_params=plant_params, feedforwards=ffs,
-                    feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis, workers=args.workers)
+                    feedforward_modes=args.ff_modes, feedforward_basis=args.ff_basis, workers=args.workers,
+                    line=tip_line(args), feedforward_chain=args.ff_chain)
     if args.json:
         print(json.dumps(clean(res["runs"]), indent=1, allow_nan=False))
 
@@ -44,6 +47,7 @@ def add_parser(sub) -> None:
                     help="processes the closed-loop runs are spread over, in [1, 256] (default: the machine's "
                          "cores; results do not depend on it)")
     add_ff(sp, both=True)
+    add_line(sp)
     add_params(sp, plant=True)
     add_quiet(sp)
     add_json(sp)
