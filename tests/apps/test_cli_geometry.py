@@ -43,5 +43,6 @@ def test_reproduce_takes_the_line_and_the_chain_from_the_command_line(monkeypatc
 
     seen = {}
     monkeypatch.setattr(app, "reproduce", lambda out, **kw: seen.update(kw) or {"runs": []})
-    assert main(["reproduce", "--out", str(tmp_path / "r"), "--line-end", "1.8,0.1", "--ff-chain", "6", "--quiet"]) == 0
+    # not --quiet: main() would switch the bars off for the rest of this process (other tests assert on them)
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--line-end", "1.8,0.1", "--ff-chain", "6"]) == 0
     assert seen["line"].end == (1.8, 0.1) and seen["line"].start == (1.0, -1.0) and seen["feedforward_chain"] == 6
