@@ -14,7 +14,6 @@ import json
 import math
 import sys
 import time
-from dataclasses import replace
 
 from flexarm_mj.bench._common import machine, update_readme
 
@@ -29,7 +28,7 @@ def _row(duration: float, segments: int) -> dict:
     from flexarm_mj.model.inversion import clear_inverse_cache, flexible_nominal
     from flexarm_mj.model.params import seed_params
     from flexarm_mj.model.trajectory import TipLine
-    from flexarm_mj.simulation.runs import RunSpec, simulate
+    from flexarm_mj.simulation.runs import RunSpec, simulate, with_duration
 
     line = TipLine(duration=duration)
     params = seed_params(2, mode_basis="static-correction")
@@ -45,15 +44,15 @@ def _row(duration: float, segments: int) -> dict:
     for key, chain_segments in (("modes", 0), ("chain", segments)):
         spec = RunSpec(plant="mujoco", controller="ff", feedforward="flexible", adapt=None,
                        feedforward_chain=chain_segments, feedforward_modes=2, feedforward_basis="static-correction")
-        spec = replace(spec, design=replace(spec.design, line=line))
+        spec = with_duration(spec, duration)
         try:
             m = simulate(spec).metrics()
         except FlexarmError:  # a move this inverse refuses (its torque over the limits)
             m = {"stable": False, "peak_torque_Nm": float("nan")}
         row[f"{key}_mujoco_mm"] = 1e3 * m["rms_tip_error_m"] if m["stable"] else float("nan")
         row[f"{key}_peak_Nm"] = m["peak_torque_Nm"]
-    rigid = RunSpec(plant="mujoco", controller="ff")
-    row["rigid_peak_Nm"] = simulate(replace(rigid, design=replace(rigid.design, line=line))).metrics()["peak_torque_Nm"]
+    row["rigid_peak_Nm"] = simulate(with_duration(RunSpec(plant="mujoco", controller="ff"), duration)).metrics()[
+        "peak_torque_Nm"]
     return row
 
 

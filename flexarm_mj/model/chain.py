@@ -36,7 +36,7 @@ from flexarm_mj.errors import ParameterError, SimulationDiverged, require_int
 from flexarm_mj.model.beam import clamped_free_root
 from flexarm_mj.model.params import ArmParams
 
-__all__ = ["HingeChain", "MAX_CHAIN_SEGMENTS"]
+__all__ = ["HingeChain"]
 
 
 @njit(cache=True)
@@ -107,6 +107,7 @@ def _simulate(x0, u, dt, substeps, joints, d, c, m, inertia, k, damp):
     x = x0.copy()
     h = dt / substeps
     tau = np.zeros(nb)
+    hinge = k > 0  # the bending hinges (the actuated joints turn freely)
     for n in range(u.shape[0]):
         tau[joints[0]] = u[n, 0]
         tau[joints[1]] = u[n, 1]
@@ -116,7 +117,7 @@ def _simulate(x0, u, dt, substeps, joints, d, c, m, inertia, k, damp):
             k3 = _rates(x + 0.5 * h * k2, tau, d, c, m, inertia, k, damp)
             k4 = _rates(x + h * k3, tau, d, c, m, inertia, k, damp)
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x[:nb] * (k > 0))) > math.pi:
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x[:nb][hinge])) > math.pi:
             return X, n
         X[n + 1] = x
     return X, u.shape[0]

@@ -22,9 +22,9 @@ it. The 4 s move needs one step; a 2 s move, whose small-deflection start is 0.1
 the chain, five. A faster move starts instead from the chain inverse of a slower one, time-
 scaled (continuation in the duration: t ↦ t T'/T during the move, the pre- and post-
 actuation windows kept, the torque × (T'/T)², as the inertial torques scale), because from the
-small-deflection start (0.4 m off at 1.5 s) the least squares stall in a local minimum. The run's feedback then acts on deviations
-from the chain's trajectory: its joint references are the bent chain's hub angles, not the
-small-deflection model's.
+small-deflection start (0.4 m off at 1.5 s) the least squares stall in a local minimum. The
+run's feedback then acts on deviations from the chain's trajectory: its joint references are
+the bent chain's hub angles, not the small-deflection model's.
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ from functools import cached_property
 
 import numpy as np
 
-from flexarm_mj.constants import MAX_CHAIN_SEGMENTS, SETTLE_S
-from flexarm_mj.errors import ParameterError, SimulationDiverged, require_int, require_number
+from flexarm_mj.constants import DEFAULT_CHAIN_SEGMENTS, MAX_CHAIN_SEGMENTS, SETTLE_S
+from flexarm_mj.errors import SimulationDiverged, require_int, require_number
 from flexarm_mj.model.chain import HingeChain
 from flexarm_mj.model.inversion import FlexibleNominal, flexible_nominal
 from flexarm_mj.model.params import ArmParams
@@ -52,7 +52,8 @@ class ChainInverseSettings:
     """How the chain's least-squares inverse is computed.
 
     Attributes:
-        segments: rigid segments per link of the chain, 2..MAX_CHAIN_SEGMENTS.
+        segments: rigid segments per link of the chain, 2..MAX_CHAIN_SEGMENTS (default:
+            DEFAULT_CHAIN_SEGMENTS, the flexible feed-forward's).
         iterations: most Jacobians (steps taken), 1..50; the iteration stops earlier once a
             step lowers the tip RMS by less than ``stall`` (a fraction), or no damping finds a
             step that lowers it.
@@ -67,7 +68,7 @@ class ChainInverseSettings:
         continuation_step_s: that step, s, in (0, 10].
     """
 
-    segments: int = 5
+    segments: int = DEFAULT_CHAIN_SEGMENTS
     iterations: int = 20
     stall: float = 0.01
     knot_s: float = 0.05
@@ -111,22 +112,13 @@ class ChainNominal(FlexibleNominal):
     def _tick_u(self) -> np.ndarray:
         return self.tick_torque
 
-    def check_torque_limits(self, limits) -> None:
-        super().check_torque_limits(limits)
-        lim = np.asarray(limits, dtype=float)
-        over = np.abs(self.tick_torque) > lim
-        if over.any():
-            k, j = np.argwhere(over)[0]
-            raise ParameterError(f"the chain inverse of this {self.line.duration:g} s move needs |u{j + 1}| = "
-                                 f"{abs(self.tick_torque[k, j]):.3g} N m at t = "
-                                 f"{self.t_start + k * self.settings.control_dt:.3f} s, above the actuator limit "
-                                 f"{lim[j]:g} N m of joint {j + 1}: slow the move (duration) or raise the limits")
+    def _torque_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """The per-tick torque and each tick's start (s): what the limits and the peak are
+        read from (``u_grid`` stays the assumed-modes inverse's)."""
+        return self.tick_torque, self.t_start + np.arange(self.tick_torque.shape[0]) * self.settings.control_dt
 
     def summary(self) -> dict:
-        out = super().summary()
-        out.update(method="chain-least-squares", chain=self.chain,
-                   peak_torque_Nm=np.abs(self.tick_torque).max(axis=0).tolist())
-        return out
+        return super().summary() | {"method": "chain-least-squares", "chain": self.chain}
 
 
 def _lift(chain: HingeChain, X: np.ndarray, u: np.ndarray, basis: np.ndarray, per: int, dt: float) -> np.ndarray:

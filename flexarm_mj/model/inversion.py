@@ -264,17 +264,22 @@ class FlexibleNominal:
         col = lambda a: np.array([np.interp(t, self.t, a[:, j]) for j in range(a.shape[1])])  # noqa: E731
         return col(self.q), col(self.qd), col(self.qdd), col(self.u_grid)
 
+    def _torque_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u (N, 2) N m, t (N,) s): the torque a run applies, where it is defined (the grid)."""
+        return self.u_grid, self.t
+
     def check_torque_limits(self, limits) -> None:
         """Raise ParameterError, naming the time and the joint, if the nominal torque
         exceeds ``limits`` = (|u1|, |u2|) N m anywhere."""
         lim = np.asarray(limits, dtype=float)
-        over = np.abs(self.u_grid) > lim
+        u, t = self._torque_samples()
+        over = np.abs(u) > lim
         if over.any():
             i, j = np.argwhere(over)[0]
-            peak = np.abs(self.u_grid[:, j]).max()
+            peak = np.abs(u[:, j]).max()
             raise ParameterError(
                 f"the flexible feed-forward of this {self.line.duration:g} s move needs |u{j + 1}| = "
-                f"{abs(self.u_grid[i, j]):.3g} N m at t = {self.t[i]:.3f} s (peak {peak:.3g} N m), above the "
+                f"{abs(u[i, j]):.3g} N m at t = {t[i]:.3f} s (peak {peak:.3g} N m), above the "
                 f"actuator limit {lim[j]:g} N m of joint {j + 1}: slow the move (duration) or raise the limits")
 
     def max_deflection(self) -> tuple[float, float]:
@@ -290,7 +295,7 @@ class FlexibleNominal:
                 "n_modes": self.params.n_modes, "pre_s": self.pre_s, "post_s": self.post_s,
                 "zero_rate_per_s": self.zero_rate, "iterations": self.iterations, "residual": self.residual,
                 "start_rate": self.start_rate, "grid_step_s": float(self.t[1] - self.t[0]),
-                "peak_torque_Nm": np.abs(self.u_grid).max(axis=0).tolist(), "compute_s": self.compute_s,
+                "peak_torque_Nm": np.abs(self._torque_samples()[0]).max(axis=0).tolist(), "compute_s": self.compute_s,
                 "stopped": self.stopped}
 
 
